@@ -11,6 +11,8 @@ if [[ ! -x "$_vaa_repo/.venv/bin/python" || ! -f "$_vaa_repo/ros2_ws/install/set
   unset _vaa_repo
   return 1 2>/dev/null || exit 1
 fi
+# The ROS setup files read unset variables; allow that even under `set -u`.
+case "$-" in *u*) _vaa_nounset=1; set +u ;; *) _vaa_nounset=0 ;; esac
 _vaa_mode="$(cat "$_vaa_repo/.venv/vaa-ros-mode" 2>/dev/null || echo pip)"
 if [[ "$_vaa_mode" == system ]]; then
   # shellcheck disable=SC1091
@@ -29,4 +31,5 @@ fi
 source "$_vaa_repo/ros2_ws/install/setup.bash"
 case ":$PATH:" in *":$_vaa_repo/scripts/bin:"*) ;; *) export PATH="$_vaa_repo/scripts/bin:$PATH" ;; esac
 export VAA_REPO="$_vaa_repo"
-unset _vaa_repo _vaa_mode
+[[ "$_vaa_nounset" == 1 ]] && set -u
+unset _vaa_repo _vaa_mode _vaa_nounset

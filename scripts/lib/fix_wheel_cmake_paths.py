@@ -28,8 +28,9 @@ CONTAINER_PREFIX = '/opt/python/cp311-cp311'
 
 def replacements() -> dict[str, str]:
     """Map each container path to the path that exists on this machine."""
+    numpy_include = CONTAINER_PREFIX + '/lib/python3.11/site-packages/numpy/_core/include'
     return {
-        CONTAINER_PREFIX + '/lib/python3.11/site-packages/numpy/_core/include': numpy.get_include(),
+        numpy_include: numpy.get_include(),
         CONTAINER_PREFIX + '/include/python3.11': sysconfig.get_paths()['include'],
     }
 
@@ -60,7 +61,7 @@ def main(argv: list[str]) -> int:
         return 1
     for new in replacements().values():
         if not Path(new).is_dir():
-            print(f'fix_wheel_cmake_paths: include directory {new} does not exist', file=sys.stderr)
+            print(f'fix_wheel_cmake_paths: {new} does not exist', file=sys.stderr)
             return 1
     changed = fix_tree(prefix)
     if changed:

@@ -19,7 +19,10 @@ setup(
     zip_safe=True,
     maintainer='VAA stack maintainers',
     maintainer_email='maintainers@vaa-stack.org',
-    description='Ground station: integer-state finite state machine with a terminal, trajectory generator and geofence, and the phone web bridge.',
+    description=(
+        'Ground station: integer-state finite state machine with a terminal, '
+        'trajectory generator and geofence, and the phone web bridge.'
+    ),
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={

@@ -3,7 +3,7 @@
 <package format="3">
   <name>vaa_common</name>
   <version>0.1.0</version>
-  <description>Shared frames (NED/FRD <-> ENU/FLU conversion), quaternion helpers and QoS profiles of the VAA stack.</description>
+  <description>Shared frames (the NED/FRD to ENU/FLU conversion), quaternion helpers and QoS profiles of the VAA stack.</description>
   <maintainer email="maintainers@vaa-stack.org">VAA stack maintainers</maintainer>
   <license>BSD-3-Clause</license>
 

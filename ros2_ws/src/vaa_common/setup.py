@@ -19,7 +19,10 @@ setup(
     zip_safe=True,
     maintainer='VAA stack maintainers',
     maintainer_email='maintainers@vaa-stack.org',
-    description='Shared frames (NED/FRD <-> ENU/FLU conversion), quaternion helpers and QoS profiles of the VAA stack.',
+    description=(
+        'Shared frames (NED/FRD <-> ENU/FLU conversion), quaternion helpers and'
+        ' QoS profiles of the VAA stack.'
+    ),
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={

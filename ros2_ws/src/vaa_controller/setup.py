@@ -19,7 +19,11 @@ setup(
     zip_safe=True,
     maintainer='VAA stack maintainers',
     maintainer_email='maintainers@vaa-stack.org',
-    description='mc_att_vel_controller: the Lyapunov velocity controller (Bangura et al. 2015 Sec. 4), quaternion attitude control, mixer, manual/auto modes and failsafes.',
+    description=(
+        'mc_att_vel_controller: the Lyapunov velocity controller (Bangura et '
+        'al. 2015 Sec. 4), quaternion attitude control, mixer, manual/auto '
+        'modes and failsafes.'
+    ),
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={

@@ -19,7 +19,11 @@ setup(
     zip_safe=True,
     maintainer='VAA stack maintainers',
     maintainer_email='maintainers@vaa-stack.org',
-    description='av_estimator (coupled body/inertial nonlinear complementary filters, Bangura et al. 2015 Sec. 3) and mc_quat_pos_control (velocity from motion capture or GPS).',
+    description=(
+        'av_estimator (coupled body/inertial nonlinear complementary filters, '
+        'Bangura et al. 2015 Sec. 3) and mc_quat_pos_control (velocity from '
+        'motion capture or GPS).'
+    ),
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={

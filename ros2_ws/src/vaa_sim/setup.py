@@ -19,7 +19,11 @@ setup(
     zip_safe=True,
     maintainer='VAA stack maintainers',
     maintainer_email='maintainers@vaa-stack.org',
-    description='Simulated quadrotor: rigid-body physics with rotor drag and wind, IMU/magnetometer/ESC/Vicon sensors, the radio link emulation and faults.',
+    description=(
+        'Simulated quadrotor: rigid-body physics with rotor drag and wind, '
+        'IMU/magnetometer/ESC/Vicon sensors, the radio link emulation and '
+        'faults.'
+    ),
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={

@@ -17,17 +17,21 @@ uint8 FAILSAFE_ESTIMATOR_INVALID=3  # estimator stale/uninitialised/fault: landi
 uint8 FAILSAFE_RC_LOST=4            # manual mode without a valid RC signal
 uint8 FAILSAFE_KILLED=5             # KILL received: motors off until re-armed
 
+# saturation bit flags
+uint8 SATURATION_THRUST=1   # collective thrust clipped to its limits
+uint8 SATURATION_TILT=2     # tilt clipped to the tilt limit
+uint8 SATURATION_MOTOR=4    # a motor command hit its min/max thrust
+uint8 SATURATION_YAW=8      # yaw torque given up by the mixer to keep thrust and roll/pitch
+
 std_msgs/Header header
 uint8 mode                              # one of MODE_*
-bool armed
+bool armed                              # motors enabled
 bool landed                             # touchdown detected
 uint8 failsafe                          # one of FAILSAFE_*
 geometry_msgs/Vector3 velocity_error    # [m/s] FRD, ~V = V - V_d
 geometry_msgs/Vector3 integrator        # [m/s^2] FRD, delta_hat (anti-windup integrator, after eq. 20)
 float64 thrust                          # [N] commanded collective thrust T_d
 float64 tilt                            # [rad] commanded tilt angle from vertical
-bool thrust_saturated                   # thrust clipped to its limits
-bool tilt_saturated                     # tilt clipped to the tilt limit
-bool motor_saturated                    # a motor command hit its min/max thrust
+uint8 saturation                        # OR of SATURATION_* flags; 0 = nothing saturated
 uint32 rejected_setpoints               # setpoints (or components) rejected since start
 string message                          # last notable event, human readable

@@ -17,5 +17,5 @@ float64[4] rotor_speed                    # [rad/s] per motor (ActuatorCommand o
 float64[4] motor_thrust                   # [N] per motor, after motor dynamics
 float64 thrust                            # [N] collective thrust T
 float64 drag_coefficient                  # [s/m] true rotor-drag coefficient c
-bool landed                               # on the ground
-bool armed
+bool landed                               # on the ground (touching down or resting)
+bool armed                                # motors enabled (ActuatorCommand.armed as received)

@@ -19,9 +19,9 @@ geometry_msgs/Vector3 velocity_body        # [m/s] FRD body velocity V
 bool body_valid                            # velocity_body may be used
 
 geometry_msgs/Vector3 position_world       # [m] NED position of the body origin (mocap/GPS)
-bool position_valid
+bool position_valid                        # position_world may be used
 geometry_msgs/Quaternion attitude          # [-] FRD->NED attitude from mocap (for the yaw alignment, eq. 21)
-bool attitude_valid
+bool attitude_valid                        # attitude may be used
 
 float64 velocity_std                       # [m/s] 1-sigma noise per axis of velocity_world; 0 if unknown
 uint32 rejected_samples                    # samples dropped as outliers since start

@@ -1,0 +1,123 @@
+"""The one module that converts between NED/FRD and ENU/FLU (REP 103).
+
+Pure numpy; no ROS imports. Quaternions are numpy arrays ``(w, x, y, z)``
+and a quaternion ``q_a_b`` rotates vectors from frame b into frame a:
+``v_a = q_a_b * v_b * conj(q_a_b)``, i.e. ``R_a_b @ v_b``.
+
+Frames:
+    NED: x north, y east, z down (world {A} of the paper, PX4).
+    ENU: x east, y north, z up (REP 103 ``map``).
+    FRD: x forward, y right, z down (body {B}).
+    FLU: x forward, y left, z up (REP 103 ``base_link``).
+
+Vectors: NED <-> ENU swaps x and y and negates z; FRD <-> FLU negates y and
+z. Both maps are their own inverse. Orientations:
+``q_enu_flu = q_enu_ned * q_ned_frd * q_frd_flu``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+_SQRT_HALF = math.sqrt(0.5)
+
+#: Rotation NED -> ENU (180 deg about the horizontal axis (1, 1, 0)/sqrt 2), (w, x, y, z).
+Q_ENU_NED: FloatArray = np.array([0.0, _SQRT_HALF, _SQRT_HALF, 0.0])
+#: Rotation FLU -> FRD (180 deg about x), (w, x, y, z). Equal to its own inverse up to sign.
+Q_FRD_FLU: FloatArray = np.array([0.0, 1.0, 0.0, 0.0])
+
+_NED_ENU_SWAP = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+_FRD_FLU_FLIP = np.diag([1.0, -1.0, -1.0])
+
+
+class FrameError(ValueError):
+    """A vector or quaternion could not be converted (wrong shape, not finite, zero norm)."""
+
+
+def _vec3(v: ArrayLike) -> FloatArray:
+    a = np.asarray(v, dtype=np.float64)
+    if a.shape != (3,):
+        raise FrameError(f'expected a 3-vector, got shape {a.shape}')
+    return a
+
+
+def _quat(q: ArrayLike) -> FloatArray:
+    a = np.asarray(q, dtype=np.float64)
+    if a.shape != (4,):
+        raise FrameError(f'expected a quaternion (w, x, y, z), got shape {a.shape}')
+    if not np.all(np.isfinite(a)):
+        raise FrameError(f'quaternion is not finite: {a}')
+    n = float(np.linalg.norm(a))
+    if n < 1e-9:
+        raise FrameError('quaternion has zero norm')
+    return a / n
+
+
+def ned_to_enu(v_ned: ArrayLike) -> FloatArray:
+    """Convert a world vector from NED to ENU (any unit)."""
+    return _NED_ENU_SWAP @ _vec3(v_ned)
+
+
+def enu_to_ned(v_enu: ArrayLike) -> FloatArray:
+    """Convert a world vector from ENU to NED (any unit)."""
+    return _NED_ENU_SWAP @ _vec3(v_enu)
+
+
+def frd_to_flu(v_frd: ArrayLike) -> FloatArray:
+    """Convert a body vector from FRD to FLU (any unit)."""
+    return _FRD_FLU_FLIP @ _vec3(v_frd)
+
+
+def flu_to_frd(v_flu: ArrayLike) -> FloatArray:
+    """Convert a body vector from FLU to FRD (any unit)."""
+    return _FRD_FLU_FLIP @ _vec3(v_flu)
+
+
+def quat_multiply(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
+    """Hamilton product ``q1 * q2`` of two ``(w, x, y, z)`` quaternions."""
+    w1, x1, y1, z1 = np.asarray(q1, dtype=np.float64)
+    w2, x2, y2, z2 = np.asarray(q2, dtype=np.float64)
+    return np.array([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ])
+
+
+def quat_canonical(q: ArrayLike) -> FloatArray:
+    """Return the unit quaternion with ``w >= 0`` that represents the same rotation."""
+    u = _quat(q)
+    return -u if u[0] < 0.0 else u
+
+
+def quat_to_rotmat(q: ArrayLike) -> FloatArray:
+    """Rotation matrix ``R_a_b`` of a unit quaternion ``q_a_b`` (normalised first)."""
+    w, x, y, z = _quat(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def q_ned_frd_to_q_enu_flu(q_ned_frd: ArrayLike) -> FloatArray:
+    """Convert an attitude FRD->NED to the REP 103 attitude FLU->ENU (``w >= 0``)."""
+    q = quat_multiply(Q_ENU_NED, quat_multiply(_quat(q_ned_frd), Q_FRD_FLU))
+    return quat_canonical(q)
+
+
+def q_enu_flu_to_q_ned_frd(q_enu_flu: ArrayLike) -> FloatArray:
+    """Convert a REP 103 attitude FLU->ENU to the attitude FRD->NED (``w >= 0``).
+
+    Uses ``q_ned_enu = conj(Q_ENU_NED)`` and ``q_flu_frd = conj(Q_FRD_FLU)``.
+    """
+    q_ned_enu = Q_ENU_NED * np.array([1.0, -1.0, -1.0, -1.0])
+    q_flu_frd = Q_FRD_FLU * np.array([1.0, -1.0, -1.0, -1.0])
+    q = quat_multiply(q_ned_enu, quat_multiply(_quat(q_enu_flu), q_flu_frd))
+    return quat_canonical(q)

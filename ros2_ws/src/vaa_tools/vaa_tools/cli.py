@@ -1,0 +1,39 @@
+"""The ``vaa`` command: the project's own jobs.
+
+Subcommands so far:
+    vaa doctor    check that the environment can run the stack (exit 1 if not)
+
+Later issues add ``replay``, ``sim``, ``plot``, ``calibrate`` and ``bench``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from vaa_tools import ros_doctor
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser of ``vaa`` and its subcommands."""
+    parser = argparse.ArgumentParser(
+        prog='vaa', description='Tools of the velocity-aided attitude (VAA) quadrotor stack.')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub.required = True
+    p_doctor = sub.add_parser(
+        'doctor', help='check the Python, ROS 2 and message setup',
+        description='Check that this shell can run the stack: Python version, rclpy and its '
+                    'RMW, the vaa_msgs package, and a ROS context. Exit 1 if a check fails.')
+    p_doctor.set_defaults(func=lambda args: ros_doctor.run(sys.stdout))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == '__main__':
+    sys.exit(main())

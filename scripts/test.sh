@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Run every test of the project and end with one line "N passed, N failed".
+#
+#   bash scripts/test.sh          # setup if needed, then all stages
+#
+# Stages (each one's JUnit XML goes to test-results/<stage>/):
+#   colcon  colcon test + colcon test-result --verbose (the packages' test/ folders)
+#   tests   pytest tests/ (cross-package, wiring and end-to-end tests, real processes)
+#   lint    ruff check (configured in pyproject.toml), counted as one check
+# Exit status is non-zero if anything failed or if no test ran.
+set -uo pipefail
+
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then
+  sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'
+  exit 0
+fi
+
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$REPO" || exit 1
+RESULTS="$REPO/test-results"
+
+bash "$REPO/scripts/setup.sh" || { echo "test.sh: setup failed"; echo "0 passed, 1 failed"; exit 1; }
+# shellcheck disable=SC1091
+source "$REPO/scripts/env.sh" || { echo "0 passed, 1 failed"; exit 1; }
+
+rm -rf "$RESULTS"
+mkdir -p "$RESULTS/colcon" "$RESULTS/tests" "$RESULTS/lint"
+# Tests get a private DDS domain so they never talk to a graph the user is running.
+export ROS_DOMAIN_ID="${VAA_TEST_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
+echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
+
+echo "test: [colcon] colcon test"
+(
+  cd "$REPO/ros2_ws" &&
+  colcon test --test-result-base "$RESULTS/colcon" --event-handlers console_cohesion+ \
+    >"$REPO/.logs/colcon-test.log" 2>&1
+)
+colcon_rc=$?
+[[ $colcon_rc -ne 0 ]] && tail -n 40 "$REPO/.logs/colcon-test.log"
+(cd "$REPO/ros2_ws" && colcon test-result --test-result-base "$RESULTS/colcon" --verbose)
+result_rc=$?
+[[ $colcon_rc -eq 0 ]] && colcon_rc=$result_rc
+
+echo "test: [tests] pytest tests/"
+python -m pytest "$REPO/tests" -p no:cacheprovider --junitxml="$RESULTS/tests/pytest.xml" -q
+tests_rc=$?
+
+echo "test: [lint] ruff check"
+ruff check "$REPO" >"$RESULTS/lint/ruff.txt" 2>&1
+lint_rc=$?
+cat "$RESULTS/lint/ruff.txt"
+python - "$lint_rc" "$RESULTS/lint/ruff.txt" >"$RESULTS/lint/ruff.xml" <<'EOF'
+import sys
+from xml.sax.saxutils import escape
+rc, report = int(sys.argv[1]), open(sys.argv[2], encoding='utf-8').read()
+failure = '' if rc == 0 else f'<failure message="ruff found problems">{escape(report)}</failure>'
+print(f'<testsuite name="lint"><testcase classname="lint" name="ruff check">{failure}</testcase></testsuite>')
+EOF
+
+echo "test: summary"
+python "$REPO/scripts/lib/summarize_results.py" "$RESULTS" \
+  --stage "colcon=$colcon_rc" --stage "tests=$tests_rc" --stage "lint=$lint_rc"
