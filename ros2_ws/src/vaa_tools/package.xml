@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>vaa_msgs</exec_depend>
   <exec_depend>vaa_common</exec_depend>
+  <exec_depend>vaa_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

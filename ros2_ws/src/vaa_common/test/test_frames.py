@@ -93,3 +93,10 @@ def test_bad_quaternions_are_refused_with_a_frame_error(bad):
 def test_a_vector_of_the_wrong_shape_is_refused():
     with pytest.raises(FrameError, match='3-vector'):
         ned_to_enu([1.0, 2.0, 3.0, 4.0])
+
+
+def test_closed_form_attitude_conversion_equals_the_quaternion_product_definition():
+    from vaa_common.frames import Q_ENU_NED, Q_FRD_FLU
+    for q in random_unit_quaternions(100, seed=13):
+        expected = quat_canonical(quat_multiply(Q_ENU_NED, quat_multiply(q, Q_FRD_FLU)))
+        np.testing.assert_allclose(q_ned_frd_to_q_enu_flu(q), expected, atol=1e-12)

@@ -31,19 +31,19 @@ Q_ENU_NED: FloatArray = np.array([0.0, _SQRT_HALF, _SQRT_HALF, 0.0])
 #: Rotation FLU -> FRD (180 deg about x), (w, x, y, z). Equal to its own inverse up to sign.
 Q_FRD_FLU: FloatArray = np.array([0.0, 1.0, 0.0, 0.0])
 
-_NED_ENU_SWAP = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-_FRD_FLU_FLIP = np.diag([1.0, -1.0, -1.0])
 
 
 class FrameError(ValueError):
     """A vector or quaternion could not be converted (wrong shape, not finite, zero norm)."""
 
 
-def _vec3(v: ArrayLike) -> FloatArray:
-    a = np.asarray(v, dtype=np.float64)
-    if a.shape != (3,):
-        raise FrameError(f'expected a 3-vector, got shape {a.shape}')
-    return a
+def _vec3(v: ArrayLike) -> tuple[float, float, float]:
+    try:
+        if len(v) != 3:  # type: ignore[arg-type]
+            raise FrameError(f'expected a 3-vector, got {len(v)} values')  # type: ignore[arg-type]
+        return float(v[0]), float(v[1]), float(v[2])  # type: ignore[index]
+    except TypeError:
+        raise FrameError(f'expected a 3-vector, got {v!r}') from None
 
 
 def _quat(q: ArrayLike) -> FloatArray:
@@ -59,23 +59,27 @@ def _quat(q: ArrayLike) -> FloatArray:
 
 
 def ned_to_enu(v_ned: ArrayLike) -> FloatArray:
-    """Convert a world vector from NED to ENU (any unit)."""
-    return _NED_ENU_SWAP @ _vec3(v_ned)
+    """Convert a world vector from NED to ENU (any unit): swap x and y, negate z."""
+    x, y, z = _vec3(v_ned)
+    return np.array((y, x, -z))
 
 
 def enu_to_ned(v_enu: ArrayLike) -> FloatArray:
-    """Convert a world vector from ENU to NED (any unit)."""
-    return _NED_ENU_SWAP @ _vec3(v_enu)
+    """Convert a world vector from ENU to NED (any unit): swap x and y, negate z."""
+    x, y, z = _vec3(v_enu)
+    return np.array((y, x, -z))
 
 
 def frd_to_flu(v_frd: ArrayLike) -> FloatArray:
-    """Convert a body vector from FRD to FLU (any unit)."""
-    return _FRD_FLU_FLIP @ _vec3(v_frd)
+    """Convert a body vector from FRD to FLU (any unit): negate y and z."""
+    x, y, z = _vec3(v_frd)
+    return np.array((x, -y, -z))
 
 
 def flu_to_frd(v_flu: ArrayLike) -> FloatArray:
-    """Convert a body vector from FLU to FRD (any unit)."""
-    return _FRD_FLU_FLIP @ _vec3(v_flu)
+    """Convert a body vector from FLU to FRD (any unit): negate y and z."""
+    x, y, z = _vec3(v_flu)
+    return np.array((x, -y, -z))
 
 
 def quat_multiply(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
@@ -106,18 +110,35 @@ def quat_to_rotmat(q: ArrayLike) -> FloatArray:
     ])
 
 
+def _swap_frames(q: ArrayLike) -> FloatArray:
+    """``Q_ENU_NED * q * Q_FRD_FLU`` in closed form, canonical (``w >= 0``).
+
+    With ``Q_ENU_NED = s (0, 1, 1, 0)``, ``s = sqrt(1/2)``, and
+    ``Q_FRD_FLU = (0, 1, 0, 0)``, the product of ``(w, x, y, z)`` is
+    ``s (-(w + z), -(x + y), y - x, z - w)``. Both constant rotations are
+    their own inverse up to sign, so the same map converts back.
+    """
+    try:
+        w, x, y, z = (float(c) for c in q)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise FrameError(f'expected a quaternion (w, x, y, z), got {q!r}') from None
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(n):
+        raise FrameError(f'quaternion is not finite: {q!r}')
+    if n < 1e-9:
+        raise FrameError('quaternion has zero norm')
+    k = _SQRT_HALF / n
+    out = (-(w + z) * k, -(x + y) * k, (y - x) * k, (z - w) * k)
+    if out[0] < 0.0:
+        out = (-out[0], -out[1], -out[2], -out[3])
+    return np.array(out)
+
+
 def q_ned_frd_to_q_enu_flu(q_ned_frd: ArrayLike) -> FloatArray:
     """Convert an attitude FRD->NED to the REP 103 attitude FLU->ENU (``w >= 0``)."""
-    q = quat_multiply(Q_ENU_NED, quat_multiply(_quat(q_ned_frd), Q_FRD_FLU))
-    return quat_canonical(q)
+    return _swap_frames(q_ned_frd)
 
 
 def q_enu_flu_to_q_ned_frd(q_enu_flu: ArrayLike) -> FloatArray:
-    """Convert a REP 103 attitude FLU->ENU to the attitude FRD->NED (``w >= 0``).
-
-    Uses ``q_ned_enu = conj(Q_ENU_NED)`` and ``q_flu_frd = conj(Q_FRD_FLU)``.
-    """
-    q_ned_enu = Q_ENU_NED * np.array([1.0, -1.0, -1.0, -1.0])
-    q_flu_frd = Q_FRD_FLU * np.array([1.0, -1.0, -1.0, -1.0])
-    q = quat_multiply(q_ned_enu, quat_multiply(_quat(q_enu_flu), q_flu_frd))
-    return quat_canonical(q)
+    """Convert a REP 103 attitude FLU->ENU to the attitude FRD->NED (``w >= 0``)."""
+    return _swap_frames(q_enu_flu)

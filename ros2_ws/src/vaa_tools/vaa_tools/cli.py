@@ -2,8 +2,10 @@
 
 Subcommands so far:
     vaa doctor    check that the environment can run the stack (exit 1 if not)
+    vaa sim       batch-simulate a scenario into a rosbag2 MCAP bag
+    vaa bench     benchmarks that print numbers (``vaa bench sim``)
 
-Later issues add ``replay``, ``sim``, ``plot``, ``calibrate`` and ``bench``.
+Later issues add ``replay``, ``plot`` and ``calibrate``.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from vaa_tools import ros_doctor
+from vaa_tools import bench_cmd, ros_doctor, sim_cmd
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,6 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
         description='Check that this shell can run the stack: Python version, rclpy and its '
                     'RMW, the vaa_msgs package, and a ROS context. Exit 1 if a check fails.')
     p_doctor.set_defaults(func=lambda args: ros_doctor.run(sys.stdout))
+    sim_cmd.add_parser(sub)
+    bench_cmd.add_parser(sub)
     return parser
 
 

@@ -1,0 +1,12 @@
+description: Figure-eight with the Vicon lost for 10 s mid-flight (t = 25-35 s).
+duration: 60.0
+sim:
+  wind: {mean_ned: [1.0, 0.5, 0.0], gust_std: [0.3, 0.3, 0.1], gust_time_constant: 2.0}
+faults:
+  - {kind: mocap_dropout, start: 25.0, duration: 10.0}
+mission:
+  - {at: 1.0, do: takeoff, altitude: 1.0}
+  - {at: 5.0, do: goto, position: [1.0, 0.0, -1.0], speed: 0.5}
+  - {at: 8.0, do: figure8, amplitude: 1.0, period: 20.0}
+  - {at: 50.0, do: goto, position: [1.0, 0.0, -1.0], speed: 0.5}
+  - {at: 53.0, do: land}

@@ -1,0 +1,141 @@
+"""Simulator outputs -> serialized ROS messages (CDR bytes); setpoint messages -> core.
+
+One path for both ways of running: the batch runner writes these bytes to
+the bag and the live ``sim`` node publishes them as raw serialized messages,
+so what a batch bag holds is exactly what the live node sends.
+Standard messages follow REP 103 (``map`` ENU, ``base_link`` FLU) through
+``vaa_common.frames``; ``vaa_msgs`` keep NED/FRD. Stamps are the caller's
+time base in seconds (simulation time plus an epoch offset).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from vaa_common.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
+from vaa_common.ros_cdr import CdrPacker
+from vaa_msgs.msg import TrajectorySetpoint
+
+from vaa_sim.mission import Setpoint
+from vaa_sim.params import ImuParams, MagParams
+from vaa_sim.rotation import rotation_matrix
+from vaa_sim.sensors import ImuSample, MocapSample
+from vaa_sim.simulation import EscSample, RcSample, TruthSample
+
+BODY_FRAME = 'base_link'
+WORLD_FRAME = 'map'
+NED_FRAME = 'ned'
+
+
+def stamp(t: float) -> tuple[int, int]:
+    """Seconds -> (sec, nanosec), rounded to the nanosecond."""
+    ns = int(round(t * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def _diag(value: float) -> tuple[float, ...]:
+    return (value, 0.0, 0.0, 0.0, value, 0.0, 0.0, 0.0, value)
+
+
+def _xyzw(q_wxyz) -> tuple[float, float, float, float]:
+    """numpy (w, x, y, z) -> ROS field order (x, y, z, w), with w >= 0."""
+    w, x, y, z = (float(v) for v in q_wxyz)
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    return x, y, z, w
+
+
+class SimEncoder:
+    """Serialises every simulator output; packers are compiled once."""
+
+    def __init__(self, imu: ImuParams, mag: MagParams):
+        """Compile the CDR layouts of the simulator's topics."""
+        body, world, ned = {'header.frame_id': BODY_FRAME}, {'header.frame_id': WORLD_FRAME}, {
+            'header.frame_id': NED_FRAME}
+        none = {'header.frame_id': ''}
+        self._imu = CdrPacker('sensor_msgs/msg/Imu', body)
+        self._mag = CdrPacker('sensor_msgs/msg/MagneticField', body)
+        self._esc = CdrPacker('vaa_msgs/msg/EscStatus', none)
+        self._pose = CdrPacker('geometry_msgs/msg/PoseStamped', world)
+        self._rc = CdrPacker('vaa_msgs/msg/RcInput', none)
+        self._act = CdrPacker('vaa_msgs/msg/ActuatorCommand', none)
+        self._sp = CdrPacker('vaa_msgs/msg/TrajectorySetpoint', ned)
+        self._truth = CdrPacker('vaa_msgs/msg/SimTruth', ned)
+        self._odom = CdrPacker('nav_msgs/msg/Odometry',
+                               {'header.frame_id': WORLD_FRAME, 'child_frame_id': BODY_FRAME})
+        self._link = CdrPacker('vaa_msgs/msg/LinkStatus', none)
+        self._imu_cov = (_diag(imu.gyro_noise_density ** 2 * imu.rate),
+                         _diag(imu.accel_noise_density ** 2 * imu.rate))
+        self._mag_cov = _diag(mag.noise_std ** 2)
+
+    def imu(self, sample: ImuSample, t: float) -> bytes:
+        """sensor_msgs/Imu (FLU): no orientation (covariance[0] = -1), specific force, rate."""
+        gyro_cov, accel_cov = self._imu_cov
+        return self._imu.pack((
+            *stamp(t), 0.0, 0.0, 0.0, 1.0, -1.0, *([0.0] * 8),
+            *frd_to_flu(sample.gyro_frd), *gyro_cov,
+            *frd_to_flu(sample.accel_frd), *accel_cov))
+
+    def mag(self, field_frd, t: float) -> bytes:
+        """sensor_msgs/MagneticField (FLU, tesla)."""
+        return self._mag.pack((*stamp(t), *frd_to_flu(field_frd), *self._mag_cov))
+
+    def esc(self, sample: EscSample, t: float) -> bytes:
+        """vaa_msgs/EscStatus."""
+        return self._esc.pack((*stamp(t), *(float(c) for c in sample.current),
+                               *(float(r) for r in sample.rpm), float(sample.voltage)))
+
+    def mocap(self, sample: MocapSample, t: float) -> bytes:
+        """geometry_msgs/PoseStamped (map ENU); ``t`` is the capture time."""
+        return self._pose.pack((*stamp(t), *ned_to_enu(sample.position_ned),
+                                *_xyzw(q_ned_frd_to_q_enu_flu(sample.q_ned_frd))))
+
+    def rc(self, sample: RcSample, t: float) -> bytes:
+        """vaa_msgs/RcInput."""
+        return self._rc.pack((*stamp(t), *(float(c) for c in sample.channels),
+                              bool(sample.valid)))
+
+    def actuators(self, thrust, armed: bool, t: float) -> bytes:
+        """vaa_msgs/ActuatorCommand (newtons per motor)."""
+        return self._act.pack((*stamp(t), *(float(v) for v in thrust), bool(armed)))
+
+    def setpoint(self, sp: Setpoint, t: float) -> bytes:
+        """vaa_msgs/TrajectorySetpoint, FRAME_WORLD (NED), YAW_ANGLE."""
+        return self._sp.pack((
+            *stamp(t), int(sp.mode), TrajectorySetpoint.FRAME_WORLD,
+            *(float(v) for v in sp.position_ned), *(float(v) for v in sp.velocity_ned),
+            *(float(v) for v in sp.acceleration_ned), TrajectorySetpoint.YAW_ANGLE,
+            float(sp.yaw), 0.0))
+
+    def truth(self, truth: TruthSample, t: float) -> bytes:
+        """vaa_msgs/SimTruth (NED/FRD)."""
+        s = truth.state
+        return self._truth.pack((
+            *stamp(t), *s.position_ned, *s.velocity_ned, *s.acceleration_ned,
+            *_xyzw(s.q_ned_frd), *s.omega_frd, *truth.wind_ned, *s.velocity_air_frd,
+            *s.specific_force_frd, *truth.gyro_bias_frd, *truth.accel_bias_frd,
+            *truth.rotor_speed, *s.motor_thrust, float(np.sum(s.motor_thrust)),
+            float(truth.drag_coefficient), bool(s.landed), bool(truth.armed)))
+
+    def truth_odom(self, truth: TruthSample, t: float) -> bytes:
+        """nav_msgs/Odometry: pose in map ENU, twist in base_link FLU (body ground velocity)."""
+        s = truth.state
+        v_frd = rotation_matrix(s.q_ned_frd).T @ s.velocity_ned
+        return self._odom.pack((
+            *stamp(t), *ned_to_enu(s.position_ned), *_xyzw(q_ned_frd_to_q_enu_flu(s.q_ned_frd)),
+            *([0.0] * 36), *frd_to_flu(v_frd), *frd_to_flu(s.omega_frd), *([0.0] * 36)))
+
+    def link_status(self, t: float, link_up: bool, forwarded: int, dropped_loss: int,
+                    dropped_rate_cap: int, dropped_link_down: int, mean_latency: float,
+                    mocap_rate: float) -> bytes:
+        """vaa_msgs/LinkStatus."""
+        return self._link.pack((*stamp(t), bool(link_up), int(forwarded), int(dropped_loss),
+                                int(dropped_rate_cap), int(dropped_link_down),
+                                float(mean_latency), float(mocap_rate)))
+
+
+def setpoint_from_msg(msg: TrajectorySetpoint, armed: bool = True) -> Setpoint:
+    """A FRAME_WORLD TrajectorySetpoint as the core's Setpoint (live sim's stand-in autopilot)."""
+    return Setpoint(int(msg.mode), np.array([msg.position.x, msg.position.y, msg.position.z]),
+                    np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z]),
+                    np.array([msg.acceleration.x, msg.acceleration.y, msg.acceleration.z]),
+                    float(msg.yaw), armed)

@@ -1,0 +1,100 @@
+"""The interface through which batch runs fly the vehicle, and a truth-fed stand-in.
+
+``FlightStack`` is what ``vaa sim`` calls at every physics step with the
+sensor outputs and the mission's setpoint; it returns per-motor thrusts
+[N] and the arming state. The av_estimator and mc_att_vel_controller cores
+plug in here once they exist (issues 4 and 5).
+
+``TruthAutopilot`` is the stand-in until then: a PD position / velocity
+controller with a geometric attitude loop that reads **ground truth**
+(``StepOutput.truth``), not the sensors. It exists so the simulator can be
+tested and benchmarked closed loop; it is not the paper's controller and
+it estimates nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from vaa_sim import rotation
+from vaa_sim.mission import MODE_VELOCITY, Setpoint
+from vaa_sim.params import GRAVITY, VehicleParams
+from vaa_sim.rotation import Array
+from vaa_sim.simulation import StepOutput
+
+
+class FlightStack(Protocol):
+    """Anything that turns sensor outputs + a setpoint into motor commands."""
+
+    def update(self, out: StepOutput, setpoint: Setpoint) -> tuple[list[float], bool]:
+        """Return (motor thrusts [N] as a list of 4 floats, armed) for this physics step."""
+        ...
+
+
+def mixer_matrix(vehicle: VehicleParams) -> Array:
+    """A with [T, tau_x, tau_y, tau_z] = A @ motor_thrust (X quadrotor, FRD)."""
+    return np.array([
+        [1.0, 1.0, 1.0, 1.0],
+        [-y for y in vehicle.rotor_y],
+        list(vehicle.rotor_x),
+        [s * vehicle.moment_coefficient for s in vehicle.rotor_spin],
+    ])
+
+
+class TruthAutopilot:
+    """Stand-in flight stack on ground truth (see the module docstring)."""
+
+    def __init__(self, vehicle: VehicleParams, rate: float = 200.0, tilt_limit_deg: float = 35.0):
+        """Gains are fixed: position wn 2.5 rad/s, attitude wn 15 rad/s."""
+        self.vehicle = vehicle
+        self.period = 1.0 / rate
+        self._next = 0.0
+        self._mix_inv = np.linalg.inv(mixer_matrix(vehicle))
+        self._j = np.array(vehicle.inertia)
+        self._tilt_cos = math.cos(math.radians(tilt_limit_deg))
+        self._integral = np.zeros(3)
+        self._thrust = [0.0, 0.0, 0.0, 0.0]
+        self._armed = False
+
+    def update(self, out: StepOutput, setpoint: Setpoint) -> tuple[list[float], bool]:
+        """Recompute at the controller rate when a truth sample is present."""
+        if out.truth is None or out.t + 1e-9 < self._next:
+            return self._thrust, self._armed
+        self._next = out.t + self.period - 1e-6
+        s = out.truth.state
+        self._armed = setpoint.armed and not (setpoint.land and s.landed)
+        if not self._armed:
+            self._integral[:] = 0.0
+            self._thrust = [0.0, 0.0, 0.0, 0.0]
+            return self._thrust, False
+        m = self.vehicle.mass
+        if setpoint.mode == MODE_VELOCITY:
+            acc = -3.0 * (s.velocity_ned - setpoint.velocity_ned)
+        else:
+            e_p = s.position_ned - setpoint.position_ned
+            e_v = s.velocity_ned - setpoint.velocity_ned
+            if not s.landed:
+                self._integral = np.clip(self._integral + e_p * self.period, -2.0, 2.0)
+            acc = setpoint.acceleration_ned - 6.25 * e_p - 4.5 * e_v - 1.5 * self._integral
+        force = m * (acc - np.array([0.0, 0.0, GRAVITY]))     # desired -T z_b (NED)
+        z_b = -force / np.linalg.norm(force)
+        if z_b[2] < self._tilt_cos:                            # tilt limit
+            horiz = z_b[:2] / max(np.linalg.norm(z_b[:2]), 1e-9)
+            sin_t = math.sqrt(1.0 - self._tilt_cos ** 2)
+            z_b = np.array([horiz[0] * sin_t, horiz[1] * sin_t, self._tilt_cos])
+        r = rotation.rotation_matrix(s.q_ned_frd)
+        thrust = max(0.0, float(-force @ r[:, 2]))
+        x_c = np.array([math.cos(setpoint.yaw), math.sin(setpoint.yaw), 0.0])
+        y_b = rotation.cross(z_b, x_c)
+        y_b /= np.linalg.norm(y_b)
+        r_d = np.column_stack([rotation.cross(y_b, z_b), y_b, z_b])
+        e_m = 0.5 * (r_d.T @ r - r.T @ r_d)
+        e_r = np.array([e_m[2, 1], e_m[0, 2], e_m[1, 0]])
+        w = s.omega_frd
+        torque = self._j * (-225.0 * e_r - 24.0 * w) + rotation.cross(w, self._j * w)
+        cmd = self._mix_inv @ np.array([thrust, *torque])
+        self._thrust = np.clip(cmd, self.vehicle.min_thrust, self.vehicle.max_thrust).tolist()
+        return self._thrust, True

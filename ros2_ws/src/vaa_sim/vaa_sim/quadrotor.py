@@ -1,0 +1,225 @@
+"""Rigid-body quadrotor with motor dynamics, rotor drag and ground contact.
+
+Frames: world {A} = NED (gravity +g e3), body {B} = FRD. State:
+position p and velocity v in NED, attitude q (FRD -> NED), body rate
+omega in FRD, and the four motor thrusts. Model (paper Sec. 2, eqs. 1-3):
+
+    m dv/dt = R (-T e3 + D + F_p) + m g e3
+    D   = -T K_r V_air,  K_r = diag(c, c, 0),  V_air = R^T (v - wind)   (rotor drag)
+    F_p = -k_p |V_air| V_air                                            (parasitic drag, optional)
+    J domega/dt = tau - omega x J omega
+    tau = sum_i r_i x (-T_i e3) + sum_i s_i k_m T_i e3                  (s_i = +1 CCW rotor)
+    dT_i/dt = (T_i,cmd - T_i) / tau_m                                   (motor lag)
+
+The true accelerometer reading (specific force) is ``(-T e3 + D + F_p) / m``
+in the air and ``-R^T g e3`` at rest on the ground.
+
+Integration at the physics rate: the motor lag exactly, velocity and
+position semi-implicitly, the attitude with the exponential map (exact for
+a constant rate over the step), the body rate with a midpoint step (keeps
+torque-free rotation energy and angular momentum to 1e-6 over 10 s at 1 kHz).
+The ground is the plane z = 0; the vehicle rests on it (zero velocity and
+rate, level with its yaw kept) until the thrust lifts it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from vaa_sim import rotation
+from vaa_sim.params import GRAVITY, VehicleParams
+from vaa_sim.rotation import Array
+
+#: Touchdown faster than this vertical speed counts as a crash [m/s].
+CRASH_SPEED = 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class RigidBodyState:
+    """Snapshot of the true state of the vehicle (NED/FRD, SI)."""
+
+    position_ned: Array          # [m]
+    velocity_ned: Array          # [m/s]
+    acceleration_ned: Array      # [m/s^2]
+    q_ned_frd: Array             # (w, x, y, z)
+    omega_frd: Array             # [rad/s]
+    specific_force_frd: Array    # [m/s^2] what a perfect accelerometer reads
+    velocity_air_frd: Array      # [m/s] V_air = R^T (v - wind)
+    motor_thrust: Array          # [N] per motor
+    landed: bool
+    crashed: bool
+
+
+class Quadrotor:
+    """The vehicle's physics. ``step`` advances the state by one physics period.
+
+    The hot path works on Python floats (about 5x faster than small numpy
+    arrays); :meth:`snapshot` returns the state as numpy arrays.
+    """
+
+    def __init__(self, params: VehicleParams, position_ned=(0.0, 0.0, 0.0), yaw: float = 0.0):
+        """Place the vehicle at rest, landed if ``position_ned`` is on the ground (z = 0)."""
+        self.params = params.validate()
+        p = params
+        self._inv_mass = 1.0 / p.mass
+        self._j = tuple(float(v) for v in p.inertia)
+        self._rotors = tuple(zip(p.rotor_x, p.rotor_y,
+                                 (s * p.moment_coefficient for s in p.rotor_spin), strict=True))
+        #: Per-motor thrust multiplier (fault injection: a weak motor has < 1).
+        self.motor_efficiency = [1.0, 1.0, 1.0, 1.0]
+        self.p = [float(v) for v in position_ned]
+        self.v = [0.0, 0.0, 0.0]
+        self.a = [0.0, 0.0, 0.0]
+        self.q = [math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)]
+        self.w = [0.0, 0.0, 0.0]
+        self.thrust = [0.0, 0.0, 0.0, 0.0]
+        self.f = [0.0, 0.0, -GRAVITY]       # specific force FRD
+        self.v_air = [0.0, 0.0, 0.0]
+        self.landed = self.p[2] >= 0.0
+        self.crashed = False
+        if not self.landed:
+            self.f = [0.0, 0.0, 0.0]
+
+    @property
+    def collective_thrust(self) -> float:
+        """Sum of the motor thrusts T [N]."""
+        return sum(self.thrust)
+
+    def rotor_speed(self) -> Array:
+        """Rotor speeds [rad/s] from the thrusts (T_i = k_f w_i^2)."""
+        return np.sqrt(np.maximum(self.thrust, 0.0) / self.params.thrust_coefficient)
+
+    def rotation_matrix(self) -> Array:
+        """R (FRD -> NED) of the current attitude."""
+        return rotation.rotation_matrix(np.array(self.q))
+
+    def snapshot(self) -> RigidBodyState:
+        """The current state as numpy arrays."""
+        return RigidBodyState(
+            position_ned=np.array(self.p), velocity_ned=np.array(self.v),
+            acceleration_ned=np.array(self.a), q_ned_frd=np.array(self.q),
+            omega_frd=np.array(self.w), specific_force_frd=np.array(self.f),
+            velocity_air_frd=np.array(self.v_air), motor_thrust=np.array(self.thrust),
+            landed=self.landed, crashed=self.crashed)
+
+    def step(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
+        """Advance by ``dt`` s with per-motor thrust commands [N] and the wind [m/s NED]."""
+        p = self.params
+        # Motor lag, exact first-order discretisation; disarmed -> commanded zero.
+        alpha = 1.0 - math.exp(-dt / p.motor_time_constant)
+        th = self.thrust
+        for i in range(4):
+            cmd = 0.0
+            if armed:
+                cmd = min(max(float(thrust_command[i]), p.min_thrust), p.max_thrust)
+                cmd *= self.motor_efficiency[i]
+            th[i] += alpha * (cmd - th[i])
+        total = th[0] + th[1] + th[2] + th[3]
+
+        # Rotation matrix R (FRD -> NED) from q.
+        qw, qx, qy, qz = self.q
+        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+        r01 = 2.0 * (qx * qy - qw * qz)
+        r02 = 2.0 * (qx * qz + qw * qy)
+        r10 = 2.0 * (qx * qy + qw * qz)
+        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+        r12 = 2.0 * (qy * qz - qw * qx)
+        r20 = 2.0 * (qx * qz - qw * qy)
+        r21 = 2.0 * (qy * qz + qw * qx)
+        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+
+        # Air-relative body velocity V_air = R^T (v - wind).
+        ax_, ay_, az_ = (self.v[0] - wind_ned[0], self.v[1] - wind_ned[1],
+                         self.v[2] - wind_ned[2])
+        vb0 = r00 * ax_ + r10 * ay_ + r20 * az_
+        vb1 = r01 * ax_ + r11 * ay_ + r21 * az_
+        vb2 = r02 * ax_ + r12 * ay_ + r22 * az_
+        self.v_air = [vb0, vb1, vb2]
+
+        # Body force / m: thrust -T e3, rotor drag D = -T K_r V_air, parasitic drag.
+        c = p.drag_coefficient
+        f0 = -total * c * vb0
+        f1 = -total * c * vb1
+        f2 = -total
+        if p.parasitic_drag > 0.0:
+            k = p.parasitic_drag * math.sqrt(vb0 * vb0 + vb1 * vb1 + vb2 * vb2)
+            f0 -= k * vb0
+            f1 -= k * vb1
+            f2 -= k * vb2
+        im = self._inv_mass
+        f0, f1, f2 = f0 * im, f1 * im, f2 * im
+
+        # World acceleration a = R f + g e3.
+        acc0 = r00 * f0 + r01 * f1 + r02 * f2
+        acc1 = r10 * f0 + r11 * f1 + r12 * f2
+        acc2 = r20 * f0 + r21 * f1 + r22 * f2 + GRAVITY
+
+        if self.landed:
+            if acc2 >= 0.0:            # the ground carries the weight: stay at rest
+                self._rest_on_ground()
+                return
+            self.landed = False        # thrust exceeds weight: lift off
+
+        self.f = [f0, f1, f2]
+        self.a = [acc0, acc1, acc2]
+        v = self.v
+        v[0] += acc0 * dt
+        v[1] += acc1 * dt
+        v[2] += acc2 * dt
+        pos = self.p
+        pos[0] += v[0] * dt
+        pos[1] += v[1] * dt
+        pos[2] += v[2] * dt
+
+        # Torques: r_i x (-T_i e3) = (-y_i T_i, x_i T_i, 0); reaction s_i k_m T_i about z.
+        tx = ty = tz = 0.0
+        for (rx, ry, km), t_i in zip(self._rotors, th, strict=True):
+            tx -= ry * t_i
+            ty += rx * t_i
+            tz += km * t_i
+
+        # Euler's equations J dw = tau - w x J w, midpoint step.
+        jx, jy, jz = self._j
+        w0, w1, w2 = self.w
+        d0 = (tx - (w1 * jz * w2 - w2 * jy * w1)) / jx
+        d1 = (ty - (w2 * jx * w0 - w0 * jz * w2)) / jy
+        d2 = (tz - (w0 * jy * w1 - w1 * jx * w0)) / jz
+        m0, m1, m2 = w0 + 0.5 * dt * d0, w1 + 0.5 * dt * d1, w2 + 0.5 * dt * d2
+        n0 = w0 + dt * (tx - (m1 * jz * m2 - m2 * jy * m1)) / jx
+        n1 = w1 + dt * (ty - (m2 * jx * m0 - m0 * jz * m2)) / jy
+        n2 = w2 + dt * (tz - (m0 * jy * m1 - m1 * jx * m0)) / jz
+        self.w = [n0, n1, n2]
+
+        # Attitude: q <- q * exp(w_avg dt / 2), then renormalise.
+        h0, h1, h2 = 0.5 * dt * (w0 + n0), 0.5 * dt * (w1 + n1), 0.5 * dt * (w2 + n2)
+        angle = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        if angle > 1e-12:
+            sc = math.sin(0.5 * angle) / angle
+            ew, ex, ey, ez = math.cos(0.5 * angle), sc * h0, sc * h1, sc * h2
+        else:
+            ew, ex, ey, ez = 1.0, 0.5 * h0, 0.5 * h1, 0.5 * h2
+        nw = qw * ew - qx * ex - qy * ey - qz * ez
+        nx = qw * ex + qx * ew + qy * ez - qz * ey
+        ny = qw * ey - qx * ez + qy * ew + qz * ex
+        nz = qw * ez + qx * ey - qy * ex + qz * ew
+        norm = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+        self.q = [nw / norm, nx / norm, ny / norm, nz / norm]
+
+        if pos[2] >= 0.0:              # touchdown
+            if v[2] > CRASH_SPEED:
+                self.crashed = True
+            self.landed = True
+            self._rest_on_ground()
+
+    def _rest_on_ground(self) -> None:
+        """Hold the vehicle still and level on z = 0, keeping its yaw."""
+        yaw = rotation.yaw_of(np.array(self.q))
+        self.q = [math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)]
+        self.v = [0.0, 0.0, 0.0]
+        self.w = [0.0, 0.0, 0.0]
+        self.a = [0.0, 0.0, 0.0]
+        self.p[2] = 0.0
+        self.f = [0.0, 0.0, -GRAVITY]
