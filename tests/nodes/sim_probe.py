@@ -1,0 +1,82 @@
+"""Test node: measures the live sim's streams and can command its motors (wiring tests).
+
+Usage: sim_probe.py --duration S [--warmup S] [--thrust N --armed]
+Subscribes /uav/imu, /uav/mag, /gs/mocap/pose, /sim/truth with an executor
+thread (a spin_once loop cannot keep up with 200 Hz in Python) and prints
+one JSON line: per topic the count and the rate computed from the header
+stamps received after the warm-up, plus the last truth position.
+With --thrust, publishes vaa_msgs/ActuatorCommand at 100 Hz (all motors).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import threading
+import time
+
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, MagneticField
+
+from vaa_common.qos import CONTROL, SENSOR
+from vaa_msgs.msg import ActuatorCommand, SimTruth
+
+
+def main() -> None:
+    """Measure, print JSON, exit."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument('--duration', type=float, default=6.0)
+    parser.add_argument('--warmup', type=float, default=1.0)
+    parser.add_argument('--thrust', type=float, default=None)
+    parser.add_argument('--armed', action='store_true')
+    args = parser.parse_args()
+    rclpy.init()
+    node = Node('sim_probe')
+    stamps: dict[str, list[float]] = {'/uav/imu': [], '/uav/mag': [], '/gs/mocap/pose': [],
+                                      '/sim/truth': []}
+    last: dict[str, object] = {}
+    started = time.monotonic()
+
+    def record(topic):
+        def callback(msg):
+            if time.monotonic() - started >= args.warmup:
+                stamps[topic].append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+            last[topic] = msg
+        return callback
+
+    for topic, cls in (('/uav/imu', Imu), ('/uav/mag', MagneticField),
+                       ('/gs/mocap/pose', PoseStamped)):
+        node.create_subscription(cls, topic, record(topic), SENSOR)
+    node.create_subscription(SimTruth, '/sim/truth', record('/sim/truth'), CONTROL)
+    if args.thrust is not None:
+        pub = node.create_publisher(ActuatorCommand, '/uav/actuators', CONTROL)
+
+        def command():
+            pub.publish(ActuatorCommand(motor_thrust=[args.thrust] * 4, armed=args.armed))
+        node.create_timer(0.01, command)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    time.sleep(args.duration)
+    result = {}
+    for topic, values in stamps.items():
+        span = values[-1] - values[0] if len(values) > 1 else 0.0
+        result[topic] = {'count': len(values),
+                         'rate': (len(values) - 1) / span if span > 0 else 0.0}
+    truth = last.get('/sim/truth')
+    imu = last.get('/uav/imu')
+    result['truth_z'] = truth.position.z if truth else None
+    result['imu_frame'] = imu.header.frame_id if imu else None
+    result['imu_acc_z'] = imu.linear_acceleration.z if imu else None
+    print(json.dumps(result), flush=True)
+    rclpy.try_shutdown()          # makes executor.spin() return
+    thread.join(timeout=5.0)
+    node.destroy_node()
+
+
+if __name__ == '__main__':
+    main()

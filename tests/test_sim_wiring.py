@@ -1,0 +1,68 @@
+"""The live sim node publishes its sensors at their rates and obeys actuator commands.
+
+Real processes over DDS: the sim node (its installed console script) and a
+probe node measuring rates from the header stamps.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+NODES = Path(__file__).parent / 'nodes'
+
+
+def start_sim(env, *params: str) -> subprocess.Popen:
+    args = [sys.executable, '-m', 'vaa_sim.sim_node', '--ros-args']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+def stop(proc: subprocess.Popen) -> str:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    return proc.communicate()[0]
+
+
+def probe(env, *args: str, timeout: float = 60.0) -> dict:
+    result = subprocess.run([sys.executable, str(NODES / 'sim_probe.py'), *args], env=env,
+                            capture_output=True, text=True, timeout=timeout, check=False)
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture
+def sim(ros_env):
+    proc = start_sim(ros_env, 'scenario:=hover', 'seed:=3')
+    yield proc
+    stop(proc)
+
+
+def test_live_sim_publishes_imu_at_200_hz_mag_at_75_hz_and_vicon_at_100_hz(ros_env, sim):
+    stats = probe(ros_env, '--duration', '8', '--warmup', '2')
+    assert sim.poll() is None, stop(sim)
+    assert stats['/uav/imu']['rate'] == pytest.approx(200.0, rel=0.01)
+    assert stats['/uav/mag']['rate'] == pytest.approx(75.0, rel=0.02)
+    assert stats['/gs/mocap/pose']['rate'] == pytest.approx(100.0, rel=0.05)
+    assert stats['/sim/truth']['rate'] == pytest.approx(200.0, rel=0.01)
+    assert stats['imu_frame'] == 'base_link'
+    assert stats['imu_acc_z'] == pytest.approx(9.81, abs=0.3)      # landed, FLU: +g up
+
+
+def test_armed_thrust_above_weight_lifts_the_vehicle_and_disarmed_thrust_does_not(ros_env, sim):
+    still = probe(ros_env, '--duration', '5', '--thrust', '6.0')        # not armed
+    assert still['truth_z'] is not None, 'no /sim/truth received'
+    assert still['truth_z'] == pytest.approx(0.0, abs=1e-9)
+    climb = probe(ros_env, '--duration', '5', '--thrust', '6.0', '--armed')   # 24 N > 14.7 N
+    assert climb['truth_z'] < -0.5
