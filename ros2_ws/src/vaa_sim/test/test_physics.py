@@ -131,3 +131,18 @@ def test_invalid_vehicle_parameters_are_refused():
     from vaa_sim.params import ParameterError
     with pytest.raises(ParameterError, match='cannot lift'):
         Quadrotor(VehicleParams(max_thrust=1.0))
+
+
+def test_a_weak_motor_fault_reduces_that_motor_thrust_only_inside_its_window():
+    from vaa_sim.faults import Fault, FaultSchedule
+    from vaa_sim.params import SimParams
+    from vaa_sim.simulation import Simulation
+    sim = Simulation(SimParams(initial_position_ned=(0.0, 0.0, -50.0)), np.random.default_rng(0),
+                     FaultSchedule([Fault('weak_motor', 0.5, 1.0, motor=2, efficiency=0.5)]))
+    for _ in range(400):
+        sim.step([HOVER_EACH] * 4, True)
+    assert sim.vehicle.thrust[2] == pytest.approx(HOVER_EACH, rel=1e-3)
+    for _ in range(400):                  # t = 0.4 .. 0.8 s, the fault starts at 0.5 s
+        sim.step([HOVER_EACH] * 4, True)
+    assert sim.vehicle.thrust[2] == pytest.approx(0.5 * HOVER_EACH, rel=0.01)
+    assert sim.vehicle.thrust[1] == pytest.approx(HOVER_EACH, rel=1e-3)

@@ -105,8 +105,9 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
         next_status = 1.0
         ground_sp: Setpoint = mission.setpoint(0.0, np.array(sim.vehicle.p), True)
         vehicle_sp = ground_sp
-        thrust, armed = np.zeros(4), False
+        thrust, armed = [0.0, 0.0, 0.0, 0.0], False
         out = sim.step(thrust, armed)
+        next_delivery = None            # earliest radio delivery still in flight [s]
         for _ in range(steps):
             t = sim.t
             if t + 1e-9 >= next_setpoint:
@@ -115,16 +116,20 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
                 msg = enc.setpoint(ground_sp, epoch + t)
                 rec.write('/gs/setpoint', msg, t)
                 link.offer('setpoint', t, (ground_sp, msg), None)
+                next_delivery = link.next_delivery()
             for sample in out.mocap:
                 msg = enc.mocap(sample, epoch + sample.t)
                 rec.write('/gs/mocap/pose', msg, t)
                 link.offer('mocap', t, msg, scenario.link.mocap_rate_cap_hz)
-            for channel, payload in link.due(t):
-                if channel == 'mocap':
-                    rec.write('/uav/mocap/pose', payload, t)
-                elif channel == 'setpoint':
-                    vehicle_sp, msg = payload
-                    rec.write('/uav/setpoint', msg, t)
+                next_delivery = link.next_delivery()
+            if next_delivery is not None and t >= next_delivery:
+                for channel, payload in link.due(t):
+                    if channel == 'mocap':
+                        rec.write('/uav/mocap/pose', payload, t)
+                    elif channel == 'setpoint':
+                        vehicle_sp, msg = payload
+                        rec.write('/uav/setpoint', msg, t)
+                next_delivery = link.next_delivery()
             thrust, armed = stack.update(out, vehicle_sp)
             if out.imu is not None:
                 rec.write('/uav/imu', enc.imu(out.imu, epoch + t), t)

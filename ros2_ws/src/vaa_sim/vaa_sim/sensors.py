@@ -56,8 +56,11 @@ class Imu:
         gyro = np.asarray(omega_frd) + self.gyro_bias + self._sg * np.array(self._noise.vec3())
         accel = (np.asarray(specific_force_frd) + self.accel_bias
                  + self._sa * np.array(self._noise.vec3()))
-        return ImuSample(t, np.clip(accel, -p.accel_range, p.accel_range),
-                         np.clip(gyro, -p.gyro_range, p.gyro_range))
+        if max(abs(float(v)) for v in accel) > p.accel_range:
+            accel = np.clip(accel, -p.accel_range, p.accel_range)
+        if max(abs(float(v)) for v in gyro) > p.gyro_range:
+            gyro = np.clip(gyro, -p.gyro_range, p.gyro_range)
+        return ImuSample(t, accel, gyro)
 
 
 class Magnetometer:
