@@ -130,3 +130,16 @@ def test_scheduled_imu_spike_and_nan_faults_reach_the_imu_stream(tmp_path):
     nan_window = (t > 12.001) & (t < 12.049)
     assert np.all(np.isnan(ax[nan_window])) and nan_window.sum() >= 8
     assert np.nanmax(np.abs(ax[(t >= 10.0) & (t < 10.01)])) > 25.0     # the 30 m/s^2 spike
+
+
+def test_a_scenario_with_gps_records_enu_gps_velocity_at_its_rate(tmp_path):
+    sc = scenario.from_dict('gps', {'sim': {'mocap': {'gps_enabled': True}},
+                                    'mission': [{'at': 0.5, 'do': 'takeoff'}]})
+    out = tmp_path / 'gps'
+    ros_batch.run_batch(sc, 6.0, 1, out)
+    gps = read_topic(out, '/uav/gps/velocity')
+    assert rate(gps) == pytest.approx(10.0, rel=0.05)
+    assert gps[0][1].header.frame_id == 'map'
+    climbing = [m for _, m in gps if 1.5 < m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                - ros_batch.DEFAULT_START_TIME < 2.0]
+    assert all(m.twist.linear.z > 0.2 for m in climbing)     # climbing = +z up in ENU

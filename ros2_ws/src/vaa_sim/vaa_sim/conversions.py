@@ -11,10 +11,10 @@ time base in seconds (simulation time plus an epoch offset).
 from __future__ import annotations
 
 import numpy as np
+
 from vaa_common.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
 from vaa_common.ros_cdr import CdrPacker
 from vaa_msgs.msg import TrajectorySetpoint
-
 from vaa_sim.mission import Setpoint
 from vaa_sim.params import ImuParams, MagParams
 from vaa_sim.rotation import rotation_matrix
@@ -37,7 +37,7 @@ def _diag(value: float) -> tuple[float, ...]:
 
 
 def _xyzw(q_wxyz) -> tuple[float, float, float, float]:
-    """numpy (w, x, y, z) -> ROS field order (x, y, z, w), with w >= 0."""
+    """Numpy (w, x, y, z) -> ROS field order (x, y, z, w), with w >= 0."""
     w, x, y, z = (float(v) for v in q_wxyz)
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
@@ -63,6 +63,7 @@ class SimEncoder:
         self._odom = CdrPacker('nav_msgs/msg/Odometry',
                                {'header.frame_id': WORLD_FRAME, 'child_frame_id': BODY_FRAME})
         self._link = CdrPacker('vaa_msgs/msg/LinkStatus', none)
+        self._twist = CdrPacker('geometry_msgs/msg/TwistStamped', world)
         self._imu_cov = (_diag(imu.gyro_noise_density ** 2 * imu.rate),
                          _diag(imu.accel_noise_density ** 2 * imu.rate))
         self._mag_cov = _diag(mag.noise_std ** 2)
@@ -88,6 +89,10 @@ class SimEncoder:
         """geometry_msgs/PoseStamped (map ENU); ``t`` is the capture time."""
         return self._pose.pack((*stamp(t), *ned_to_enu(sample.position_ned),
                                 *_xyzw(q_ned_frd_to_q_enu_flu(sample.q_ned_frd))))
+
+    def gps_velocity(self, v_ned, t: float) -> bytes:
+        """geometry_msgs/TwistStamped: GNSS velocity in map ENU (angular left zero)."""
+        return self._twist.pack((*stamp(t), *ned_to_enu(v_ned), 0.0, 0.0, 0.0))
 
     def rc(self, sample: RcSample, t: float) -> bytes:
         """vaa_msgs/RcInput."""

@@ -3,7 +3,7 @@
 | kind | effect while active | fields |
 |---|---|---|
 | ``mocap_dropout`` | no motion-capture poses | |
-| ``imu_spike`` | add ``accel`` [m/s^2] and ``gyro`` [rad/s] (FRD) to each IMU sample | accel, gyro |
+| ``imu_spike`` | add ``accel`` [m/s^2], ``gyro`` [rad/s] (FRD) to each IMU sample | accel, gyro |
 | ``imu_nan`` | IMU samples are NaN | |
 | ``mag_disturbance`` | add ``field`` [T, FRD] to the magnetometer | field |
 | ``radio_loss`` | the radio link is down (nothing forwarded) | |

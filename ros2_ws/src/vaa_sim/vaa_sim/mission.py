@@ -9,14 +9,16 @@ Each item starts at ``at`` seconds and lasts until the next item:
 | ``takeoff`` | altitude [m] (1.0), speed [m/s] (0.5) | arm, climb at the current x, y |
 | ``hover`` | | hold the current target position |
 | ``goto`` | position [m NED], speed [m/s] (0.5) | straight line at constant speed |
-| ``figure8`` | amplitude A [m] (1.0), period [s] (20) | ``x = A cos(wt), y = A sin(2wt)``, w = 2 pi / period, at the current altitude |
+| ``figure8`` | amplitude A [m] (1.0), period [s] (20) | ``x = A cos(wt), y = A sin(2wt)`` |
 | ``velocity`` | velocity [m/s], frame ``world`` / ``heading`` | velocity mode |
 | ``yaw`` | yaw_deg | hold position, turn to the heading |
-| ``shuttle`` | axis x/y, speed [m/s] (0.3), distance [m] (2.0) | back and forth at constant speed |
+| ``shuttle`` | axis x/y, speed [m/s] (0.3), distance [m] (2.0) | back and forth, constant speed |
 | ``land`` | speed [m/s] (0.4) | descend at the current x, y; disarm on touchdown |
 | ``disarm`` | | motors off |
 
-Position, velocity and acceleration are NED; yaw about down.
+The figure-eight has w = 2 pi / period, starts at (c_x + A, c_y) = the
+current target and keeps its altitude. Position, velocity and acceleration
+are NED; yaw about down.
 """
 
 from __future__ import annotations

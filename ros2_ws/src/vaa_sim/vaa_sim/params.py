@@ -43,7 +43,7 @@ class VehicleParams:
     """
 
     mass: float = 1.5                                        # [kg]
-    inertia: tuple[float, float, float] = (0.029125, 0.029125, 0.055225)  # [kg m^2] diag Jxx Jyy Jzz
+    inertia: tuple[float, float, float] = (0.029125, 0.029125, 0.055225)  # [kg m^2] Jxx Jyy Jzz
     rotor_x: tuple[float, float, float, float] = (0.13, -0.13, 0.13, -0.13)   # [m] FRD
     rotor_y: tuple[float, float, float, float] = (0.22, -0.22, -0.22, 0.22)   # [m] FRD
     rotor_spin: tuple[int, int, int, int] = (1, 1, -1, -1)   # [-] +1 CCW, -1 CW seen from above
@@ -72,7 +72,8 @@ class VehicleParams:
         _check(4 * self.max_thrust > self.mass * GRAVITY, 'max_thrust cannot lift the vehicle')
         _check(0.0 <= self.drag_coefficient <= 1.0, 'drag_coefficient not in [0, 1] s/m')
         _check(self.parasitic_drag >= 0.0, 'parasitic_drag must be >= 0')
-        _check(self.rotor_radius > 0.0 and self.battery_voltage > 0.0, 'radius/voltage must be > 0')
+        _check(self.rotor_radius > 0.0 and self.battery_voltage > 0.0,
+               'radius/voltage must be > 0')
         _check(0.0 < self.motor_efficiency <= 1.0 and 0.0 < self.figure_of_merit <= 1.0,
                'efficiencies must be in (0, 1]')
         return self
@@ -245,7 +246,8 @@ def _coerce(value: Any, default: Any, path: str) -> Any:
     return value
 
 
-def from_mapping(cls: type[T], data: Mapping[str, Any], path: str = '', base: T | None = None) -> T:
+def from_mapping(cls: type[T], data: Mapping[str, Any], path: str = '',
+                 base: T | None = None) -> T:
     """Build a parameter dataclass from a (YAML) mapping, refusing unknown keys."""
     base = base if base is not None else cls()
     names = {f.name for f in dataclasses.fields(cls)}

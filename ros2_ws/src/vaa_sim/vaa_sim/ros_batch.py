@@ -18,9 +18,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+
 from vaa_common.bag import BagWriter
 from vaa_common.qos import CONTROL, SENSOR, bag_profile
-
 from vaa_sim.conversions import SimEncoder
 from vaa_sim.flight_stack import FlightStack, TruthAutopilot
 from vaa_sim.link import RadioLink
@@ -46,6 +46,8 @@ TOPICS: dict[str, tuple[str, object]] = {
     '/sim/truth': ('vaa_msgs/msg/SimTruth', CONTROL),
     '/sim/truth/odom': ('nav_msgs/msg/Odometry', CONTROL),
 }
+#: Recorded only when the scenario enables the GPS (``sim.mocap.gps_enabled``).
+GPS_TOPIC = ('/uav/gps/velocity', 'geometry_msgs/msg/TwistStamped', SENSOR)
 
 
 @dataclasses.dataclass
@@ -67,12 +69,15 @@ class BatchResult:
 class _Recorder:
     """Serialises messages into the bag (or only counts them when there is no bag)."""
 
-    def __init__(self, bag: BagWriter | None, start_time: float):
+    def __init__(self, bag: BagWriter | None, start_time: float, gps: bool):
         self.bag = bag
         self.start_ns = int(round(start_time * 1e9))
-        self.counts = dict.fromkeys(TOPICS, 0)
+        topics = dict(TOPICS)
+        if gps:
+            topics[GPS_TOPIC[0]] = GPS_TOPIC[1:]
+        self.counts = dict.fromkeys(topics, 0)
         if bag is not None:
-            for topic, (type_name, qos) in TOPICS.items():
+            for topic, (type_name, qos) in topics.items():
                 bag.add_topic(topic, type_name, bag_profile(qos))
 
     def write(self, topic: str, data: bytes, t_log: float) -> None:
@@ -97,7 +102,7 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
     bag = BagWriter(out_dir) if out_dir is not None else None
     wall0 = time.perf_counter()
     try:
-        rec = _Recorder(bag, start_time)
+        rec = _Recorder(bag, start_time, scenario.sim.mocap.gps_enabled)
         enc = SimEncoder(scenario.sim.imu, scenario.sim.mag)
         steps = int(round(duration * scenario.sim.physics_rate))
         setpoint_period = 1.0 / SETPOINT_RATE
@@ -143,6 +148,8 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
                 rec.write('/uav/esc', enc.esc(out.esc, epoch + t), t)
             if out.rc is not None:
                 rec.write('/uav/rc', enc.rc(out.rc, epoch + t), t)
+            if out.gps is not None:
+                rec.write(GPS_TOPIC[0], enc.gps_velocity(out.gps[1], epoch + out.gps[0]), t)
             if t + 1e-9 >= next_status:
                 next_status += 1.0
                 rec.write('/gs/link/status', link_status(enc, link, t, epoch), t)

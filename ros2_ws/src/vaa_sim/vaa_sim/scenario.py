@@ -92,7 +92,8 @@ def from_dict(name: str, data: Mapping[str, Any]) -> Scenario:
     try:
         link_data = dict(data.get('link') or {})
         if 'link_down_windows' in link_data:
-            link_data['link_down_windows'] = tuple(tuple(w) for w in link_data['link_down_windows'])
+            windows = link_data['link_down_windows']
+            link_data['link_down_windows'] = tuple(tuple(w) for w in windows)
         link = LinkParams(**link_data)
     except (TypeError, LinkError) as exc:
         raise ParameterError(f'scenario {name}: link: {exc}') from None

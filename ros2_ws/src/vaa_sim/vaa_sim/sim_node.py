@@ -8,7 +8,9 @@ simulation reaches them. Subscriptions (actuators, RC override) run in the
 executor thread.
 
 Publishes: /uav/imu, /uav/mag, /uav/esc, /uav/rc, /gs/mocap/pose,
-/sim/truth, /sim/truth/odom, and /clock when ``publish_clock`` is true.
+/sim/truth, /sim/truth/odom, /uav/gps/velocity (geometry_msgs/TwistStamped,
+map ENU, when the scenario enables the GPS) and /clock when
+``publish_clock`` is true.
 Subscribes: /uav/actuators (vaa_msgs/ActuatorCommand, newtons), /sim/rc/set
 (vaa_msgs/RcInput: the virtual transmitter's sticks and mode switch).
 Motors stop when no actuator command arrived for ``actuator_timeout`` s.
@@ -21,7 +23,7 @@ import time
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
@@ -82,6 +84,7 @@ class SimNode(Node):
             'mocap': self.create_publisher(PoseStamped, '/gs/mocap/pose', SENSOR),
             'truth': self.create_publisher(SimTruth, '/sim/truth', CONTROL),
             'odom': self.create_publisher(Odometry, '/sim/truth/odom', CONTROL),
+            'gps': self.create_publisher(TwistStamped, '/uav/gps/velocity', SENSOR),
         }
         self.clock_pub = (self.create_publisher(Clock, '/clock', 10)
                           if self.get_parameter('publish_clock').value else None)
@@ -143,6 +146,8 @@ class SimNode(Node):
                     self.pubs['esc'].publish(enc.esc(out.esc, t))
                 if out.rc is not None:
                     self.pubs['rc'].publish(enc.rc(out.rc, t))
+                if out.gps is not None:
+                    self.pubs['gps'].publish(enc.gps_velocity(out.gps[1], self.epoch + out.gps[0]))
                 for sample in out.mocap:
                     self.pubs['mocap'].publish(enc.mocap(sample, self.epoch + sample.t))
                 if self.clock_pub is not None and out.imu is not None:

@@ -1,6 +1,6 @@
 """``vaa bench``: speed benchmarks that print numbers (never pass/fail).
 
-    vaa bench sim    batch simulator speed as a multiple of real time
+vaa bench sim    batch simulator speed as a multiple of real time
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ def bench_sim(args: argparse.Namespace) -> int:
 
     sc = scenario.load(args.scenario)
     print(f'vaa bench sim: scenario {sc.name}, {args.duration:.0f} s per run, '
-          f'{args.repeat} runs, physics {sc.sim.physics_rate:.0f} Hz, IMU {sc.sim.imu.rate:.0f} Hz')
+          f'{args.repeat} runs, physics {sc.sim.physics_rate:.0f} Hz, '
+          f'IMU {sc.sim.imu.rate:.0f} Hz')
     for label, with_bag in (('with bag', True), ('no bag', False)):
         factors = []
         for i in range(args.repeat):
