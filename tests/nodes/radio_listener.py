@@ -2,7 +2,7 @@
 
 Subscribes to /uav/mocap/pose, /uav/setpoint, /uav/command, /gs/estimator/state
 and /gs/link/status. Records the steady-clock receive time (s), sequence number
-(pose.position.x) and header stamp of every pose, receive times of the
+(pose.position.x), header stamp and ROS-clock receive time (ns) of every pose, receive times of the
 estimator states, every link status with its receive time, and the last
 setpoint and command. Exits once
 poses have arrived and then none for --quiet seconds, or after --timeout.
@@ -47,7 +47,8 @@ class RadioListener(Node):
     def mocap_callback(self, msg: PoseStamped) -> None:
         """Record receive time, sequence number and stamp."""
         self.mocap.append([time.monotonic(), msg.pose.position.x,
-                           msg.header.stamp.sec, msg.header.stamp.nanosec])
+                           msg.header.stamp.sec, msg.header.stamp.nanosec,
+                           self.get_clock().now().nanoseconds])
 
     def setpoint_callback(self, msg: TrajectorySetpoint) -> None:
         """Keep the content of the last setpoint."""
