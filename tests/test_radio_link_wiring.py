@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import random
-import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -21,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import stop
 
 from vaa_msgs.msg import TrajectorySetpoint, VehicleCommand
 
@@ -51,18 +51,11 @@ class Processes:
 
     @staticmethod
     def stop(proc: subprocess.Popen) -> None:
-        """SIGINT, then kill if it does not exit within 10 s."""
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop(proc)
 
     def stop_all(self) -> None:
         for proc in self.procs:
-            self.stop(proc)
+            stop(proc)
             for stream in (proc.stdout, proc.stderr):
                 if stream:
                     stream.close()

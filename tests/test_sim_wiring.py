@@ -7,12 +7,12 @@ probe node measuring rates from the header stamps.
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from processes import stop
 
 NODES = Path(__file__).parent / 'nodes'
 
@@ -25,13 +25,8 @@ def start_sim(env, *params: str) -> subprocess.Popen:
                             text=True)
 
 
-def stop(proc: subprocess.Popen) -> str:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+def stop_and_read(proc: subprocess.Popen) -> str:
+    stop(proc)
     return proc.communicate()[0]
 
 
@@ -46,12 +41,12 @@ def probe(env, *args: str, timeout: float = 60.0) -> dict:
 def sim(ros_env):
     proc = start_sim(ros_env, 'scenario:=hover', 'seed:=3')
     yield proc
-    stop(proc)
+    stop_and_read(proc)
 
 
 def test_live_sim_publishes_imu_at_200_hz_mag_at_75_hz_and_vicon_at_100_hz(ros_env, sim):
     stats = probe(ros_env, '--duration', '8', '--warmup', '2')
-    assert sim.poll() is None, stop(sim)
+    assert sim.poll() is None, stop_and_read(sim)
     assert stats['/uav/imu']['rate'] == pytest.approx(200.0, rel=0.01)
     assert stats['/uav/mag']['rate'] == pytest.approx(75.0, rel=0.02)
     assert stats['/gs/mocap/pose']['rate'] == pytest.approx(100.0, rel=0.05)

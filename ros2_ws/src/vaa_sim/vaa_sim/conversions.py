@@ -1,4 +1,4 @@
-"""Simulator outputs -> serialized ROS messages (CDR bytes); setpoint messages -> core.
+"""Simulator outputs -> serialized ROS messages (CDR bytes).
 
 One path for both ways of running: the batch runner writes these bytes to
 the bag and the live ``sim`` node publishes them as raw serialized messages,
@@ -137,10 +137,3 @@ class SimEncoder:
                                 int(dropped_rate_cap), int(dropped_link_down),
                                 float(mean_latency), float(mocap_rate)))
 
-
-def setpoint_from_msg(msg: TrajectorySetpoint, armed: bool = True) -> Setpoint:
-    """A FRAME_WORLD TrajectorySetpoint as the core's Setpoint (live sim's stand-in autopilot)."""
-    return Setpoint(int(msg.mode), np.array([msg.position.x, msg.position.y, msg.position.z]),
-                    np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z]),
-                    np.array([msg.acceleration.x, msg.acceleration.y, msg.acceleration.z]),
-                    float(msg.yaw), armed)
