@@ -444,3 +444,30 @@ def test_type_hash_is_the_one_in_the_generated_json():
 def test_type_hash_of_an_unknown_type_raises_naming_it():
     with pytest.raises(BagError, match='sensor_msgs/msg/Nope'):
         type_hash('sensor_msgs/msg/Nope')
+
+
+@pytest.mark.parametrize('compression', [None, 'zstd'])
+def test_mcap_file_passes_the_mcap_readers_crc_summary_and_record_checks(tmp_path, compression):
+    from mcap.reader import make_reader
+    from mcap.records import DataEnd, Footer, Message, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    bag = tmp_path / 'crc'
+    with BagWriter(bag, compression=compression, chunk_size=4096) as writer:
+        writer.add_topic('/a', 'std_msgs/msg/String')
+        writer.add_topic('/b', 'std_msgs/msg/String')
+        for i in range(500):
+            writer.write('/a' if i % 3 else '/b', b'\x00\x01\x00\x00' + bytes([i % 256]) * 40,
+                         1_000_000 + i * 1000)
+    path = bag / 'crc_0.mcap'
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == 500
+        assert summary.statistics.channel_message_counts == {1: 333, 2: 167}
+        assert len(summary.chunk_indexes) > 5
+        times = [m.log_time for _, _, m in reader.iter_messages(log_time_order=True)]
+        assert times == sorted(times) and len(times) == 500
+    with open(path, 'rb') as stream:
+        kinds = {type(r) for r in StreamReader(stream, validate_crcs=True).records}
+    assert {Message, MessageIndex, DataEnd, Footer} <= kinds    # chunks are opened

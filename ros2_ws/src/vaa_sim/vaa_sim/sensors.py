@@ -39,8 +39,8 @@ class Imu:
         """Draw the turn-on biases."""
         self.params = params.validate()
         self._noise = NormalStream(rng)
-        self.gyro_bias = rng.normal(0.0, params.gyro_turn_on_bias_std, 3)
-        self.accel_bias = rng.normal(0.0, params.accel_turn_on_bias_std, 3)
+        self._bg = [float(b) for b in rng.normal(0.0, params.gyro_turn_on_bias_std, 3)]
+        self._ba = [float(b) for b in rng.normal(0.0, params.accel_turn_on_bias_std, 3)]
         self._sg = params.gyro_noise_density * math.sqrt(params.rate)
         self._sa = params.accel_noise_density * math.sqrt(params.rate)
         self._rwg = params.gyro_bias_random_walk / math.sqrt(params.rate)
@@ -49,18 +49,30 @@ class Imu:
     def sample(self, t: float, specific_force_frd, omega_frd) -> ImuSample:
         """Reading at time ``t`` of the true specific force and body rate."""
         p = self.params
+        noise = self._noise
         if self._rwg > 0.0:
-            self.gyro_bias = self.gyro_bias + self._rwg * np.array(self._noise.vec3())
+            n = noise.vec3()
+            self._bg = [b + self._rwg * n_i for b, n_i in zip(self._bg, n, strict=True)]
         if self._rwa > 0.0:
-            self.accel_bias = self.accel_bias + self._rwa * np.array(self._noise.vec3())
-        gyro = np.asarray(omega_frd) + self.gyro_bias + self._sg * np.array(self._noise.vec3())
-        accel = (np.asarray(specific_force_frd) + self.accel_bias
-                 + self._sa * np.array(self._noise.vec3()))
-        if max(abs(float(v)) for v in accel) > p.accel_range:
-            accel = np.clip(accel, -p.accel_range, p.accel_range)
-        if max(abs(float(v)) for v in gyro) > p.gyro_range:
-            gyro = np.clip(gyro, -p.gyro_range, p.gyro_range)
-        return ImuSample(t, accel, gyro)
+            n = noise.vec3()
+            self._ba = [b + self._rwa * n_i for b, n_i in zip(self._ba, n, strict=True)]
+        ng, na = noise.vec3(), noise.vec3()
+        gr, ar = p.gyro_range, p.accel_range
+        gyro = [min(max(w + b + self._sg * n, -gr), gr)
+                for w, b, n in zip(omega_frd, self._bg, ng, strict=True)]
+        accel = [min(max(f + b + self._sa * n, -ar), ar)
+                 for f, b, n in zip(specific_force_frd, self._ba, na, strict=True)]
+        return ImuSample(t, np.array(accel), np.array(gyro))
+
+    @property
+    def gyro_bias(self) -> Array:
+        """True gyroscope bias now [rad/s, FRD]."""
+        return np.array(self._bg)
+
+    @property
+    def accel_bias(self) -> Array:
+        """True accelerometer bias now [m/s^2, FRD]."""
+        return np.array(self._ba)
 
 
 class Magnetometer:

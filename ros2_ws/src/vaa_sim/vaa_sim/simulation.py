@@ -46,7 +46,6 @@ class TruthSample:
     rotor_speed: Array
     drag_coefficient: float
     armed: bool
-    mag_current_field_frd: Array      # [T] motor-current interference in the magnetometer
 
 
 @dataclasses.dataclass(frozen=True)
@@ -198,11 +197,9 @@ class Simulation:
     def truth(self, wind=None) -> TruthSample:
         """Ground truth now."""
         vehicle = self.vehicle
-        currents = esc_currents(self.params.vehicle, vehicle.thrust, self.armed)
         return TruthSample(
             t=self.t, state=vehicle.snapshot(),
             wind_ned=np.array(self.wind.value if wind is None else wind),
-            gyro_bias_frd=self.imu.gyro_bias.copy(), accel_bias_frd=self.imu.accel_bias.copy(),
+            gyro_bias_frd=self.imu.gyro_bias, accel_bias_frd=self.imu.accel_bias,
             rotor_speed=vehicle.rotor_speed(),
-            drag_coefficient=self.params.vehicle.drag_coefficient, armed=self.armed,
-            mag_current_field_frd=self.mag.current_field(currents))
+            drag_coefficient=self.params.vehicle.drag_coefficient, armed=self.armed)

@@ -23,10 +23,10 @@ from types import TracebackType
 from typing import IO, Any
 
 import yaml
-from mcap.writer import CompressionType, Writer
 
 from vaa_common.bag.definitions import canonical_type_name, message_definition, type_hash
 from vaa_common.bag.errors import BagError
+from vaa_common.bag.mcap_file import McapFileWriter
 from vaa_common.bag.profiles import QosProfile
 
 #: ``library`` string of the MCAP header.
@@ -36,7 +36,7 @@ METADATA_VERSION = 9
 #: Default MCAP chunk size [bytes], rosbag2's default.
 DEFAULT_CHUNK_SIZE = 768 * 1024
 
-_COMPRESSION = {None: CompressionType.NONE, 'zstd': CompressionType.ZSTD}
+_COMPRESSION = (None, 'zstd')
 _MAX_TIME_NS = 2**64 - 1
 
 
@@ -120,8 +120,8 @@ class BagWriter:
         self._file_name = f'{self._dir.name}_0.mcap'
         self._compression = compression
         self._stream: IO[bytes] | None = open(self._dir / self._file_name, 'wb')
-        self._mcap = Writer(self._stream, chunk_size=chunk_size,
-                            compression=_COMPRESSION[compression])
+        self._mcap = McapFileWriter(self._stream, chunk_size=chunk_size,
+                                    compression=compression)
         self._mcap.start(profile='ros2', library=LIBRARY)
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
