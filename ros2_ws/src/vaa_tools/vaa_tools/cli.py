@@ -14,7 +14,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from vaa_tools import bench_cmd, ros_doctor, sim_cmd
+from vaa_tools import bench_cmd, evaluate_cmd, ros_doctor, sim_cmd
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
                     'RMW, the vaa_msgs package, and a ROS context. Exit 1 if a check fails.')
     p_doctor.set_defaults(func=lambda args: ros_doctor.run(sys.stdout))
     sim_cmd.add_parser(sub)
+    evaluate_cmd.add_parser(sub)
     bench_cmd.add_parser(sub)
     return parser
 

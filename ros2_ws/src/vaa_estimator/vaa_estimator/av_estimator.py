@@ -1,0 +1,513 @@
+"""av_estimator: the coupled body/inertial nonlinear complementary filters.
+
+Bangura, Kuipers, Allibert, Mahony, ACRA 2015, Sec. 3. World {A} = NED,
+body {B} = FRD, R maps FRD to NED, g e3 points down. The reading of the OCR'd
+equations implemented here (docs/ESTIMATOR.md derives each sign):
+
+Filter 1, body frame (Theorem 1, eqs. 6-8), air-relative velocity V1:
+    dV1 = -(W - b1w) x V1 + g u1 R1^T e3 + (a - b1a) - k1v ~V1 - k1vc D1vc      (6a, 7a)
+    dR1 = R1 [W - b1w]x - k1r [D1r]x R1 - k1rc [vee Pa(R1 R2^T)]x R1 + yaw terms  (6c, 8b)
+    D1r = (g/u1) (R1 ~V1) x e3                                                  (7b)
+    du1 = -k1u g ~V1 . R1^T e3                                                  (6d)
+    db1a = k1ba ~V1 - kbac (b1a - b2a)                                          (6e)
+    db1w = k1bw R1^T D1r     (body frame: the Lyapunov-consistent form of 6f)
+    D1vc = V1 - R1^T (v2 - W)                                                   (8a)
+  with ~V1 = V1_hat - V1_meas; V1_meas from the drag model (eq. 4)
+  ``V_xy = a_xy / (c a_z)`` and, while aiding is valid, V_z from the rotated
+  mocap/GPS velocity (Remark 2).
+Filter 2, inertial frame (Theorem 2, eqs. 9-11), ground velocity v2:
+    dv2 = R2 (a - b2a) + g u2 e3 - k2v ~v2 - k2vc ((v2 - W) - R1 V1)            (9a, 10b, 11a)
+    dR2 = R2 [W - b2w]x - k2r [D2r]x R2 - k2rc [vee Pa(R2 R1^T)]x R2 + yaw      (9b, 11b)
+    D2r = (g/u2) ~v2 x e3                                                       (10a)
+    du2 = -k2u g ~v2 . e3;  db2a = k2ba R2^T ~v2 - kbac (b2a - b1a);  db2w = k2bw R2^T D2r
+    dW  = -kw ((W - v2) + R1 V1)                                                (9d)
+Yaw: the magnetometer (current compensated) and the mocap attitude (eq. 21)
+each rotate the estimate about the world vertical only, by a gain times the
+heading error, so roll and pitch are left to the velocity aiding (7c).
+
+Aiding lost (no velocity for ``aiding_timeout``): Filter 1's coupling is off
+and V1_z relaxes to 0 (no barometer); Filter 2 follows Filter 1 (Sec. 6.3).
+Mocap/GPS measurements are compared with the estimate at their own stamp
+(a one-second history), so radio latency does not bias the innovation.
+The published attitude is Filter 1's (continuous through aiding changes).
+Attitude is integrated on SO(3) with the exponential map (Rodrigues).
+All arithmetic is on floats (``so3``): about 30 us per 200 Hz step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+from collections.abc import Sequence
+
+from vaa_estimator import so3
+from vaa_estimator.drag import DragEstimator, body_velocity_from_drag
+from vaa_estimator.params import GRAVITY, EstimatorParams
+from vaa_estimator.so3 import Mat, Vec
+
+STATUS_UNINITIALIZED = 0
+STATUS_ALIGNING = 1
+STATUS_OK = 2
+STATUS_DEGRADED = 3
+STATUS_FAULT = 4
+
+_E3: Vec = (0.0, 0.0, 1.0)
+_ZERO: Vec = (0.0, 0.0, 0.0)
+_HISTORY = 256           # IMU steps of estimate history for delayed measurements (> 1 s at 200 Hz)
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _finite(values: Sequence[float]) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+@dataclasses.dataclass(frozen=True)
+class VelocityInput:
+    """An inertial velocity measurement (from mc_quat_pos_control or GPS)."""
+
+    t: float                                   # [s] measurement (capture) time
+    velocity_ned: Vec | None                   # [m/s] None if not valid
+    q_ned_frd: tuple[float, float, float, float] | None = None   # mocap attitude (eq. 21)
+
+
+@dataclasses.dataclass(frozen=True)
+class EstimatorOutput:
+    """One estimate per IMU sample (mirrors vaa_msgs/EstimatorState)."""
+
+    t: float
+    status: int
+    initialized: bool
+    inertial_aiding: bool
+    q_ned_frd: tuple[float, float, float, float]
+    q_body_filter: tuple[float, float, float, float]
+    q_inertial_filter: tuple[float, float, float, float]
+    velocity_body_frd: Vec          # V1, air-relative
+    velocity_world_ned: Vec         # v2, ground
+    wind_ned: Vec
+    angular_velocity_frd: Vec
+    gyro_bias: Vec
+    accel_bias: Vec
+    gyro_bias_inertial: Vec
+    accel_bias_inertial: Vec
+    scale_body: float
+    scale_inertial: float
+    drag_coefficient: float
+    drag_adapting: bool
+    innovation_body: float          # [m/s]
+    innovation_world: float         # [m/s], NaN without aiding
+    mag_innovation: float           # [rad]
+    filter_disagreement: float      # [rad]
+    aiding_age: float               # [s]
+    rejected_imu: int
+    rejected_velocity: int
+    aiding_resets: int
+
+
+class AvEstimator:
+    """The two coupled filters plus start-up, aiding management and input checks.
+
+    Feed samples in time order: :meth:`mag`, :meth:`esc`, :meth:`velocity`
+    store the latest measurement; :meth:`imu` advances both filters by the
+    measured sample interval and returns the estimate for that sample.
+    """
+
+    def __init__(self, params: EstimatorParams | None = None):
+        """Start uninitialised; attitude comes from the start-up alignment."""
+        self.p = (params or EstimatorParams()).validate()
+        self.drag = DragEstimator(self.p)
+        self._reset_state()
+        self.rejected_imu = 0
+        self.rejected_velocity = 0
+        self.rejected_mag = 0
+        self.aiding_resets = 0
+
+    # ------------------------------------------------------------------ state
+    def _reset_state(self) -> None:
+        self.initialized = False
+        self.r1: Mat = so3.IDENTITY
+        self.r2: Mat = so3.IDENTITY
+        self.v1: Vec = _ZERO
+        self.v2: Vec = _ZERO
+        self.wind: Vec = _ZERO
+        self.b1w: Vec = _ZERO
+        self.b1a: Vec = _ZERO
+        self.b2w: Vec = _ZERO
+        self.b2a: Vec = _ZERO
+        self.u1 = 1.0
+        self.u2 = 1.0
+        self.mag_ref: Vec | None = None     # learned world field [T] (set at start-up)
+        self._t_prev: float | None = None
+        self._t_first: float | None = None
+        self._acc_sum = [0.0, 0.0, 0.0]
+        self._gyro_sum = [0.0, 0.0, 0.0]
+        self._mag_sum = [0.0, 0.0, 0.0]
+        self._n_acc = 0
+        self._n_mag = 0
+        self._still_since: float | None = None
+        self._mag: tuple[float, Vec] | None = None
+        self._esc: tuple[float, tuple[float, ...]] | None = None
+        self._vel: VelocityInput | None = None
+        self._vel_consumed_t = -math.inf
+        self._aiding = False
+        self._fresh_prev = False
+        self._ever_aided = False
+        self._gate_since: float | None = None
+        self._yaw_bias_rate = 0.0
+        self._steps = 0
+        self._history: deque[tuple[float, Vec, float]] = deque(maxlen=_HISTORY)  # (t, v2, yaw1)
+        self._innov_body = 0.0
+        self._innov_world = math.nan
+        self._mag_innov = 0.0
+        self._omega: Vec = _ZERO
+        self._last_output: EstimatorOutput | None = None
+
+    # ------------------------------------------------------------------ inputs
+    def mag(self, t: float, field_frd: Sequence[float]) -> bool:
+        """Store a magnetometer sample [T, FRD]; False if rejected (not finite)."""
+        if not _finite(field_frd) or len(field_frd) != 3:
+            self.rejected_mag += 1
+            return False
+        m = self._compensate(t, (float(field_frd[0]), float(field_frd[1]), float(field_frd[2])))
+        self._mag = (t, m)
+        if not self.initialized:
+            for i in range(3):
+                self._mag_sum[i] += m[i]
+            self._n_mag += 1
+        return True
+
+    def esc(self, t: float, currents: Sequence[float]) -> bool:
+        """Store ESC currents [A] (4 motors) for the magnetometer compensation."""
+        if len(currents) != 4 or not _finite(currents):
+            return False
+        self._esc = (t, tuple(float(c) for c in currents))
+        return True
+
+    def velocity(self, meas: VelocityInput) -> bool:
+        """Store an inertial velocity measurement; False if rejected (NaN, implausible)."""
+        v = meas.velocity_ned
+        if v is not None and (len(v) != 3 or not _finite(v) or max(abs(c) for c in v) > 50.0):
+            self.rejected_velocity += 1
+            return False
+        if meas.q_ned_frd is not None and not _finite(meas.q_ned_frd):
+            meas = dataclasses.replace(meas, q_ned_frd=None)
+        self._vel = meas
+        return True
+
+    def _compensate(self, t: float, m: Vec) -> Vec:
+        """Remove hard iron and the motor-current field K i_esc (T, FRD)."""
+        h = self.p.mag_hard_iron
+        out = [m[0] - h[0], m[1] - h[1], m[2] - h[2]]
+        if self._esc is not None and t - self._esc[0] <= self.p.esc_timeout:
+            k = self.p.mag_current_coefficients
+            i = self._esc[1]
+            for row in range(3):
+                out[row] -= sum(k[4 * row + j] * i[j] for j in range(4))
+        return (out[0], out[1], out[2])
+
+    # ------------------------------------------------------------------ start-up
+    def _try_initialize(self, t: float, gyro: Vec, accel: Vec) -> bool:
+        p = self.p
+        if self._t_first is None:
+            self._t_first = t
+        norm_a = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+        norm_w = math.sqrt(gyro[0] ** 2 + gyro[1] ** 2 + gyro[2] ** 2)
+        still = norm_w < p.still_gyro and abs(norm_a - GRAVITY) < p.still_accel
+        if not still:                      # restart the averaging window
+            self._still_since = None
+            self._acc_sum = [0.0, 0.0, 0.0]
+            self._gyro_sum = [0.0, 0.0, 0.0]
+            self._mag_sum = [0.0, 0.0, 0.0]
+            self._n_acc = self._n_mag = 0
+        else:
+            if self._still_since is None:
+                self._still_since = t
+            for i in range(3):
+                self._acc_sum[i] += accel[i]
+                self._gyro_sum[i] += gyro[i]
+            self._n_acc += 1
+        ready = self._still_since is not None and t - self._still_since >= p.init_duration
+        timed_out = t - self._t_first >= p.init_timeout
+        if not (ready or timed_out):
+            return False
+        if ready:
+            acc = tuple(c / self._n_acc for c in self._acc_sum)
+        else:                              # in motion: best single guess, filters converge
+            acc = accel
+        n = math.sqrt(acc[0] ** 2 + acc[1] ** 2 + acc[2] ** 2) or 1.0
+        down_body: Vec = (-acc[0] / n, -acc[1] / n, -acc[2] / n)   # f = -g R^T e3 when still
+        yaw = 0.0
+        if self._vel is not None and self._vel.q_ned_frd is not None:
+            yaw = so3.yaw_of(so3.from_quaternion(self._vel.q_ned_frd))
+        mag = (tuple(c / self._n_mag for c in self._mag_sum) if ready and self._n_mag
+               else (self._mag[1] if self._mag is not None else None))
+        if mag is not None and (self._vel is None or self._vel.q_ned_frd is None):
+            level = so3.from_yaw_and_down(0.0, down_body)
+            mw = so3.mul_vec(level, mag)
+            yaw = _wrap(p.mag_declination - math.atan2(mw[1], mw[0]))
+        r = so3.from_yaw_and_down(yaw, down_body)
+        mocap_q = self._vel.q_ned_frd if self._vel is not None else None
+        if ready:
+            # Still: the mean gyro is its bias. With a mocap attitude the tilt is known too,
+            # so the mean specific force minus -g R^T e3 is the accelerometer bias (which
+            # the filters alone cannot separate from tilt and wind at constant heading).
+            self.b1w = self.b2w = tuple(c / self._n_acc for c in self._gyro_sum)
+            if mocap_q is not None:
+                r = so3.from_quaternion(mocap_q)
+                down = so3.third_row(r)
+                self.b1a = self.b2a = tuple(acc[i] + GRAVITY * down[i] for i in range(3))
+        self.r1 = self.r2 = r
+        if mag is not None:
+            self.mag_ref = so3.mul_vec(r, mag)
+        if self._vel is not None and self._vel.velocity_ned is not None:
+            self.v2 = tuple(self._vel.velocity_ned)
+            self.v1 = so3.mul_t_vec(r, self.v2)
+        self.initialized = True
+        return True
+
+    # ------------------------------------------------------------------ main step
+    def imu(self, t: float, gyro_frd: Sequence[float], accel_frd: Sequence[float]
+            ) -> EstimatorOutput:
+        """Advance by one IMU sample (rad/s, m/s^2 specific force, FRD) at time t [s]."""
+        p = self.p
+        if (len(gyro_frd) != 3 or len(accel_frd) != 3 or not _finite(gyro_frd)
+                or not _finite(accel_frd)
+                or max(abs(c) for c in accel_frd) > p.accel_limit
+                or max(abs(c) for c in gyro_frd) > p.gyro_limit
+                or (self._t_prev is not None and t <= self._t_prev)):
+            self.rejected_imu += 1
+            return self._output(t, rejected=True)
+        gyro: Vec = (float(gyro_frd[0]), float(gyro_frd[1]), float(gyro_frd[2]))
+        accel: Vec = (float(accel_frd[0]), float(accel_frd[1]), float(accel_frd[2]))
+        dt = None if self._t_prev is None else t - self._t_prev
+        self._t_prev = t
+        if not self.initialized:
+            if not self._try_initialize(t, gyro, accel):
+                return self._output(t)
+            dt = None
+        if dt is None or dt > p.imu_dt_max:
+            self._history.append((t, self.v2, so3.yaw_of(self.r1)))
+            return self._output(t)
+        self._step(t, dt, gyro, accel)
+        return self._output(t)
+
+    def _step(self, t: float, dt: float, gyro: Vec, accel: Vec) -> None:   # noqa: C901
+        p = self.p
+        r1, r2, v1, v2, wind = self.r1, self.r2, self.v1, self.v2, self.wind
+        g = GRAVITY
+
+        # ---------------------------------------------------- aiding bookkeeping
+        meas = self._vel
+        fresh = (meas is not None and meas.velocity_ned is not None
+                 and 0.0 <= t - meas.t <= p.aiding_timeout)
+        v_err: Vec | None = None                 # ~v2 = v2_hat(t_meas) - v_meas
+        if fresh:
+            vm = meas.velocity_ned
+            if not self._fresh_prev:             # aiding (re)gained: restart from the measurement
+                self.aiding_resets += self._ever_aided
+                self._ever_aided = True
+                v2 = (vm[0], vm[1], vm[2])
+                self._history.clear()
+            past_v2, _ = self._past(meas.t)
+            e = (past_v2[0] - vm[0], past_v2[1] - vm[1], past_v2[2] - vm[2])
+            if math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2) > p.velocity_gate:
+                if self._gate_since is None:     # one count per rejected episode
+                    self._gate_since = t
+                    self.rejected_velocity += 1
+                elif t - self._gate_since >= p.gate_reset_time:   # persistent: trust the sensor
+                    v2 = (vm[0], vm[1], vm[2])
+                    self._history.clear()
+                    self._gate_since = None
+                    self.aiding_resets += 1
+            else:
+                self._gate_since = None
+                v_err = e
+                self._vel_consumed_t = meas.t
+        self._fresh_prev = fresh
+        aiding = v_err is not None
+        self._aiding = aiding
+        self._innov_world = (math.sqrt(v_err[0] ** 2 + v_err[1] ** 2 + v_err[2] ** 2)
+                             if v_err is not None else math.nan)
+
+        # ---------------------------------------------------- Filter 1 (body frame)
+        w1 = (gyro[0] - self.b1w[0], gyro[1] - self.b1w[1], gyro[2] - self.b1w[2])
+        a1 = (accel[0] - self.b1a[0], accel[1] - self.b1a[1], accel[2] - self.b1a[2])
+        c = self.drag.c
+        v_drag = body_velocity_from_drag(a1, c, p.thrust_accel_min)     # eq. 4, or None
+        e1 = [0.0, 0.0, 0.0]                                              # ~V1
+        if v_drag is not None:
+            e1[0] = v1[0] - v_drag[0]
+            e1[1] = v1[1] - v_drag[1]
+        leak_z = 0.0
+        if v_err is not None:                 # Remark 2: V_z from the rotated inertial velocity
+            vm_body = so3.mul_t_vec(r1, (v2[0] - v_err[0] - wind[0], v2[1] - v_err[1] - wind[1],
+                                         v2[2] - v_err[2] - wind[2]))
+            e1[2] = v1[2] - vm_body[2]
+        else:
+            leak_z = p.vz_leak * v1[2]
+        self._innov_body = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+        down1 = so3.third_row(r1)                                         # R1^T e3
+        gu1 = g * self.u1
+        wxv = so3.cross(w1, v1)
+        k1v, k1vc = p.k1_v, (p.k1_vc if aiding else 0.0)
+        if k1vc:
+            rel = so3.mul_t_vec(r1, (v2[0] - wind[0], v2[1] - wind[1], v2[2] - wind[2]))
+            d1vc = (v1[0] - rel[0], v1[1] - rel[1], v1[2] - rel[2])
+        else:
+            d1vc = _ZERO
+        dv1 = tuple(-wxv[i] + gu1 * down1[i] + a1[i] - k1v * e1[i] - k1vc * d1vc[i]
+                    for i in range(3))
+        dv1 = (dv1[0], dv1[1], dv1[2] - leak_z)
+        # attitude innovation (7b), world frame: D1r = (g/u1) (R1 ~V1) x e3
+        re1 = so3.mul_vec(r1, (e1[0], e1[1], e1[2]))
+        gu = g / self.u1
+        d1r = (gu * re1[1], -gu * re1[0], 0.0)
+        corr1 = [-p.k1_r * d1r[0], -p.k1_r * d1r[1], 0.0]                  # world-frame rate
+        if aiding and p.k1_rc:
+            pa = so3.vee_pa_product_t(r1, r2)
+            for i in range(3):
+                corr1[i] -= p.k1_rc * pa[i]
+        yaw_rate1 = self._yaw_corrections(t, r1)
+        corr1[2] += yaw_rate1
+        corr1_body = so3.mul_t_vec(r1, (corr1[0], corr1[1], corr1[2]))
+        omega1 = (w1[0] + corr1_body[0], w1[1] + corr1_body[1], w1[2] + corr1_body[2])
+
+        # ---------------------------------------------------- Filter 2 (inertial frame)
+        w2 = (gyro[0] - self.b2w[0], gyro[1] - self.b2w[1], gyro[2] - self.b2w[2])
+        a2 = (accel[0] - self.b2a[0], accel[1] - self.b2a[1], accel[2] - self.b2a[2])
+        r2a = so3.mul_vec(r2, a2)
+        r1v1 = so3.mul_vec(r1, v1)
+        e2 = v_err if v_err is not None else _ZERO
+        k2vc = p.k2_vc if aiding else p.coupling_dropout
+        d2vc = (v2[0] - wind[0] - r1v1[0], v2[1] - wind[1] - r1v1[1], v2[2] - wind[2] - r1v1[2])
+        gu2 = g * self.u2
+        k2v = p.k2_v
+        dv2 = (r2a[0] - k2v * e2[0] - k2vc * d2vc[0],
+               r2a[1] - k2v * e2[1] - k2vc * d2vc[1],
+               r2a[2] + gu2 - k2v * e2[2] - k2vc * d2vc[2])
+        gu_2 = g / self.u2
+        d2r = (gu_2 * e2[1], -gu_2 * e2[0], 0.0)                           # ~v2 x e3
+        k2rc = p.k2_rc if aiding else p.coupling_dropout
+        pa2 = so3.vee_pa_product_t(r2, r1)
+        corr2 = (-p.k2_r * d2r[0] - k2rc * pa2[0], -p.k2_r * d2r[1] - k2rc * pa2[1],
+                 -k2rc * pa2[2] + (yaw_rate1 if aiding else 0.0))
+        corr2_body = so3.mul_t_vec(r2, corr2)
+        omega2 = (w2[0] + corr2_body[0], w2[1] + corr2_body[1], w2[2] + corr2_body[2])
+
+        # ---------------------------------------------------- biases, scales, wind
+        d1r_body = so3.mul_t_vec(r1, d1r)
+        yaw_bias = so3.mul_t_vec(r1, (0.0, 0.0, self._yaw_bias_rate))
+        kbac = p.k_bac
+        self.b1a = tuple(self.b1a[i] + dt * (p.k1_ba * e1[i] - kbac * (self.b1a[i] - self.b2a[i]))
+                         for i in range(3))
+        if aiding:   # Filter 2's (wind-free) bias is the better one; see docs/ESTIMATOR.md
+            self.b1w = tuple(self.b1w[i] + dt * (p.k_bwc * (self.b2w[i] - self.b1w[i])
+                                                 + yaw_bias[i]) for i in range(3))
+        else:
+            self.b1w = tuple(self.b1w[i] + dt * (p.k1_bw * d1r_body[i] + yaw_bias[i])
+                             for i in range(3))
+        self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * g * (
+            e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
+        if v_err is not None:
+            e2_body = so3.mul_t_vec(r2, e2)
+            d2r_body = so3.mul_t_vec(r2, d2r)
+            self.b2a = tuple(self.b2a[i] + dt * (p.k2_ba * e2_body[i]
+                                                 - kbac * (self.b2a[i] - self.b1a[i]))
+                             for i in range(3))
+            yaw_bias2 = so3.mul_t_vec(r2, (0.0, 0.0, self._yaw_bias_rate))
+            self.b2w = tuple(self.b2w[i] + dt * (p.k2_bw * d2r_body[i] + yaw_bias2[i])
+                             for i in range(3))
+            self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * g * e2[2]))
+            kw = p.k_w
+            self.wind = tuple(wind[i] - dt * kw * (wind[i] - v2[i] + r1v1[i]) for i in range(3))
+            if p.drag_adapt and v_drag is not None:
+                vm = meas.velocity_ned
+                v_air = so3.mul_t_vec(r1, (vm[0] - wind[0], vm[1] - wind[1], vm[2] - wind[2]))
+                self.drag.update(dt, a1, v_air)
+            else:
+                self.drag.adapting = False
+        else:
+            self.drag.adapting = False
+            self.b2w = tuple(self.b2w[i] + dt * p.k_bwc * (self.b1w[i] - self.b2w[i])
+                             for i in range(3))
+
+        # ---------------------------------------------------- integrate
+        self.v1 = (v1[0] + dt * dv1[0], v1[1] + dt * dv1[1], v1[2] + dt * dv1[2])
+        self.v2 = (v2[0] + dt * dv2[0], v2[1] + dt * dv2[1], v2[2] + dt * dv2[2])
+        self.r1 = so3.step(r1, omega1, dt)
+        self.r2 = so3.step(r2, omega2, dt)
+        self._steps += 1
+        if self._steps % 200 == 0:
+            self.r1 = so3.orthonormalize(self.r1)
+            self.r2 = so3.orthonormalize(self.r2)
+        self._omega = w1
+        self._history.append((t, self.v2, so3.yaw_of(self.r1)))
+
+    def _past(self, t_meas: float) -> tuple[Vec, float]:
+        """(v2, yaw1) of the estimate at the history entry closest to t_meas."""
+        hist = self._history
+        if not hist or t_meas >= hist[-1][0]:
+            return self.v2, so3.yaw_of(self.r1)
+        best = hist[-1]
+        for entry in reversed(hist):
+            if entry[0] <= t_meas:
+                best = entry
+                break
+            best = entry
+        return best[1], best[2]
+
+    def _yaw_corrections(self, t: float, r1: Mat) -> float:
+        """World-frame yaw rate [rad/s] from the mocap attitude (eq. 21) or the magnetometer."""
+        p = self.p
+        self._yaw_bias_rate = 0.0
+        meas = self._vel
+        if (meas is not None and meas.q_ned_frd is not None and p.k_vicon_yaw > 0.0
+                and 0.0 <= t - meas.t <= p.aiding_timeout):
+            _, past_yaw = self._past(meas.t)
+            err = _wrap(so3.yaw_of(so3.from_quaternion(meas.q_ned_frd)) - past_yaw)
+            self._mag_innov = err
+            self._yaw_bias_rate = -p.k_vicon_bias * err
+            return p.k_vicon_yaw * err
+        if self._mag is None or self.mag_ref is None or t - self._mag[0] > p.mag_timeout:
+            return 0.0
+        m = self._mag[1]
+        ref = self.mag_ref
+        norm_m = math.sqrt(m[0] ** 2 + m[1] ** 2 + m[2] ** 2)
+        norm_ref = math.sqrt(ref[0] ** 2 + ref[1] ** 2 + ref[2] ** 2)
+        if norm_ref <= 0.0 or abs(norm_m / norm_ref - 1.0) > p.mag_norm_tolerance:
+            return 0.0                              # disturbed field: do not steer yaw with it
+        mw = so3.mul_vec(r1, m)
+        err = _wrap(math.atan2(ref[1], ref[0]) - math.atan2(mw[1], mw[0]))
+        self._mag_innov = err
+        self._yaw_bias_rate = -p.k_mag_bias * err
+        return p.k_mag * err
+
+    # ------------------------------------------------------------------ output
+    def _output(self, t: float, rejected: bool = False) -> EstimatorOutput:
+        if not self.initialized:
+            status = STATUS_ALIGNING if self._t_first is not None else STATUS_UNINITIALIZED
+        elif self._aiding:
+            status = STATUS_OK
+        else:
+            status = STATUS_DEGRADED
+        age = (t - self._vel_consumed_t) if self._vel_consumed_t > -math.inf else math.inf
+        q1 = so3.to_quaternion(self.r1)
+        out = EstimatorOutput(
+            t=t, status=status, initialized=self.initialized,
+            inertial_aiding=self.initialized and self._aiding,
+            q_ned_frd=q1, q_body_filter=q1, q_inertial_filter=so3.to_quaternion(self.r2),
+            velocity_body_frd=self.v1, velocity_world_ned=self.v2, wind_ned=self.wind,
+            angular_velocity_frd=self._omega, gyro_bias=self.b1w, accel_bias=self.b1a,
+            gyro_bias_inertial=self.b2w, accel_bias_inertial=self.b2a,
+            scale_body=self.u1, scale_inertial=self.u2,
+            drag_coefficient=self.drag.c, drag_adapting=self.drag.adapting,
+            innovation_body=self._innov_body, innovation_world=self._innov_world,
+            mag_innovation=self._mag_innov,
+            filter_disagreement=so3.angle_between(self.r1, self.r2),
+            aiding_age=age, rejected_imu=self.rejected_imu,
+            rejected_velocity=self.rejected_velocity, aiding_resets=self.aiding_resets)
+        self._last_output = out
+        return out

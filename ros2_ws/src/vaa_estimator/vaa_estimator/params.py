@@ -1,0 +1,147 @@
+"""Gains and settings of av_estimator, with units, defaults and ranges.
+
+Names follow the paper (Bangura et al. 2015, eqs. 6-11): ``k1_*`` belong to
+Filter 1 (body frame), ``k2_*`` to Filter 2 (inertial frame), ``*c`` to the
+coupling innovations. Defaults were tuned on the simulator (docs/ESTIMATOR.md
+explains the choice: pole placement of the velocity/tilt loops, then
+seeded runs of the figure8, wind_gusts and mocap_dropout scenarios).
+``config/av_estimator.yaml`` lists them for the node; ``RANGES`` is the one
+table both use to validate.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+GRAVITY = 9.80665  # [m/s^2]
+
+
+class EstimatorParameterError(ValueError):
+    """A parameter is unknown, not finite or out of its range."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EstimatorParams:
+    """Everything av_estimator needs; see RANGES for units and limits."""
+
+    # Filter 1 (body frame, eqs. 6-8)
+    k1_v: float = 4.0            # [1/s] velocity innovation (7a)
+    k1_r: float = 0.023          # [s^2/m^2] attitude from velocity (6c, 7b)
+    k1_u: float = 0.02           # [s/m^2] gravity scale u1 (6d)
+    k1_ba: float = 0.05          # [1/s^2] accelerometer bias (6e)
+    k1_bw: float = 0.02          # [s/m^2] gyro bias from the attitude innovation (6f)
+    k1_vc: float = 1.0           # [1/s] coupling of V1 to R1^T (v2 - W) (8a)
+    k1_rc: float = 0.3           # [1/s] coupling of R1 to R2 (8b)
+    # Filter 2 (inertial frame, eqs. 9-11)
+    k2_v: float = 6.0            # [1/s] velocity innovation (10b)
+    k2_r: float = 0.042          # [s^2/m^2] attitude from velocity (9b, 10a)
+    k2_u: float = 0.02           # [s/m^2] gravity scale u2 (9c)
+    k2_ba: float = 0.05          # [1/s^2] accelerometer bias (9e)
+    k2_bw: float = 0.02          # [s/m^2] gyro bias (9f)
+    k2_vc: float = 1.0           # [1/s] coupling of v2 - W to R1 V1 (11a)
+    k2_rc: float = 0.3           # [1/s] coupling of R2 to R1 (11b)
+    k_w: float = 0.3             # [1/s] wind (9d)
+    k_bac: float = 0.05          # [1/s] accelerometer-bias coupling b1a <-> b2a (6e, 9e)
+    k_bwc: float = 0.5           # [1/s] gyro-bias coupling: b1w -> b2w with aiding, b2w -> b1w without
+    # yaw
+    k_mag: float = 0.3           # [1/s] magnetometer yaw correction (7c), rad/s per rad
+    k_mag_bias: float = 0.01     # [1/s^2] gyro z bias from the magnetometer
+    k_vicon_yaw: float = 1.0     # [1/s] motion-capture yaw alignment (eq. 21)
+    k_vicon_bias: float = 0.02   # [1/s^2] gyro z bias from the mocap yaw
+    # drag model (eq. 4)
+    drag_coefficient: float = 0.05      # [s/m] initial c of K_r = diag(c, c, 0)
+    drag_adapt: bool = True             # estimate c online while aiding is valid
+    drag_adapt_time: float = 20.0       # [s] forgetting time of the c estimate
+    drag_min: float = 0.005             # [s/m] bounds of the adapted c
+    drag_max: float = 0.5               # [s/m]
+    drag_min_speed: float = 0.3         # [m/s] adapt only when |V_xy| exceeds this
+    thrust_accel_min: float = 4.0       # [m/s^2] drag inversion only when -a_z exceeds this
+    # aiding, gating, start-up
+    aiding_timeout: float = 0.2         # [s] velocity measurement older than this = aiding lost
+    velocity_gate: float = 1.5          # [m/s] innovation above this is rejected ...
+    gate_reset_time: float = 1.0        # [s] ... unless rejections last this long (then reset)
+    vz_leak: float = 0.5                # [1/s] without aiding, V1_z relaxes to 0 (no barometer)
+    coupling_dropout: float = 2.0       # [1/s] without aiding, Filter 2 follows Filter 1
+    init_duration: float = 0.5          # [s] averaging window while still (Remark 3)
+    init_timeout: float = 3.0           # [s] initialise anyway (in motion) after this
+    still_gyro: float = 0.1             # [rad/s] max |gyro| to count as still
+    still_accel: float = 0.5            # [m/s^2] max | |a| - g | to count as still
+    imu_dt_max: float = 0.05            # [s] larger gaps are not integrated (counted)
+    accel_limit: float = 160.0          # [m/s^2] |a| above this = invalid sample
+    gyro_limit: float = 35.0            # [rad/s] |w| above this = invalid sample
+    # magnetometer
+    mag_declination: float = math.radians(12.5)   # [rad] east of north (default: Canberra)
+    mag_hard_iron: tuple[float, float, float] = (0.0, 0.0, 0.0)   # [T] FRD offset removed
+    mag_current_coefficients: tuple[float, ...] = (0.0,) * 12     # [T/A] 3x4 row-major
+    mag_timeout: float = 0.1            # [s] mag sample older than this is not used
+    mag_norm_tolerance: float = 0.3     # [-] reject if | |m| / |m_ref| - 1 | exceeds this
+    esc_timeout: float = 0.5            # [s] ESC currents older than this count as zero
+
+    def validate(self) -> EstimatorParams:
+        """Raise EstimatorParameterError for any value outside RANGES; return self."""
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name in RANGES:
+                low, high, _ = RANGES[f.name]
+                if not (isinstance(value, int | float) and math.isfinite(value)
+                        and low <= value <= high):
+                    raise EstimatorParameterError(
+                        f'{f.name} = {value!r} is not in [{low}, {high}] ({RANGES[f.name][2]})')
+        if len(self.mag_hard_iron) != 3 or len(self.mag_current_coefficients) != 12:
+            raise EstimatorParameterError(
+                'mag_hard_iron needs 3 values and mag_current_coefficients 12 (3 x 4)')
+        if not all(math.isfinite(v) for v in (*self.mag_hard_iron,
+                                               *self.mag_current_coefficients)):
+            raise EstimatorParameterError('magnetometer calibration values must be finite')
+        if self.drag_min >= self.drag_max:
+            raise EstimatorParameterError('drag_min must be below drag_max')
+        return self
+
+
+#: name -> (min, max, unit and meaning); the node declares these ranges too.
+RANGES: dict[str, tuple[float, float, str]] = {
+    'k1_v': (0.0, 100.0, '1/s, Filter 1 velocity gain'),
+    'k1_r': (0.0, 10.0, 'Filter 1 attitude-from-velocity gain'),
+    'k1_u': (0.0, 10.0, 'Filter 1 gravity-scale gain'),
+    'k1_ba': (0.0, 10.0, 'Filter 1 accelerometer-bias gain'),
+    'k1_bw': (0.0, 10.0, 'Filter 1 gyro-bias gain'),
+    'k1_vc': (0.0, 100.0, '1/s, Filter 1 velocity coupling'),
+    'k1_rc': (0.0, 100.0, '1/s, Filter 1 attitude coupling'),
+    'k2_v': (0.0, 100.0, '1/s, Filter 2 velocity gain'),
+    'k2_r': (0.0, 10.0, 'Filter 2 attitude-from-velocity gain'),
+    'k2_u': (0.0, 10.0, 'Filter 2 gravity-scale gain'),
+    'k2_ba': (0.0, 10.0, 'Filter 2 accelerometer-bias gain'),
+    'k2_bw': (0.0, 10.0, 'Filter 2 gyro-bias gain'),
+    'k2_vc': (0.0, 100.0, '1/s, Filter 2 velocity coupling'),
+    'k2_rc': (0.0, 100.0, '1/s, Filter 2 attitude coupling'),
+    'k_w': (0.0, 100.0, '1/s, wind gain'),
+    'k_bac': (0.0, 100.0, '1/s, accelerometer-bias coupling'),
+    'k_bwc': (0.0, 100.0, '1/s, gyro-bias coupling'),
+    'k_mag': (0.0, 100.0, '1/s, magnetometer yaw gain'),
+    'k_mag_bias': (0.0, 10.0, '1/s^2, gyro bias from magnetometer'),
+    'k_vicon_yaw': (0.0, 100.0, '1/s, mocap yaw gain (eq. 21)'),
+    'k_vicon_bias': (0.0, 10.0, '1/s^2, gyro bias from mocap yaw'),
+    'drag_coefficient': (0.001, 2.0, 's/m, rotor-drag coefficient c'),
+    'drag_adapt_time': (0.5, 1000.0, 's, forgetting time of c'),
+    'drag_min': (0.0, 2.0, 's/m, lower bound of adapted c'),
+    'drag_max': (0.001, 5.0, 's/m, upper bound of adapted c'),
+    'drag_min_speed': (0.0, 10.0, 'm/s, minimum air speed to adapt c'),
+    'thrust_accel_min': (0.0, 20.0, 'm/s^2, minimum -a_z for the drag inversion'),
+    'aiding_timeout': (0.01, 10.0, 's, velocity aiding staleness'),
+    'velocity_gate': (0.05, 100.0, 'm/s, innovation gate'),
+    'gate_reset_time': (0.05, 100.0, 's, persistent rejection -> reset'),
+    'vz_leak': (0.0, 10.0, '1/s, V1_z relaxation without aiding'),
+    'coupling_dropout': (0.0, 100.0, '1/s, Filter 2 -> Filter 1 without aiding'),
+    'init_duration': (0.05, 30.0, 's, start-up averaging window'),
+    'init_timeout': (0.1, 60.0, 's, start-up in motion after this'),
+    'still_gyro': (0.0, 10.0, 'rad/s, stillness threshold'),
+    'still_accel': (0.0, 10.0, 'm/s^2, stillness threshold'),
+    'imu_dt_max': (0.001, 1.0, 's, largest IMU gap integrated'),
+    'accel_limit': (1.0, 1000.0, 'm/s^2, plausible accelerometer magnitude'),
+    'gyro_limit': (0.1, 100.0, 'rad/s, plausible gyro magnitude'),
+    'mag_declination': (-math.pi, math.pi, 'rad, magnetic declination (east positive)'),
+    'mag_timeout': (0.001, 10.0, 's, magnetometer staleness'),
+    'mag_norm_tolerance': (0.01, 10.0, '-, magnetometer norm gate'),
+    'esc_timeout': (0.01, 10.0, 's, ESC current staleness'),
+}

@@ -1,0 +1,234 @@
+"""The attitude-only baseline: ahrs' Mahony MARG filter on the bag's IMU and magnetometer.
+
+``ahrs.filters.Mahony`` (the explicit complementary filter of Mahony et al.
+2008 with gyro-bias estimation) runs on ``/uav/imu`` (sensor_msgs/Imu) and
+``/uav/mag`` (sensor_msgs/MagneticField), holding the latest magnetometer
+sample for each IMU sample. Its output is converted to ``q_ned_frd`` so
+:func:`vaa_tools.evaluate.metrics` compares it with the truth like the
+estimator's output. It uses no velocity aiding, rotor-drag model or
+magnetometer calibration: what the paper's estimator has to beat.
+
+Frames of ahrs' Mahony, read from ``ahrs/filters/mahony.py`` (ahrs 0.4.0):
+
+- ``q_dot = 1/2 q (0, Omega)`` with ``Omega`` the gyro in the sensor frame S:
+  ``q`` is ``q_M_S`` (Hamilton, ``(w, x, y, z)``; ``R(q)`` maps S vectors to M).
+- The accelerometer term drives ``a / |a|`` to ``R^T e3``: the specific force
+  at rest, which points up, is M's +z. M's z is up.
+- The magnetometer term drives ``m / |m|`` to ``R^T (0, |h_xy|, h_z)`` with
+  ``h = R m``: the horizontal field is M's +y. M's y is magnetic north, so
+  its x (``y x z``) is magnetic east: M is ENU turned about up by the
+  declination D (east positive). ``ahrs.common.orientation.am2q`` (TRIAD,
+  ``frame='ENU'``), used for the first sample, gives the same frame.
+- Only the directions of ``a`` and ``m`` enter, so units do not matter
+  (ahrs' docstrings say m/s^2 and, inconsistently, mT or uT); the
+  accelerometer is given in m/s^2 and the magnetometer in uT. S is whatever
+  frame the vectors are in: here the FLU of the bag (REP 103).
+
+Conversion to the project's frames::
+
+    q_ned_frd = q_ned_M  q_M_flu  q_flu_frd
+    R_ned_M   = [x_M y_M z_M] in NED, x_M = (-sin D, cos D, 0) (magnetic east),
+                y_M = (cos D, sin D, 0) (magnetic north), z_M = (0, 0, -1) (up)
+    q_flu_frd = (0, 1, 0, 0)  (180 deg about x: FRD <-> FLU negates y and z)
+
+The filter's gyro bias ``b`` is in FLU; in FRD it is ``(b_x, -b_y, -b_z)``.
+The test ``test_mahony_converts_a_known_constant_attitude_to_q_ned_frd``
+checks all of this on exact synthetic readings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import transforms3d.quaternions as t3q
+from ahrs.common.orientation import am2q
+from ahrs.filters import Mahony
+
+from vaa_tools.evaluate import Estimates, quat_multiply, quat_normalize, read_messages
+
+IMU_TOPIC = '/uav/imu'
+MAG_TOPIC = '/uav/mag'
+
+#: ahrs' defaults, the gains of the original article (Mahony et al. 2008).
+DEFAULT_K_P = 1.0   # [rad/s] proportional gain on the vector-measurement error
+DEFAULT_K_I = 0.3   # [rad/s^2] integral (gyro bias) gain
+
+
+def _default_declination_deg() -> float:
+    """Declination [deg, east positive] of the simulator's default site (Canberra)."""
+    from vaa_sim.params import MagParams
+
+    north, east, _ = MagParams().field_ned
+    return math.degrees(math.atan2(east, north))
+
+
+#: Magnetic declination of the simulated site [deg], east positive (about +12.5).
+DEFAULT_DECLINATION_DEG = _default_declination_deg()
+
+#: FRD -> FLU (and back): 180 deg about x.
+Q_FLU_FRD = np.array([0.0, 1.0, 0.0, 0.0])
+
+
+@dataclasses.dataclass(frozen=True)
+class ImuMagSamples:
+    """IMU samples with the latest magnetometer sample held for each.
+
+    Attributes:
+        stamp_ns: IMU header stamps [ns since the Unix epoch], ``(N,)`` int64.
+        gyro_flu: Angular rate [rad/s] FLU, ``(N, 3)``.
+        accel_flu: Specific force [m/s^2] FLU, ``(N, 3)``.
+        mag_flu: Latest magnetic field at or before the IMU stamp [T] FLU, ``(N, 3)``;
+            NaN before the first magnetometer sample.
+    """
+
+    stamp_ns: np.ndarray
+    gyro_flu: np.ndarray
+    accel_flu: np.ndarray
+    mag_flu: np.ndarray
+
+
+def load_imu_mag(bag_dir: str | Path, imu_topic: str = IMU_TOPIC,
+                 mag_topic: str = MAG_TOPIC) -> ImuMagSamples:
+    """Read the IMU and magnetometer of a bag, holding the latest mag sample per IMU sample.
+
+    Args:
+        bag_dir: A bag with sensor_msgs/Imu and sensor_msgs/MagneticField topics.
+        imu_topic: The IMU topic.
+        mag_topic: The magnetometer topic.
+
+    Returns:
+        The samples, by IMU header stamp.
+
+    Raises:
+        vaa_tools.evaluate.EvaluationError: If the bag or a topic is missing.
+    """
+    imu = read_messages(bag_dir, imu_topic, 'sensor_msgs/msg/Imu')
+    mag = read_messages(bag_dir, mag_topic, 'sensor_msgs/msg/MagneticField')
+    stamp_ns = np.array([s for s, _ in imu], dtype=np.int64)
+    gyro = np.array([(m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z)
+                     for _, m in imu], dtype=float)
+    accel = np.array([(m.linear_acceleration.x, m.linear_acceleration.y,
+                       m.linear_acceleration.z) for _, m in imu], dtype=float)
+    mag_stamp = np.array([s for s, _ in mag], dtype=np.int64)
+    field = np.array([(m.magnetic_field.x, m.magnetic_field.y, m.magnetic_field.z)
+                      for _, m in mag], dtype=float)
+    idx = np.searchsorted(mag_stamp, stamp_ns, side='right') - 1
+    held = np.where((idx >= 0)[:, None], field[np.clip(idx, 0, None)], np.nan)
+    return ImuMagSamples(stamp_ns, gyro, accel, held)
+
+
+def q_ned_m(declination_rad: float) -> np.ndarray:
+    """``q_ned_M``: ahrs' Mahony world frame M (magnetic east, magnetic north, up) -> NED.
+
+    Args:
+        declination_rad: Magnetic declination [rad], east positive.
+
+    Returns:
+        The unit quaternion ``(w, x, y, z)``.
+    """
+    s, c = math.sin(declination_rad), math.cos(declination_rad)
+    r_ned_m = np.array([[-s, c, 0.0],
+                        [c, s, 0.0],
+                        [0.0, 0.0, -1.0]])
+    return quat_normalize(t3q.mat2quat(r_ned_m))
+
+
+def mahony_to_q_ned_frd(q_m_flu: np.ndarray, declination_rad: float) -> np.ndarray:
+    """Convert ahrs Mahony outputs ``q_M_flu`` ``(N, 4)`` to ``q_ned_frd`` (w >= 0).
+
+    Args:
+        q_m_flu: Mahony quaternions ``(..., 4)``, ``(w, x, y, z)``, fed FLU vectors.
+        declination_rad: Magnetic declination [rad], east positive.
+
+    Returns:
+        ``q_ned_frd = q_ned_M q_M_flu q_flu_frd``, ``(..., 4)``, sign chosen so w >= 0.
+    """
+    q = quat_multiply(quat_multiply(q_ned_m(declination_rad), q_m_flu), Q_FLU_FRD)
+    return np.where(q[..., :1] < 0.0, -q, q)
+
+
+def mahony_filter(samples: ImuMagSamples, k_p: float = DEFAULT_K_P, k_i: float = DEFAULT_K_I,
+                  declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+    """Run ``ahrs.filters.Mahony.updateMARG`` over IMU + held magnetometer samples.
+
+    The filter starts (``am2q`` TRIAD) at the first sample with a finite IMU
+    and magnetometer reading; earlier samples are not initialised. A sample
+    with a non-finite value (an ``imu_nan`` fault) or a non-increasing stamp
+    keeps the previous attitude. ``dt`` is the stamp difference.
+
+    Args:
+        samples: The IMU and magnetometer samples (FLU).
+        k_p: Proportional gain [rad/s].
+        k_i: Integral gain [rad/s^2].
+        declination_deg: Magnetic declination [deg], east positive, to turn
+            the filter's magnetic north into true north.
+
+    Returns:
+        ``(estimates, us_per_update)``: per IMU stamp ``q_ned_frd`` and the
+        gyro bias (FRD), other fields NaN; and the mean wall time of one
+        ``updateMARG`` call [us] (``time.perf_counter`` around the calls only).
+    """
+    n = len(samples.stamp_ns)
+    mag_ut = samples.mag_flu * 1e6
+    finite = (np.isfinite(samples.gyro_flu).all(axis=1)
+              & np.isfinite(samples.accel_flu).all(axis=1) & np.isfinite(mag_ut).all(axis=1))
+    q_out = np.full((n, 4), np.nan)
+    bias_flu = np.full((n, 3), np.nan)
+    initialized = np.zeros(n, dtype=bool)
+    dts = np.diff(samples.stamp_ns) * 1e-9
+    rate = 1.0 / float(np.median(dts)) if dts.size else 200.0
+    filt = Mahony(frequency=rate, k_P=k_p, k_I=k_i)
+    q = None
+    last_ns = 0
+    spent, calls = 0.0, 0
+    for k in range(n):
+        if q is None:
+            if not finite[k]:
+                continue
+            q = np.asarray(am2q(samples.accel_flu[k], mag_ut[k], frame='ENU'), dtype=float)
+            last_ns = int(samples.stamp_ns[k])
+        elif finite[k] and samples.stamp_ns[k] > last_ns:
+            dt = (int(samples.stamp_ns[k]) - last_ns) * 1e-9
+            gyr, acc, mag = samples.gyro_flu[k], samples.accel_flu[k], mag_ut[k]
+            t0 = time.perf_counter()
+            q = filt.updateMARG(q, gyr, acc, mag, dt=dt)
+            spent += time.perf_counter() - t0
+            calls += 1
+            last_ns = int(samples.stamp_ns[k])
+        q_out[k] = q
+        bias_flu[k] = filt.b
+        initialized[k] = True
+    q_ned_frd = mahony_to_q_ned_frd(q_out, math.radians(declination_deg))
+    bias_frd = bias_flu * np.array([1.0, -1.0, -1.0])
+    nan3 = np.full((n, 3), np.nan)
+    nan4 = np.full((n, 4), np.nan)
+    est = Estimates(
+        stamp_ns=samples.stamp_ns.copy(), t=samples.stamp_ns * 1e-9, q_ned_frd=q_ned_frd,
+        q_body_filter=nan4, q_inertial_filter=nan4.copy(), velocity_body_frd=nan3,
+        velocity_world_ned=nan3.copy(), wind_ned=nan3.copy(), gyro_bias=bias_frd,
+        accel_bias=nan3.copy(), initialized=initialized, inertial_aiding=np.zeros(n, dtype=bool),
+        drag_coefficient=np.full(n, np.nan))
+    return est, (1e6 * spent / calls if calls else math.nan)
+
+
+def run_mahony(bag_dir: str | Path, k_p: float = DEFAULT_K_P, k_i: float = DEFAULT_K_I,
+               declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+    """Run the Mahony baseline on the IMU and magnetometer of a bag.
+
+    Args:
+        bag_dir: A bag with ``/uav/imu`` and ``/uav/mag`` (e.g. from ``vaa sim``).
+        k_p: Proportional gain [rad/s].
+        k_i: Integral gain [rad/s^2].
+        declination_deg: Magnetic declination [deg], east positive.
+
+    Returns:
+        ``(estimates, us_per_update)`` as :func:`mahony_filter`.
+
+    Raises:
+        vaa_tools.evaluate.EvaluationError: If the bag or a topic is missing.
+    """
+    return mahony_filter(load_imu_mag(bag_dir), k_p, k_i, declination_deg)
