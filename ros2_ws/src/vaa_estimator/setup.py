@@ -27,6 +27,9 @@ setup(
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'av_estimator = vaa_estimator.av_estimator_node:main',
+            'mc_quat_pos_control = vaa_estimator.mc_quat_pos_control_node:main',
+        ],
     },
 )

@@ -295,3 +295,18 @@ def test_a_gps_velocity_is_plausible_only_when_finite_and_no_faster_than_max_spe
     assert not plausible_velocity([4.0, 4.0, 0.0], 5.0)
     assert not plausible_velocity([math.nan, 0.0, 0.0], 5.0)
     assert not plausible_velocity([0.0, 0.0], 5.0)
+
+
+def test_the_reported_delay_is_where_a_velocity_ramp_is_matched():
+    import numpy as np
+
+    from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
+    core = MocapVelocity(MocapVelocityParams())
+    accel = 1.0                                   # [m/s^2] constant, along north
+    out = None
+    for k in range(200):                          # 40 Hz for 5 s
+        t = k * 0.025
+        out = core.update(t, np.array([0.5 * accel * t * t, 0.0, 0.0]), np.array([1, 0, 0, 0.0]))
+    # the filtered velocity equals the true velocity at t - delay
+    assert out.delay == pytest.approx(0.0375, abs=1e-3)
+    assert out.velocity_ned[0] == pytest.approx(accel * (out.t - out.delay), abs=1e-6)

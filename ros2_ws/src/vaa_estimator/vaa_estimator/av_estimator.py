@@ -61,6 +61,11 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _clamp(v: Vec, limit: float) -> Vec:
+    return (min(limit, max(-limit, v[0])), min(limit, max(-limit, v[1])),
+            min(limit, max(-limit, v[2])))
+
+
 def _finite(values: Sequence[float]) -> bool:
     return all(math.isfinite(v) for v in values)
 
@@ -72,6 +77,8 @@ class VelocityInput:
     t: float                                   # [s] measurement (capture) time
     velocity_ned: Vec | None                   # [m/s] None if not valid
     q_ned_frd: tuple[float, float, float, float] | None = None   # mocap attitude (eq. 21)
+    position_ned: Vec | None = None            # [m] mocap/GPS position (ground detection)
+    t_pose: float | None = None                # [s] stamp of position and attitude (default t)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +94,7 @@ class EstimatorOutput:
     q_inertial_filter: tuple[float, float, float, float]
     velocity_body_frd: Vec          # V1, air-relative
     velocity_world_ned: Vec         # v2, ground
+    position_ned: Vec               # [m] last mocap/GPS position moved on by v2 (no filter)
     wind_ned: Vec
     angular_velocity_frd: Vec
     gyro_bias: Vec
@@ -158,12 +166,19 @@ class AvEstimator:
         self._gate_since: float | None = None
         self._yaw_bias_rate = 0.0
         self._steps = 0
+        self._ground_z: float | None = None      # [m] NED height of the ground, from start-up
+        self.on_ground = False
         self._history: deque[tuple[float, Vec, float]] = deque(maxlen=_HISTORY)  # (t, v2, yaw1)
         self._innov_body = 0.0
         self._innov_world = math.nan
         self._mag_innov = 0.0
         self._omega: Vec = _ZERO
         self._last_output: EstimatorOutput | None = None
+
+    def reset_attitude(self, q_ned_frd: Sequence[float]) -> None:
+        """Overwrite both filters' attitude (tests of convergence from bad initial conditions)."""
+        self.r1 = self.r2 = so3.from_quaternion(q_ned_frd)
+        self._history.clear()
 
     # ------------------------------------------------------------------ inputs
     def mag(self, t: float, field_frd: Sequence[float]) -> bool:
@@ -265,6 +280,8 @@ class AvEstimator:
         if self._vel is not None and self._vel.velocity_ned is not None:
             self.v2 = tuple(self._vel.velocity_ned)
             self.v1 = so3.mul_t_vec(r, self.v2)
+        if ready and self._vel is not None and self._vel.position_ned is not None:
+            self._ground_z = float(self._vel.position_ned[2])
         self.initialized = True
         return True
 
@@ -313,19 +330,27 @@ class AvEstimator:
                 self._history.clear()
             past_v2, _ = self._past(meas.t)
             e = (past_v2[0] - vm[0], past_v2[1] - vm[1], past_v2[2] - vm[2])
-            if math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2) > p.velocity_gate:
-                if self._gate_since is None:     # one count per rejected episode
+            norm = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
+            if norm > p.velocity_gate:
+                # Saturate, do not reject: a large innovation after a bad start or a long
+                # dropout is information (it turns the attitude); mc_quat_pos_control has
+                # already refused implausible samples. Diverged far: restart v2 (counted).
+                if self._gate_since is None:
                     self._gate_since = t
                     self.rejected_velocity += 1
-                elif t - self._gate_since >= p.gate_reset_time:   # persistent: trust the sensor
+                if norm > 5.0 * p.velocity_gate and t - self._gate_since >= p.gate_reset_time:
                     v2 = (vm[0], vm[1], vm[2])
                     self._history.clear()
                     self._gate_since = None
                     self.aiding_resets += 1
+                    e = _ZERO
+                else:
+                    k = p.velocity_gate / norm
+                    e = (e[0] * k, e[1] * k, e[2] * k)
             else:
                 self._gate_since = None
-                v_err = e
-                self._vel_consumed_t = meas.t
+            v_err = e
+            self._vel_consumed_t = meas.t
         self._fresh_prev = fresh
         aiding = v_err is not None
         self._aiding = aiding
@@ -336,7 +361,9 @@ class AvEstimator:
         w1 = (gyro[0] - self.b1w[0], gyro[1] - self.b1w[1], gyro[2] - self.b1w[2])
         a1 = (accel[0] - self.b1a[0], accel[1] - self.b1a[1], accel[2] - self.b1a[2])
         c = self.drag.c
-        v_drag = body_velocity_from_drag(a1, c, p.thrust_accel_min)     # eq. 4, or None
+        self.on_ground = self._detect_ground(t)
+        v_drag = (None if self.on_ground           # the ground, not the rotors, holds it up
+                  else body_velocity_from_drag(a1, c, p.thrust_accel_min))      # eq. 4
         e1 = [0.0, 0.0, 0.0]                                              # ~V1
         if v_drag is not None:
             e1[0] = v1[0] - v_drag[0]
@@ -352,7 +379,8 @@ class AvEstimator:
         down1 = so3.third_row(r1)                                         # R1^T e3
         gu1 = g * self.u1
         wxv = so3.cross(w1, v1)
-        k1v, k1vc = p.k1_v, (p.k1_vc if aiding else 0.0)
+        k1v = p.k1_v
+        k1vc = p.k1_vc_ground if self.on_ground else (p.k1_vc if aiding else 0.0)
         if k1vc:
             rel = so3.mul_t_vec(r1, (v2[0] - wind[0], v2[1] - wind[1], v2[2] - wind[2]))
             d1vc = (v1[0] - rel[0], v1[1] - rel[1], v1[2] - rel[2])
@@ -365,7 +393,8 @@ class AvEstimator:
         re1 = so3.mul_vec(r1, (e1[0], e1[1], e1[2]))
         gu = g / self.u1
         d1r = (gu * re1[1], -gu * re1[0], 0.0)
-        corr1 = [-p.k1_r * d1r[0], -p.k1_r * d1r[1], 0.0]                  # world-frame rate
+        k1r = p.k1_r_aided if aiding else p.k1_r
+        corr1 = [-k1r * d1r[0], -k1r * d1r[1], 0.0]                        # world-frame rate
         if aiding and p.k1_rc:
             pa = so3.vee_pa_product_t(r1, r2)
             for i in range(3):
@@ -401,8 +430,11 @@ class AvEstimator:
         d1r_body = so3.mul_t_vec(r1, d1r)
         yaw_bias = so3.mul_t_vec(r1, (0.0, 0.0, self._yaw_bias_rate))
         kbac = p.k_bac
-        self.b1a = tuple(self.b1a[i] + dt * (p.k1_ba * e1[i] - kbac * (self.b1a[i] - self.b2a[i]))
-                         for i in range(3))
+        if aiding:   # Filter 2's biases see no wind: Filter 1 takes them (docs/ESTIMATOR.md)
+            self.b1a = tuple(self.b1a[i] + dt * kbac * (self.b2a[i] - self.b1a[i])
+                             for i in range(3))
+        else:
+            self.b1a = tuple(self.b1a[i] + dt * p.k1_ba * e1[i] for i in range(3))
         if aiding:   # Filter 2's (wind-free) bias is the better one; see docs/ESTIMATOR.md
             self.b1w = tuple(self.b1w[i] + dt * (p.k_bwc * (self.b2w[i] - self.b1w[i])
                                                  + yaw_bias[i]) for i in range(3))
@@ -414,25 +446,30 @@ class AvEstimator:
         if v_err is not None:
             e2_body = so3.mul_t_vec(r2, e2)
             d2r_body = so3.mul_t_vec(r2, d2r)
-            self.b2a = tuple(self.b2a[i] + dt * (p.k2_ba * e2_body[i]
-                                                 - kbac * (self.b2a[i] - self.b1a[i]))
-                             for i in range(3))
+            self.b2a = tuple(self.b2a[i] + dt * p.k2_ba * e2_body[i] for i in range(3))
             yaw_bias2 = so3.mul_t_vec(r2, (0.0, 0.0, self._yaw_bias_rate))
             self.b2w = tuple(self.b2w[i] + dt * (p.k2_bw * d2r_body[i] + yaw_bias2[i])
                              for i in range(3))
             self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * g * e2[2]))
-            kw = p.k_w
-            self.wind = tuple(wind[i] - dt * kw * (wind[i] - v2[i] + r1v1[i]) for i in range(3))
-            if p.drag_adapt and v_drag is not None:
-                vm = meas.velocity_ned
-                v_air = so3.mul_t_vec(r1, (vm[0] - wind[0], vm[1] - wind[1], vm[2] - wind[2]))
-                self.drag.update(dt, a1, v_air)
+            kw = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
+            self.wind = (wind[0] - dt * kw * (wind[0] - v2[0] + r1v1[0]),
+                         wind[1] - dt * kw * (wind[1] - v2[1] + r1v1[1]), 0.0)
+            # Gusts push the vehicle, so its velocity correlates with the wind error and
+            # biases the fit (measured: c 20-60 % high in 3 m/s gusts): adapt in light air.
+            if (p.drag_adapt and v_drag is not None
+                    and math.hypot(wind[0], wind[1]) < p.drag_adapt_max_wind):
+                self.drag.update(dt, a1, v2, r1)   # v2: aided and current, unlike the raw mocap
             else:
                 self.drag.adapting = False
         else:
-            self.drag.adapting = False
+            self.drag.adapting = False   # frozen without aiding: Filter 1 keeps the last c
             self.b2w = tuple(self.b2w[i] + dt * p.k_bwc * (self.b1w[i] - self.b2w[i])
                              for i in range(3))
+            self.b2a = tuple(self.b2a[i] + dt * kbac * (self.b1a[i] - self.b2a[i])
+                             for i in range(3))
+
+        self.b1w, self.b2w = _clamp(self.b1w, p.gyro_bias_max), _clamp(self.b2w, p.gyro_bias_max)
+        self.b1a, self.b2a = _clamp(self.b1a, p.accel_bias_max), _clamp(self.b2a, p.accel_bias_max)
 
         # ---------------------------------------------------- integrate
         self.v1 = (v1[0] + dt * dv1[0], v1[1] + dt * dv1[1], v1[2] + dt * dv1[2])
@@ -445,6 +482,29 @@ class AvEstimator:
             self.r2 = so3.orthonormalize(self.r2)
         self._omega = w1
         self._history.append((t, self.v2, so3.yaw_of(self.r1)))
+
+    def _position(self, t: float) -> Vec:
+        meas = self._vel
+        if meas is not None and meas.position_ned is not None:
+            tp = meas.t if meas.t_pose is None else meas.t_pose
+            dt = max(0.0, min(1.0, t - tp))
+            p = meas.position_ned
+            return (p[0] + self.v2[0] * dt, p[1] + self.v2[1] * dt, p[2] + self.v2[2] * dt)
+        return _ZERO
+
+    def _detect_ground(self, t: float) -> bool:
+        """On the ground: ESC currents below flight level, or at the start height and still."""
+        p = self.p
+        if self._esc is not None and t - self._esc[0] <= p.esc_timeout:
+            if sum(self._esc[1]) < p.flight_current_min:
+                return True
+        meas = self._vel
+        if (self._ground_z is not None and meas is not None and meas.position_ned is not None
+                and meas.velocity_ned is not None and 0.0 <= t - meas.t <= p.aiding_timeout):
+            v = meas.velocity_ned
+            return (meas.position_ned[2] > self._ground_z - p.ground_margin
+                    and math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) < 0.1)
+        return False
 
     def _past(self, t_meas: float) -> tuple[Vec, float]:
         """(v2, yaw1) of the estimate at the history entry closest to t_meas."""
@@ -466,10 +526,12 @@ class AvEstimator:
         meas = self._vel
         if (meas is not None and meas.q_ned_frd is not None and p.k_vicon_yaw > 0.0
                 and 0.0 <= t - meas.t <= p.aiding_timeout):
-            _, past_yaw = self._past(meas.t)
+            _, past_yaw = self._past(meas.t if meas.t_pose is None else meas.t_pose)
             err = _wrap(so3.yaw_of(so3.from_quaternion(meas.q_ned_frd)) - past_yaw)
             self._mag_innov = err
-            self._yaw_bias_rate = -p.k_vicon_bias * err
+            # integrate the z bias only near convergence: a large yaw error (a bad start)
+            # would wind the integrator up and, while the attitude is tilted, leak into x/y
+            self._yaw_bias_rate = -p.k_vicon_bias * err if abs(err) < 0.2 else 0.0
             return p.k_vicon_yaw * err
         if self._mag is None or self.mag_ref is None or t - self._mag[0] > p.mag_timeout:
             return 0.0
@@ -482,7 +544,7 @@ class AvEstimator:
         mw = so3.mul_vec(r1, m)
         err = _wrap(math.atan2(ref[1], ref[0]) - math.atan2(mw[1], mw[0]))
         self._mag_innov = err
-        self._yaw_bias_rate = -p.k_mag_bias * err
+        self._yaw_bias_rate = -p.k_mag_bias * err if abs(err) < 0.2 else 0.0
         return p.k_mag * err
 
     # ------------------------------------------------------------------ output
@@ -499,7 +561,8 @@ class AvEstimator:
             t=t, status=status, initialized=self.initialized,
             inertial_aiding=self.initialized and self._aiding,
             q_ned_frd=q1, q_body_filter=q1, q_inertial_filter=so3.to_quaternion(self.r2),
-            velocity_body_frd=self.v1, velocity_world_ned=self.v2, wind_ned=self.wind,
+            velocity_body_frd=self.v1, velocity_world_ned=self.v2, position_ned=self._position(t),
+            wind_ned=self.wind,
             angular_velocity_frd=self._omega, gyro_bias=self.b1w, accel_bias=self.b1a,
             gyro_bias_inertial=self.b2w, accel_bias_inertial=self.b2a,
             scale_body=self.u1, scale_inertial=self.u2,

@@ -77,6 +77,7 @@ def mocap_measurement(out: VelocityOutput, stamp: Time) -> VelocityMeasurement:
     msg.attitude = np_to_quaternion(out.q_ned_frd)
     msg.attitude_valid = True
     msg.velocity_std = float(out.velocity_std)
+    msg.velocity_delay = float(out.delay)
     msg.rejected_samples = int(out.rejected)
     return msg
 

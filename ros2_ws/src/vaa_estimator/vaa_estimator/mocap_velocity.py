@@ -185,6 +185,9 @@ class VelocityOutput:
             ``position_noise_std``; 0 when not ``valid``.
         rejected: Samples rejected since the start (count).
         status: What happened to the sample.
+        delay: How long before ``t`` the motion that ``velocity_ned`` describes
+            happened (s): half the differencing interval, aged through the
+            low-pass, ``d[n] = alpha dt/2 + beta (d[n-1] + dt)``; 0 when not valid.
     """
 
     t: float
@@ -195,6 +198,7 @@ class VelocityOutput:
     velocity_std: float
     rejected: int
     status: SampleStatus = field(default=SampleStatus.OK)
+    delay: float = 0.0
 
     @property
     def accepted(self) -> bool:
@@ -236,6 +240,7 @@ class MocapVelocity:
         self._v: FloatArray | None = None          # filtered velocity (m/s, NED)
         self._var = 0.0                            # its noise variance per axis (m^2/s^2)
         self._weight = 0.0                         # weight of _p's noise in _v (1/s)
+        self._delay = 0.0                          # age of the motion _v describes (s)
 
     @property
     def rejected(self) -> int:
@@ -298,10 +303,12 @@ class MocapVelocity:
             self._v = v_raw
             self._var = 2.0 * sigma2 / dt ** 2
             self._weight = 1.0 / dt
+            self._delay = 0.5 * dt
             return
         alpha = self.params.lowpass_alpha
         beta = 1.0 - alpha
         self._v = alpha * v_raw + beta * self._v
+        self._delay = alpha * 0.5 * dt + beta * (self._delay + dt)
         self._var = max(0.0, beta ** 2 * self._var + 2.0 * alpha ** 2 * sigma2 / dt ** 2
                         - 2.0 * alpha * beta * self._weight * sigma2 / dt)
         self._weight = alpha / dt
@@ -324,7 +331,8 @@ class MocapVelocity:
         return VelocityOutput(
             t=t, velocity_ned=v.copy(), valid=valid, position_ned=self._p.copy(),
             q_ned_frd=self._q.copy(), velocity_std=math.sqrt(self._var) if valid else 0.0,
-            rejected=self._rejected, status=status)
+            rejected=self._rejected, status=status,
+            delay=self._delay if valid else 0.0)
 
 
 def _inputs(t: object, position_ned: ArrayLike,

@@ -26,41 +26,45 @@ class EstimatorParams:
     """Everything av_estimator needs; see RANGES for units and limits."""
 
     # Filter 1 (body frame, eqs. 6-8)
-    k1_v: float = 4.0            # [1/s] velocity innovation (7a)
-    k1_r: float = 0.023          # [s^2/m^2] attitude from velocity (6c, 7b)
+    k1_v: float = 20.0           # [1/s] velocity innovation (7a)
+    k1_r: float = 0.01           # [s^2/m^2] attitude from velocity (6c, 7b), without aiding
+    k1_r_aided: float = 0.0      # [s^2/m^2] the same while inertial aiding is valid
     k1_u: float = 0.02           # [s/m^2] gravity scale u1 (6d)
     k1_ba: float = 0.05          # [1/s^2] accelerometer bias (6e)
-    k1_bw: float = 0.02          # [s/m^2] gyro bias from the attitude innovation (6f)
-    k1_vc: float = 1.0           # [1/s] coupling of V1 to R1^T (v2 - W) (8a)
-    k1_rc: float = 0.3           # [1/s] coupling of R1 to R2 (8b)
+    k1_bw: float = 0.0           # [s/m^2] gyro bias from the attitude innovation (6f)
+    k1_vc: float = 0.0           # [1/s] coupling of V1 to R1^T (v2 - W) (8a)
+    k1_rc: float = 2.0           # [1/s] coupling of R1 to R2 (8b)
     # Filter 2 (inertial frame, eqs. 9-11)
     k2_v: float = 6.0            # [1/s] velocity innovation (10b)
     k2_r: float = 0.042          # [s^2/m^2] attitude from velocity (9b, 10a)
     k2_u: float = 0.02           # [s/m^2] gravity scale u2 (9c)
     k2_ba: float = 0.05          # [1/s^2] accelerometer bias (9e)
     k2_bw: float = 0.02          # [s/m^2] gyro bias (9f)
-    k2_vc: float = 1.0           # [1/s] coupling of v2 - W to R1 V1 (11a)
-    k2_rc: float = 0.3           # [1/s] coupling of R2 to R1 (11b)
-    k_w: float = 0.3             # [1/s] wind (9d)
-    k_bac: float = 0.05          # [1/s] accelerometer-bias coupling b1a <-> b2a (6e, 9e)
-    k_bwc: float = 0.5           # [1/s] gyro-bias coupling: b1w -> b2w with aiding, b2w -> b1w without
+    k2_vc: float = 0.0           # [1/s] coupling of v2 - W to R1 V1 (11a)
+    k2_rc: float = 0.0           # [1/s] coupling of R2 to R1 (11b)
+    k_w: float = 5.0             # [1/s] wind (9d)
+    k_bac: float = 0.5           # [1/s] accelerometer-bias coupling b1a <-> b2a (6e, 9e)
+    k_bwc: float = 0.5           # [1/s] gyro-bias coupling (b1w <- b2w aided, b2w <- b1w not)
     # yaw
-    k_mag: float = 0.3           # [1/s] magnetometer yaw correction (7c), rad/s per rad
-    k_mag_bias: float = 0.01     # [1/s^2] gyro z bias from the magnetometer
-    k_vicon_yaw: float = 1.0     # [1/s] motion-capture yaw alignment (eq. 21)
-    k_vicon_bias: float = 0.02   # [1/s^2] gyro z bias from the mocap yaw
+    k_mag: float = 0.1           # [1/s] magnetometer yaw correction (7c), rad/s per rad
+    k_mag_bias: float = 0.0      # [1/s^2] gyro z bias from the magnetometer
+    k_vicon_yaw: float = 1.5     # [1/s] motion-capture yaw alignment (eq. 21)
+    k_vicon_bias: float = 0.5    # [1/s^2] gyro z bias from the mocap yaw
     # drag model (eq. 4)
     drag_coefficient: float = 0.05      # [s/m] initial c of K_r = diag(c, c, 0)
     drag_adapt: bool = True             # estimate c online while aiding is valid
     drag_adapt_time: float = 20.0       # [s] forgetting time of the c estimate
-    drag_min: float = 0.005             # [s/m] bounds of the adapted c
-    drag_max: float = 0.5               # [s/m]
-    drag_min_speed: float = 0.3         # [m/s] adapt only when |V_xy| exceeds this
+    drag_adapt_max_wind: float = 0.5    # [m/s] adapt only while the wind estimate is below this
+    drag_adapt_range: float = 3.0       # [-] adapted c stays within [c0 / k, c0 k]
+    drag_adapt_min_samples: int = 1000  # [-] samples (5 s at 200 Hz) before the first fit
     thrust_accel_min: float = 4.0       # [m/s^2] drag inversion only when -a_z exceeds this
+    flight_current_min: float = 4.0     # [A] total ESC current below this = on the ground
+    ground_margin: float = 0.05         # [m] within this of the start height and still = ground
+    k1_vc_ground: float = 5.0           # [1/s] on the ground V1 follows R1^T (v2 - W)
     # aiding, gating, start-up
     aiding_timeout: float = 0.2         # [s] velocity measurement older than this = aiding lost
-    velocity_gate: float = 1.5          # [m/s] innovation above this is rejected ...
-    gate_reset_time: float = 1.0        # [s] ... unless rejections last this long (then reset)
+    velocity_gate: float = 1.5          # [m/s] innovations are saturated at this norm ...
+    gate_reset_time: float = 1.0        # [s] ... and above 5x it for this long, v2 restarts
     vz_leak: float = 0.5                # [1/s] without aiding, V1_z relaxes to 0 (no barometer)
     coupling_dropout: float = 2.0       # [1/s] without aiding, Filter 2 follows Filter 1
     init_duration: float = 0.5          # [s] averaging window while still (Remark 3)
@@ -68,6 +72,8 @@ class EstimatorParams:
     still_gyro: float = 0.1             # [rad/s] max |gyro| to count as still
     still_accel: float = 0.5            # [m/s^2] max | |a| - g | to count as still
     imu_dt_max: float = 0.05            # [s] larger gaps are not integrated (counted)
+    gyro_bias_max: float = 0.35         # [rad/s] bias estimates are clamped here (MPU-6000: 20 deg/s)
+    accel_bias_max: float = 1.0         # [m/s^2] (MPU-6000: 80 mg)
     accel_limit: float = 160.0          # [m/s^2] |a| above this = invalid sample
     gyro_limit: float = 35.0            # [rad/s] |w| above this = invalid sample
     # magnetometer
@@ -94,15 +100,14 @@ class EstimatorParams:
         if not all(math.isfinite(v) for v in (*self.mag_hard_iron,
                                                *self.mag_current_coefficients)):
             raise EstimatorParameterError('magnetometer calibration values must be finite')
-        if self.drag_min >= self.drag_max:
-            raise EstimatorParameterError('drag_min must be below drag_max')
         return self
 
 
 #: name -> (min, max, unit and meaning); the node declares these ranges too.
 RANGES: dict[str, tuple[float, float, str]] = {
     'k1_v': (0.0, 100.0, '1/s, Filter 1 velocity gain'),
-    'k1_r': (0.0, 10.0, 'Filter 1 attitude-from-velocity gain'),
+    'k1_r': (0.0, 10.0, 'Filter 1 attitude-from-velocity gain, unaided'),
+    'k1_r_aided': (0.0, 10.0, 'Filter 1 attitude-from-velocity gain, aided'),
     'k1_u': (0.0, 10.0, 'Filter 1 gravity-scale gain'),
     'k1_ba': (0.0, 10.0, 'Filter 1 accelerometer-bias gain'),
     'k1_bw': (0.0, 10.0, 'Filter 1 gyro-bias gain'),
@@ -124,10 +129,13 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'k_vicon_bias': (0.0, 10.0, '1/s^2, gyro bias from mocap yaw'),
     'drag_coefficient': (0.001, 2.0, 's/m, rotor-drag coefficient c'),
     'drag_adapt_time': (0.5, 1000.0, 's, forgetting time of c'),
-    'drag_min': (0.0, 2.0, 's/m, lower bound of adapted c'),
-    'drag_max': (0.001, 5.0, 's/m, upper bound of adapted c'),
-    'drag_min_speed': (0.0, 10.0, 'm/s, minimum air speed to adapt c'),
+    'drag_adapt_range': (1.0, 100.0, '-, bound factor of the adapted c'),
+    'drag_adapt_min_samples': (1, 10**7, '-, samples before the first fit of c'),
+    'drag_adapt_max_wind': (0.0, 50.0, 'm/s, adapt c only in lighter wind'),
     'thrust_accel_min': (0.0, 20.0, 'm/s^2, minimum -a_z for the drag inversion'),
+    'flight_current_min': (0.0, 1000.0, 'A, total ESC current below which it is landed'),
+    'ground_margin': (0.0, 5.0, 'm, height band of ground detection'),
+    'k1_vc_ground': (0.0, 100.0, '1/s, V1 coupling on the ground'),
     'aiding_timeout': (0.01, 10.0, 's, velocity aiding staleness'),
     'velocity_gate': (0.05, 100.0, 'm/s, innovation gate'),
     'gate_reset_time': (0.05, 100.0, 's, persistent rejection -> reset'),
@@ -138,6 +146,8 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'still_gyro': (0.0, 10.0, 'rad/s, stillness threshold'),
     'still_accel': (0.0, 10.0, 'm/s^2, stillness threshold'),
     'imu_dt_max': (0.001, 1.0, 's, largest IMU gap integrated'),
+    'gyro_bias_max': (0.0, 10.0, 'rad/s, gyro bias clamp'),
+    'accel_bias_max': (0.0, 10.0, 'm/s^2, accelerometer bias clamp'),
     'accel_limit': (1.0, 1000.0, 'm/s^2, plausible accelerometer magnitude'),
     'gyro_limit': (0.1, 100.0, 'rad/s, plausible gyro magnitude'),
     'mag_declination': (-math.pi, math.pi, 'rad, magnetic declination (east positive)'),

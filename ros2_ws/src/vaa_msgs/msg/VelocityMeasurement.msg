@@ -24,4 +24,5 @@ geometry_msgs/Quaternion attitude          # [-] FRD->NED attitude from mocap (f
 bool attitude_valid                        # attitude may be used
 
 float64 velocity_std                       # [m/s] 1-sigma noise per axis of velocity_world; 0 if unknown
+float64 velocity_delay                     # [s] velocity_world describes the motion this long before header.stamp (differencing + low-pass); 0 if none
 uint32 rejected_samples                    # samples dropped as outliers since start

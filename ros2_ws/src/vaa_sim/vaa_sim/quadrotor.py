@@ -80,6 +80,10 @@ class Quadrotor:
         self.v_air = [0.0, 0.0, 0.0]
         self.landed = self.p[2] >= 0.0
         self.crashed = False
+        # Sums of specific force and body rate since the last IMU sample (see imu_average).
+        self._sum_f = [0.0, 0.0, 0.0]
+        self._sum_w = [0.0, 0.0, 0.0]
+        self._n_sum = 0
         if not self.landed:
             self.f = [0.0, 0.0, 0.0]
 
@@ -105,8 +109,39 @@ class Quadrotor:
             velocity_air_frd=np.array(self.v_air), motor_thrust=np.array(self.thrust),
             landed=self.landed, crashed=self.crashed)
 
+    def imu_average(self) -> tuple[list[float], list[float]]:
+        """Mean specific force [m/s^2] and body rate [rad/s] (FRD) since the last call.
+
+        What an IMU's anti-alias filter and decimation report: velocity and angle
+        increments are kept, so an impact (a one-step velocity or attitude change at
+        touchdown) shows in the next sample instead of falling between samples.
+        """
+        n = self._n_sum
+        if n == 0:
+            return list(self.f), list(self.w)
+        f = [v / n for v in self._sum_f]
+        w = [v / n for v in self._sum_w]
+        self._sum_f = [0.0, 0.0, 0.0]
+        self._sum_w = [0.0, 0.0, 0.0]
+        self._n_sum = 0
+        return f, w
+
+    def _accumulate(self) -> None:
+        sf, sw, f, w = self._sum_f, self._sum_w, self.f, self.w
+        sf[0] += f[0]
+        sf[1] += f[1]
+        sf[2] += f[2]
+        sw[0] += w[0]
+        sw[1] += w[1]
+        sw[2] += w[2]
+        self._n_sum += 1
+
     def step(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
         """Advance by ``dt`` s with per-motor thrust commands [N] and the wind [m/s NED]."""
+        self._physics(dt, thrust_command, armed, wind_ned)
+        self._accumulate()
+
+    def _physics(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
         p = self.params
         # Motor lag, exact first-order discretisation; disarmed -> commanded zero.
         alpha = 1.0 - math.exp(-dt / p.motor_time_constant)
@@ -208,11 +243,26 @@ class Quadrotor:
         norm = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
         self.q = [nw / norm, nx / norm, ny / norm, nz / norm]
 
-        if pos[2] >= 0.0:              # touchdown
+        if pos[2] >= 0.0:              # touchdown: an impulse stops the vehicle in this step
             if v[2] > CRASH_SPEED:
                 self.crashed = True
             self.landed = True
+            q_before = np.array(self.q)
+            v_before = list(v)
             self._rest_on_ground()
+            # The IMU feels the impulse: the velocity change as specific force, and the
+            # snap to level as a body rate, over this step (R is level-with-yaw now).
+            r_after = rotation.rotation_matrix(np.array(self.q))
+            impact = r_after.T @ (np.array([-v_before[0], -v_before[1], -v_before[2]]) / dt
+                                  - np.array([0.0, 0.0, GRAVITY]))
+            self.f = [float(x) for x in impact]
+            dq = rotation.multiply(q_before * np.array([1.0, -1.0, -1.0, -1.0]),
+                                   np.array(self.q))
+            if dq[0] < 0.0:
+                dq = -dq
+            angle = 2.0 * math.atan2(math.sqrt(float(dq[1:] @ dq[1:])), float(dq[0]))
+            axis = dq[1:] / max(math.sqrt(float(dq[1:] @ dq[1:])), 1e-12)
+            self.w = [float(x) for x in axis * angle / dt]
 
     def _rest_on_ground(self) -> None:
         """Hold the vehicle still and level on z = 0, keeping its yaw."""

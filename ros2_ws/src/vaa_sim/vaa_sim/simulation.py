@@ -157,7 +157,7 @@ class Simulation:
         if t + 1e-9 < self._next_event:
             return out                          # fast path: no sensor due this step
         if sched['imu'].due(t):
-            sample = self.imu.sample(t, vehicle.f, vehicle.w)
+            sample = self.imu.sample(t, *vehicle.imu_average())
             for fault in self.faults.active('imu_spike', t):
                 sample = ImuSample(t, sample.accel_frd + np.array(fault.accel),
                                    sample.gyro_frd + np.array(fault.gyro))

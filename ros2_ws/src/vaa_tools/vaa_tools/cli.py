@@ -3,9 +3,11 @@
 Subcommands so far:
     vaa doctor    check that the environment can run the stack (exit 1 if not)
     vaa sim       batch-simulate a scenario into a rosbag2 MCAP bag
+    vaa replay    run the estimator offline on a bag
+    vaa evaluate  estimator accuracy against the simulator's truth
     vaa bench     benchmarks that print numbers (``vaa bench sim``)
 
-Later issues add ``replay``, ``plot`` and ``calibrate``.
+Later issues add ``plot`` and ``calibrate``.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from vaa_tools import bench_cmd, evaluate_cmd, ros_doctor, sim_cmd
+from vaa_tools import bench_cmd, evaluate_cmd, replay_cmd, ros_doctor, sim_cmd
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
                     'RMW, the vaa_msgs package, and a ROS context. Exit 1 if a check fails.')
     p_doctor.set_defaults(func=lambda args: ros_doctor.run(sys.stdout))
     sim_cmd.add_parser(sub)
+    replay_cmd.add_parser(sub)
     evaluate_cmd.add_parser(sub)
     bench_cmd.add_parser(sub)
     return parser

@@ -1,0 +1,120 @@
+"""The ``av_estimator`` node: runs :class:`vaa_estimator.av_estimator.AvEstimator` on topics.
+
+Subscribes /uav/imu (sensor_msgs/Imu, FLU), /uav/mag (sensor_msgs/MagneticField,
+FLU, T), /uav/esc (vaa_msgs/EscStatus) and /uav/velocity/measured
+(vaa_msgs/VelocityMeasurement from mc_quat_pos_control: mocap/GPS velocity,
+position and the mocap attitude used for the yaw alignment, eq. 21).
+Publishes, once per IMU sample, /uav/estimator/state (vaa_msgs/EstimatorState,
+NED/FRD) and /uav/estimator/odom (nav_msgs/Odometry, map ENU / base_link FLU).
+Every gain is a parameter (config/av_estimator.yaml; ranges in
+vaa_estimator.params.RANGES). Bad samples are counted by the core, never fatal.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, MagneticField
+
+from vaa_common.qos import CONTROL, SENSOR
+from vaa_estimator import ros_state
+from vaa_estimator.av_estimator import AvEstimator
+from vaa_estimator.params import RANGES, EstimatorParameterError, EstimatorParams
+from vaa_msgs.msg import EscStatus, EstimatorState, VelocityMeasurement
+
+
+def _descriptor(name: str, default) -> ParameterDescriptor:
+    if name in RANGES:
+        low, high, text = RANGES[name]
+        if isinstance(default, int) and not isinstance(default, bool):
+            return ParameterDescriptor(description=text, read_only=True, integer_range=[
+                IntegerRange(from_value=int(low), to_value=int(high))])
+        return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
+            FloatingPointRange(from_value=float(low), to_value=float(high))])
+    return ParameterDescriptor(description=name.replace('_', ' '), read_only=True)
+
+
+class AvEstimatorNode(Node):
+    """Thin wrapper: parameters -> EstimatorParams, messages -> core, core -> messages."""
+
+    def __init__(self) -> None:
+        """Declare every parameter, build the core, create the topics."""
+        super().__init__('av_estimator')
+        values = {}
+        for f in dataclasses.fields(EstimatorParams):
+            default = f.default
+            declared = list(default) if isinstance(default, tuple) else default
+            values[f.name] = self.declare_parameter(
+                f.name, declared, _descriptor(f.name, default)).value
+            if isinstance(default, tuple):
+                values[f.name] = tuple(float(v) for v in values[f.name])
+        try:
+            params = EstimatorParams(**values).validate()
+        except EstimatorParameterError as exc:
+            self.get_logger().fatal(f'bad parameter: {exc}')
+            raise SystemExit(2) from None
+        self.core = AvEstimator(params)
+        self.encoder = ros_state.EstimatorEncoder()
+        self.state_pub = self.create_publisher(EstimatorState, '/uav/estimator/state', CONTROL)
+        self.odom_pub = self.create_publisher(Odometry, '/uav/estimator/odom', CONTROL)
+        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR)
+        self.create_subscription(MagneticField, '/uav/mag', self.mag_callback, SENSOR)
+        self.create_subscription(EscStatus, '/uav/esc', self.esc_callback, SENSOR)
+        self.create_subscription(VelocityMeasurement, '/uav/velocity/measured',
+                                 self.velocity_callback, CONTROL)
+        self._initialized = False
+        self.get_logger().info('av_estimator: waiting for a still vehicle to align '
+                               f'({params.init_duration:g} s of IMU)')
+
+    def imu_callback(self, msg: Imu) -> None:
+        """Advance the filters; publish the state and the odometry for this sample."""
+        t, gyro, accel = ros_state.imu_sample(msg)
+        out = self.core.imu(t, gyro, accel)
+        if out.initialized and not self._initialized:
+            self._initialized = True
+            self.get_logger().info('av_estimator: initialised')
+        self.state_pub.publish(self.encoder.state(out))
+        self.odom_pub.publish(self.encoder.odom(out))
+
+    def mag_callback(self, msg: MagneticField) -> None:
+        """Store the magnetometer sample."""
+        if not self.core.mag(*ros_state.mag_sample(msg)):
+            self.get_logger().warning('rejected a non-finite magnetometer sample',
+                                      throttle_duration_sec=2.0)
+
+    def esc_callback(self, msg: EscStatus) -> None:
+        """Store the ESC currents (magnetometer compensation, ground detection)."""
+        self.core.esc(*ros_state.esc_sample(msg))
+
+    def velocity_callback(self, msg: VelocityMeasurement) -> None:
+        """Store the inertial velocity measurement."""
+        if not self.core.velocity(ros_state.velocity_input(msg)):
+            self.get_logger().warning('rejected an implausible velocity measurement',
+                                      throttle_duration_sec=2.0)
+
+
+def main(args=None) -> None:
+    """Run the node until SIGINT."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = AvEstimatorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        sys.exit(exc.code)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
