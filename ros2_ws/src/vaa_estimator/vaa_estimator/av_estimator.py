@@ -67,7 +67,10 @@ def _clamp(v: Vec, limit: float) -> Vec:
 
 
 def _finite(values: Sequence[float]) -> bool:
-    return all(math.isfinite(v) for v in values)
+    try:
+        return math.isfinite(sum(values))     # NaN and Inf propagate through the sum
+    except TypeError:
+        return False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,7 +84,7 @@ class VelocityInput:
     t_pose: float | None = None                # [s] stamp of position and attitude (default t)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(slots=True)
 class EstimatorOutput:
     """One estimate per IMU sample (mirrors vaa_msgs/EstimatorState)."""
 
@@ -166,6 +169,8 @@ class AvEstimator:
         self._gate_since: float | None = None
         self._yaw_bias_rate = 0.0
         self._steps = 0
+        self._past_cache: tuple[Vec, float] | None = None
+        self._mocap_yaw: float | None = None
         self._ground_z: float | None = None      # [m] NED height of the ground, from start-up
         self.on_ground = False
         self._history: deque[tuple[float, Vec, float]] = deque(maxlen=_HISTORY)  # (t, v2, yaw1)
@@ -210,6 +215,9 @@ class AvEstimator:
         if meas.q_ned_frd is not None and not _finite(meas.q_ned_frd):
             meas = dataclasses.replace(meas, q_ned_frd=None)
         self._vel = meas
+        self._past_cache = None            # (v2, yaw1) at the measurement's stamps, on first use
+        self._mocap_yaw = (None if meas.q_ned_frd is None
+                           else so3.yaw_of(so3.from_quaternion(meas.q_ned_frd)))
         return True
 
     def _compensate(self, t: float, m: Vec) -> Vec:
@@ -290,15 +298,21 @@ class AvEstimator:
             ) -> EstimatorOutput:
         """Advance by one IMU sample (rad/s, m/s^2 specific force, FRD) at time t [s]."""
         p = self.p
-        if (len(gyro_frd) != 3 or len(accel_frd) != 3 or not _finite(gyro_frd)
-                or not _finite(accel_frd)
-                or max(abs(c) for c in accel_frd) > p.accel_limit
-                or max(abs(c) for c in gyro_frd) > p.gyro_limit
+        try:
+            if len(gyro_frd) != 3 or len(accel_frd) != 3:
+                raise ValueError
+            gx, gy, gz = float(gyro_frd[0]), float(gyro_frd[1]), float(gyro_frd[2])
+            ax, ay, az = float(accel_frd[0]), float(accel_frd[1]), float(accel_frd[2])
+        except (TypeError, ValueError):
+            gx = gy = gz = ax = ay = az = math.nan
+        if (not math.isfinite(gx + gy + gz + ax + ay + az + t)
+                or ax * ax + ay * ay + az * az > p.accel_limit ** 2
+                or gx * gx + gy * gy + gz * gz > p.gyro_limit ** 2
                 or (self._t_prev is not None and t <= self._t_prev)):
             self.rejected_imu += 1
             return self._output(t, rejected=True)
-        gyro: Vec = (float(gyro_frd[0]), float(gyro_frd[1]), float(gyro_frd[2]))
-        accel: Vec = (float(accel_frd[0]), float(accel_frd[1]), float(accel_frd[2]))
+        gyro: Vec = (gx, gy, gz)
+        accel: Vec = (ax, ay, az)
         dt = None if self._t_prev is None else t - self._t_prev
         self._t_prev = t
         if not self.initialized:
@@ -321,6 +335,7 @@ class AvEstimator:
         fresh = (meas is not None and meas.velocity_ned is not None
                  and 0.0 <= t - meas.t <= p.aiding_timeout)
         v_err: Vec | None = None                 # ~v2 = v2_hat(t_meas) - v_meas
+        saturated = False                        # biases do not integrate a saturated innovation
         if fresh:
             vm = meas.velocity_ned
             if not self._fresh_prev:             # aiding (re)gained: restart from the measurement
@@ -328,7 +343,8 @@ class AvEstimator:
                 self._ever_aided = True
                 v2 = (vm[0], vm[1], vm[2])
                 self._history.clear()
-            past_v2, _ = self._past(meas.t)
+                self._past_cache = None
+            past_v2 = self._past_values(meas)[0]
             e = (past_v2[0] - vm[0], past_v2[1] - vm[1], past_v2[2] - vm[2])
             norm = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
             if norm > p.velocity_gate:
@@ -347,6 +363,7 @@ class AvEstimator:
                 else:
                     k = p.velocity_gate / norm
                     e = (e[0] * k, e[1] * k, e[2] * k)
+                saturated = True
             else:
                 self._gate_since = None
             v_err = e
@@ -386,9 +403,9 @@ class AvEstimator:
             d1vc = (v1[0] - rel[0], v1[1] - rel[1], v1[2] - rel[2])
         else:
             d1vc = _ZERO
-        dv1 = tuple(-wxv[i] + gu1 * down1[i] + a1[i] - k1v * e1[i] - k1vc * d1vc[i]
-                    for i in range(3))
-        dv1 = (dv1[0], dv1[1], dv1[2] - leak_z)
+        dv1 = (-wxv[0] + gu1 * down1[0] + a1[0] - k1v * e1[0] - k1vc * d1vc[0],
+               -wxv[1] + gu1 * down1[1] + a1[1] - k1v * e1[1] - k1vc * d1vc[1],
+               -wxv[2] + gu1 * down1[2] + a1[2] - k1v * e1[2] - k1vc * d1vc[2] - leak_z)
         # attitude innovation (7b), world frame: D1r = (g/u1) (R1 ~V1) x e3
         re1 = so3.mul_vec(r1, (e1[0], e1[1], e1[2]))
         gu = g / self.u1
@@ -411,12 +428,16 @@ class AvEstimator:
         r1v1 = so3.mul_vec(r1, v1)
         e2 = v_err if v_err is not None else _ZERO
         k2vc = p.k2_vc if aiding else p.coupling_dropout
-        d2vc = (v2[0] - wind[0] - r1v1[0], v2[1] - wind[1] - r1v1[1], v2[2] - wind[2] - r1v1[2])
         gu2 = g * self.u2
         k2v = p.k2_v
-        dv2 = (r2a[0] - k2v * e2[0] - k2vc * d2vc[0],
-               r2a[1] - k2v * e2[1] - k2vc * d2vc[1],
-               r2a[2] + gu2 - k2v * e2[2] - k2vc * d2vc[2])
+        if k2vc:
+            d2vc = (v2[0] - wind[0] - r1v1[0], v2[1] - wind[1] - r1v1[1],
+                    v2[2] - wind[2] - r1v1[2])
+            dv2 = (r2a[0] - k2v * e2[0] - k2vc * d2vc[0],
+                   r2a[1] - k2v * e2[1] - k2vc * d2vc[1],
+                   r2a[2] + gu2 - k2v * e2[2] - k2vc * d2vc[2])
+        else:
+            dv2 = (r2a[0] - k2v * e2[0], r2a[1] - k2v * e2[1], r2a[2] + gu2 - k2v * e2[2])
         gu_2 = g / self.u2
         d2r = (gu_2 * e2[1], -gu_2 * e2[0], 0.0)                           # ~v2 x e3
         k2rc = p.k2_rc if aiding else p.coupling_dropout
@@ -427,29 +448,38 @@ class AvEstimator:
         omega2 = (w2[0] + corr2_body[0], w2[1] + corr2_body[1], w2[2] + corr2_body[2])
 
         # ---------------------------------------------------- biases, scales, wind
-        d1r_body = so3.mul_t_vec(r1, d1r)
-        yaw_bias = so3.mul_t_vec(r1, (0.0, 0.0, self._yaw_bias_rate))
+        ybr = self._yaw_bias_rate
+        yaw_bias = (ybr * down1[0], ybr * down1[1], ybr * down1[2])      # R1^T (ybr e3)
         kbac = p.k_bac
         if aiding:   # Filter 2's biases see no wind: Filter 1 takes them (docs/ESTIMATOR.md)
-            self.b1a = tuple(self.b1a[i] + dt * kbac * (self.b2a[i] - self.b1a[i])
-                             for i in range(3))
+            b1a, b2a, kb = self.b1a, self.b2a, dt * kbac
+            self.b1a = (b1a[0] + kb * (b2a[0] - b1a[0]), b1a[1] + kb * (b2a[1] - b1a[1]),
+                        b1a[2] + kb * (b2a[2] - b1a[2]))
         else:
             self.b1a = tuple(self.b1a[i] + dt * p.k1_ba * e1[i] for i in range(3))
         if aiding:   # Filter 2's (wind-free) bias is the better one; see docs/ESTIMATOR.md
-            self.b1w = tuple(self.b1w[i] + dt * (p.k_bwc * (self.b2w[i] - self.b1w[i])
-                                                 + yaw_bias[i]) for i in range(3))
+            b1w, b2w, kb = self.b1w, self.b2w, dt * p.k_bwc
+            self.b1w = (b1w[0] + kb * (b2w[0] - b1w[0]) + dt * yaw_bias[0],
+                        b1w[1] + kb * (b2w[1] - b1w[1]) + dt * yaw_bias[1],
+                        b1w[2] + kb * (b2w[2] - b1w[2]) + dt * yaw_bias[2])
         else:
+            d1r_body = so3.mul_t_vec(r1, d1r) if p.k1_bw else _ZERO
             self.b1w = tuple(self.b1w[i] + dt * (p.k1_bw * d1r_body[i] + yaw_bias[i])
                              for i in range(3))
         self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * g * (
             e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
-        if v_err is not None:
+        if v_err is not None and not saturated:
             e2_body = so3.mul_t_vec(r2, e2)
             d2r_body = so3.mul_t_vec(r2, d2r)
-            self.b2a = tuple(self.b2a[i] + dt * p.k2_ba * e2_body[i] for i in range(3))
-            yaw_bias2 = so3.mul_t_vec(r2, (0.0, 0.0, self._yaw_bias_rate))
-            self.b2w = tuple(self.b2w[i] + dt * (p.k2_bw * d2r_body[i] + yaw_bias2[i])
-                             for i in range(3))
+            kb = dt * p.k2_ba
+            self.b2a = (self.b2a[0] + kb * e2_body[0], self.b2a[1] + kb * e2_body[1],
+                        self.b2a[2] + kb * e2_body[2])
+            down2 = so3.third_row(r2)
+            yaw_bias2 = (ybr * down2[0], ybr * down2[1], ybr * down2[2])
+            kb = p.k2_bw
+            self.b2w = (self.b2w[0] + dt * (kb * d2r_body[0] + yaw_bias2[0]),
+                        self.b2w[1] + dt * (kb * d2r_body[1] + yaw_bias2[1]),
+                        self.b2w[2] + dt * (kb * d2r_body[2] + yaw_bias2[2]))
             self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * g * e2[2]))
             kw = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
             self.wind = (wind[0] - dt * kw * (wind[0] - v2[0] + r1v1[0]),
@@ -461,15 +491,18 @@ class AvEstimator:
                 self.drag.update(dt, a1, v2, r1)   # v2: aided and current, unlike the raw mocap
             else:
                 self.drag.adapting = False
-        else:
+        elif v_err is None:
             self.drag.adapting = False   # frozen without aiding: Filter 1 keeps the last c
             self.b2w = tuple(self.b2w[i] + dt * p.k_bwc * (self.b1w[i] - self.b2w[i])
                              for i in range(3))
             self.b2a = tuple(self.b2a[i] + dt * kbac * (self.b1a[i] - self.b2a[i])
                              for i in range(3))
 
-        self.b1w, self.b2w = _clamp(self.b1w, p.gyro_bias_max), _clamp(self.b2w, p.gyro_bias_max)
-        self.b1a, self.b2a = _clamp(self.b1a, p.accel_bias_max), _clamp(self.b2a, p.accel_bias_max)
+        if self._steps % 20 == 0:         # clamp the biases (cheap enough at 10 Hz)
+            self.b1w = _clamp(self.b1w, p.gyro_bias_max)
+            self.b2w = _clamp(self.b2w, p.gyro_bias_max)
+            self.b1a = _clamp(self.b1a, p.accel_bias_max)
+            self.b2a = _clamp(self.b2a, p.accel_bias_max)
 
         # ---------------------------------------------------- integrate
         self.v1 = (v1[0] + dt * dv1[0], v1[1] + dt * dv1[1], v1[2] + dt * dv1[2])
@@ -506,6 +539,14 @@ class AvEstimator:
                     and math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) < 0.1)
         return False
 
+    def _past_values(self, meas: VelocityInput) -> tuple[Vec, float]:
+        """(v2 at the velocity's stamp, yaw1 at the pose's stamp), looked up once per sample."""
+        if self._past_cache is None:
+            v2 = self._past(meas.t)[0]
+            yaw = self._past(meas.t if meas.t_pose is None else meas.t_pose)[1]
+            self._past_cache = (v2, yaw)
+        return self._past_cache
+
     def _past(self, t_meas: float) -> tuple[Vec, float]:
         """(v2, yaw1) of the estimate at the history entry closest to t_meas."""
         hist = self._history
@@ -524,14 +565,13 @@ class AvEstimator:
         p = self.p
         self._yaw_bias_rate = 0.0
         meas = self._vel
-        if (meas is not None and meas.q_ned_frd is not None and p.k_vicon_yaw > 0.0
+        if (meas is not None and self._mocap_yaw is not None and p.k_vicon_yaw > 0.0
                 and 0.0 <= t - meas.t <= p.aiding_timeout):
-            _, past_yaw = self._past(meas.t if meas.t_pose is None else meas.t_pose)
-            err = _wrap(so3.yaw_of(so3.from_quaternion(meas.q_ned_frd)) - past_yaw)
+            err = _wrap(self._mocap_yaw - self._past_values(meas)[1])
             self._mag_innov = err
             # integrate the z bias only near convergence: a large yaw error (a bad start)
             # would wind the integrator up and, while the attitude is tilted, leak into x/y
-            self._yaw_bias_rate = -p.k_vicon_bias * err if abs(err) < 0.2 else 0.0
+            self._yaw_bias_rate = -p.k_vicon_bias * err if abs(err) < 0.05 else 0.0
             return p.k_vicon_yaw * err
         if self._mag is None or self.mag_ref is None or t - self._mag[0] > p.mag_timeout:
             return 0.0
@@ -544,7 +584,7 @@ class AvEstimator:
         mw = so3.mul_vec(r1, m)
         err = _wrap(math.atan2(ref[1], ref[0]) - math.atan2(mw[1], mw[0]))
         self._mag_innov = err
-        self._yaw_bias_rate = -p.k_mag_bias * err if abs(err) < 0.2 else 0.0
+        self._yaw_bias_rate = -p.k_mag_bias * err if abs(err) < 0.05 else 0.0
         return p.k_mag * err
 
     # ------------------------------------------------------------------ output

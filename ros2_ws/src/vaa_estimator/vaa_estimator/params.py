@@ -27,7 +27,7 @@ class EstimatorParams:
 
     # Filter 1 (body frame, eqs. 6-8)
     k1_v: float = 20.0           # [1/s] velocity innovation (7a)
-    k1_r: float = 0.01           # [s^2/m^2] attitude from velocity (6c, 7b), without aiding
+    k1_r: float = 0.05           # [s^2/m^2] attitude from velocity (6c, 7b), without aiding
     k1_r_aided: float = 0.0      # [s^2/m^2] the same while inertial aiding is valid
     k1_u: float = 0.02           # [s/m^2] gravity scale u1 (6d)
     k1_ba: float = 0.05          # [1/s^2] accelerometer bias (6e)
@@ -49,7 +49,7 @@ class EstimatorParams:
     k_mag: float = 0.1           # [1/s] magnetometer yaw correction (7c), rad/s per rad
     k_mag_bias: float = 0.0      # [1/s^2] gyro z bias from the magnetometer
     k_vicon_yaw: float = 1.5     # [1/s] motion-capture yaw alignment (eq. 21)
-    k_vicon_bias: float = 0.5    # [1/s^2] gyro z bias from the mocap yaw
+    k_vicon_bias: float = 0.1    # [1/s^2] gyro z bias from the mocap yaw
     # drag model (eq. 4)
     drag_coefficient: float = 0.05      # [s/m] initial c of K_r = diag(c, c, 0)
     drag_adapt: bool = True             # estimate c online while aiding is valid
@@ -72,7 +72,7 @@ class EstimatorParams:
     still_gyro: float = 0.1             # [rad/s] max |gyro| to count as still
     still_accel: float = 0.5            # [m/s^2] max | |a| - g | to count as still
     imu_dt_max: float = 0.05            # [s] larger gaps are not integrated (counted)
-    gyro_bias_max: float = 0.35         # [rad/s] bias estimates are clamped here (MPU-6000: 20 deg/s)
+    gyro_bias_max: float = 0.35         # [rad/s] bias estimates clamped here (MPU-6000: 20 deg/s)
     accel_bias_max: float = 1.0         # [m/s^2] (MPU-6000: 80 mg)
     accel_limit: float = 160.0          # [m/s^2] |a| above this = invalid sample
     gyro_limit: float = 35.0            # [rad/s] |w| above this = invalid sample

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import yaml
 from rclpy.serialization import deserialize_message
+
 from vaa_common.bag import BagError, BagWriter, iter_messages
 from vaa_common.frames import FrameError, enu_to_ned, q_enu_flu_to_q_ned_frd
 from vaa_common.qos import CONTROL, bag_profile
-
 from vaa_estimator import ros_state
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
@@ -59,6 +59,7 @@ class ReplayResult:
     initialized_at: float | None    # [s] after the first IMU stamp
     rejected_imu: int
     rejected_velocity: int
+    core_us_per_step: float         # [us] mean time of AvEstimator.imu (the filters alone)
 
 
 def load_params(path: str | Path | None) -> tuple[EstimatorParams, MocapVelocityParams]:
@@ -154,6 +155,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
     span = max(events[-1][0] - first_t, 1e-9)
     initialized_at = None
     wall0 = time.perf_counter()
+    core_time = 0.0
     with BagWriter(out_bag) as bag:
         for topic, type_name in OUTPUTS.items():
             bag.add_topic(topic, type_name, bag_profile(CONTROL))
@@ -161,7 +163,9 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
             ns = int(round(t * 1e9))
             if kind == 'imu':
                 _, gyro, accel = ros_state.imu_sample(msg)
+                c0 = time.perf_counter()
                 out = core.imu(t, gyro, accel)
+                core_time += time.perf_counter() - c0
                 if out.initialized and initialized_at is None:
                     initialized_at = t - first_t
                 bag.write('/uav/estimator/state', state_enc.state(out), ns)
@@ -191,5 +195,6 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
                 progress((t - first_t) / span)
     if progress is not None:
         progress(1.0)
+    steps = max(counts['/uav/estimator/state'], 1)
     return ReplayResult(counts, time.perf_counter() - wall0, span, initialized_at,
-                        core.rejected_imu, core.rejected_velocity)
+                        core.rejected_imu, core.rejected_velocity, core_time / steps * 1e6)

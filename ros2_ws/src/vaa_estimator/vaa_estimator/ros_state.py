@@ -111,7 +111,7 @@ class VelocityEncoder:
         self._packer = CdrPacker('vaa_msgs/msg/VelocityMeasurement', {'header.frame_id': 'ned'})
 
     def mocap(self, out) -> bytes:
-        """A mocap VelocityOutput (``vaa_estimator.mocap_velocity``), stamped with the pose time."""
+        """A mocap VelocityOutput (``mocap_velocity``), stamped with the pose time."""
         q = out.q_ned_frd
         return self._packer.pack((
             *stamp_parts(out.t), VelocityMeasurement.SOURCE_MOCAP,

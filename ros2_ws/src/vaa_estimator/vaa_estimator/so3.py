@@ -95,15 +95,20 @@ def step(r: Mat, omega_body: Vec, dt: float) -> Mat:
 
 def vee_pa_product_t(a: Mat, b: Mat) -> Vec:
     """vee(Pa(A B^T)), Pa(H) = (H - H^T)/2: the small rotation taking B to A (world frame)."""
-    # (A B^T)_ij = sum_k A_ik B_jk
-    def h(i: int, j: int) -> float:
-        return a[3 * i] * b[3 * j] + a[3 * i + 1] * b[3 * j + 1] + a[3 * i + 2] * b[3 * j + 2]
-    return (0.5 * (h(2, 1) - h(1, 2)), 0.5 * (h(0, 2) - h(2, 0)), 0.5 * (h(1, 0) - h(0, 1)))
+    # H_ij = (A B^T)_ij = row i of A . row j of B
+    h21 = a[6] * b[3] + a[7] * b[4] + a[8] * b[5]
+    h12 = a[3] * b[6] + a[4] * b[7] + a[5] * b[8]
+    h02 = a[0] * b[6] + a[1] * b[7] + a[2] * b[8]
+    h20 = a[6] * b[0] + a[7] * b[1] + a[8] * b[2]
+    h10 = a[3] * b[0] + a[4] * b[1] + a[5] * b[2]
+    h01 = a[0] * b[3] + a[1] * b[4] + a[2] * b[5]
+    return (0.5 * (h21 - h12), 0.5 * (h02 - h20), 0.5 * (h10 - h01))
 
 
 def angle_between(a: Mat, b: Mat) -> float:
     """Rotation angle of A B^T [rad]."""
-    trace = sum(a[3 * i + k] * b[3 * i + k] for i in range(3) for k in range(3))
+    trace = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4]
+             + a[5] * b[5] + a[6] * b[6] + a[7] * b[7] + a[8] * b[8])
     return math.acos(max(-1.0, min(1.0, 0.5 * (trace - 1.0))))
 
 

@@ -28,6 +28,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s.add_argument('--repeat', type=int, default=3, help='runs per configuration')
     s.add_argument('--seed', type=int, default=1)
     s.set_defaults(func=bench_sim)
+    e = targets.add_parser(
+        'estimator', help='estimator microseconds per 200 Hz step vs Mahony; replay time',
+        description='Simulate a scenario, then on the same IMU/mag/mocap data time the '
+                    'av_estimator core (both coupled filters, mag and mocap handling) per IMU '
+                    'step and the ahrs Mahony MARG filter per sample, and time `vaa replay` of '
+                    'the whole bag. Targets: ours at most half of Mahony; a 60 s replay < 3 s.',
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    e.add_argument('--scenario', default='figure8')
+    e.add_argument('--duration', type=float, default=60.0)
+    e.add_argument('--seed', type=int, default=1)
+    e.add_argument('--repeat', type=int, default=3, help='timed passes (best is reported)')
+    e.set_defaults(func=bench_estimator)
 
 
 def bench_sim(args: argparse.Namespace) -> int:
@@ -47,4 +59,36 @@ def bench_sim(args: argparse.Namespace) -> int:
             factors.append(result.real_time_factor)
         print(f'  {label:8s}: median {statistics.median(factors):5.1f}x real time '
               f'(best {max(factors):.1f}x, worst {min(factors):.1f}x)')
+    return 0
+
+
+def bench_estimator(args: argparse.Namespace) -> int:
+    """Print estimator timing next to the Mahony baseline on the same data."""
+    import time
+
+    from vaa_estimator.ros_replay import replay
+    from vaa_sim import ros_batch, scenario
+    from vaa_tools.baseline import run_mahony
+
+    sc = scenario.load(args.scenario)
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / 'sim'
+        ros_batch.run_batch(sc, args.duration, args.seed, bag)
+        topics = {'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose',
+                  'esc': '/uav/esc'}
+        replays, ours = [], []
+        for i in range(args.repeat):
+            t0 = time.perf_counter()
+            result = replay(bag, Path(tmp) / f'est{i}', topics)
+            replays.append(time.perf_counter() - t0)
+            ours.append(result.core_us_per_step)
+        mahony = [run_mahony(bag)[1] for _ in range(args.repeat)]
+    print(f'vaa bench estimator: scenario {sc.name}, {args.duration:.0f} s, '
+          f'{result.counts["/uav/estimator/state"]} IMU steps, best of {args.repeat}')
+    print(f'  av_estimator core (2 coupled filters): {min(ours):6.1f} us per step')
+    print(f'  ahrs Mahony MARG (attitude only)     : {min(mahony):6.1f} us per sample')
+    print(f'  ratio ours / Mahony                  : {min(ours) / min(mahony):6.2f} '
+          '(target <= 0.5)')
+    print(f'  vaa replay of {result.duration:.0f} s (read, both cores, write): '
+          f'{min(replays):.2f} s (target < 3 s)')
     return 0

@@ -1,0 +1,56 @@
+"""The estimator's rotation helpers and the drag-model inversion (eq. 4) are exact."""
+
+import math
+
+import numpy as np
+import pytest
+import transforms3d.euler as te
+import transforms3d.quaternions as tq
+
+from vaa_estimator import so3
+from vaa_estimator.drag import body_velocity_from_drag
+
+
+def test_rotation_helpers_agree_with_transforms3d():
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        r = so3.from_quaternion(q)
+        np.testing.assert_allclose(np.reshape(r, (3, 3)), tq.quat2mat(q), atol=1e-12)
+        np.testing.assert_allclose(tq.quat2mat(so3.to_quaternion(r)), tq.quat2mat(q),
+                                   atol=1e-12)
+        assert so3.to_quaternion(r)[0] >= 0.0
+        w = rng.normal(size=3) * 0.3
+        angle = np.linalg.norm(w)
+        np.testing.assert_allclose(np.reshape(so3.exp_rotation(tuple(w)), (3, 3)),
+                                   tq.quat2mat(tq.axangle2quat(w / angle, angle)), atol=1e-12)
+
+
+def test_the_attitude_built_from_gravity_and_yaw_reproduces_both():
+    r = so3.from_quaternion(te.euler2quat(0.7, 0.2, -0.3, 'rzyx'))   # yaw, pitch, roll
+    r2 = so3.from_yaw_and_down(so3.yaw_of(r), so3.third_row(r))
+    np.testing.assert_allclose(r2, r, atol=1e-12)
+
+
+def test_pa_of_two_rotations_is_the_small_rotation_between_them():
+    base = so3.from_quaternion(te.euler2quat(0.4, -0.1, 0.2, 'rzyx'))
+    delta = so3.exp_rotation((0.01, -0.02, 0.005))        # world-frame rotation
+    rotated = so3.matmul(delta, base)
+    np.testing.assert_allclose(so3.vee_pa_product_t(rotated, base), (0.01, -0.02, 0.005),
+                               atol=1e-5)           # sin(angle) ~ angle to second order
+    assert so3.angle_between(rotated, base) == pytest.approx(math.sqrt(0.01**2 + 0.02**2
+                                                                       + 0.005**2), rel=1e-6)
+
+
+def test_forward_air_speed_reads_negative_ax_and_inverts_to_the_speed():
+    c, g = 0.05, 9.81
+    v_forward, v_right = 2.0, -1.0
+    accel = (c * -g * v_forward, c * -g * v_right, -g)         # eq. 4: a_x = c a_z V_x
+    assert accel[0] < 0.0
+    assert body_velocity_from_drag(accel, c, 4.0) == pytest.approx((v_forward, v_right))
+
+
+def test_the_drag_inversion_is_refused_without_thrust():
+    assert body_velocity_from_drag((0.1, 0.1, -1.0), 0.05, 4.0) is None     # free fall
+    assert body_velocity_from_drag((0.1, 0.1, 2.0), 0.05, 4.0) is None      # upside down
