@@ -112,8 +112,13 @@ def _topic_types(bag: Path) -> dict[str, str]:
 
 def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
            params_file: str | Path | None = None,
-           progress: Callable[[float], None] | None = None) -> ReplayResult:
-    """Replay ``in_bag`` into a new bag ``out_bag``; ``topics`` maps imu/mag/mocap/esc to names."""
+           progress: Callable[[float], None] | None = None,
+           perturb: Callable[[float, AvEstimator], None] | None = None) -> ReplayResult:
+    """Replay ``in_bag`` into a new bag ``out_bag``; ``topics`` maps imu/mag/mocap/esc to names.
+
+    ``perturb(t, core)``, if given, is called before every IMU step (tests use it to
+    start the filters from a bad attitude mid-flight).
+    """
     in_bag, out_bag = Path(in_bag), Path(out_bag)
     if not in_bag.is_dir():
         raise ReplayError(f'{in_bag}: no such bag directory')
@@ -163,6 +168,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
             ns = int(round(t * 1e9))
             if kind == 'imu':
                 _, gyro, accel = ros_state.imu_sample(msg)
+                if perturb is not None:
+                    perturb(t, core)
                 c0 = time.perf_counter()
                 out = core.imu(t, gyro, accel)
                 core_time += time.perf_counter() - c0
