@@ -441,8 +441,9 @@ class AvEstimator:
         gu_2 = g / self.u2
         d2r = (gu_2 * e2[1], -gu_2 * e2[0], 0.0)                           # ~v2 x e3
         k2rc = p.k2_rc if aiding else p.coupling_dropout
-        pa2 = so3.vee_pa_product_t(r2, r1)
-        corr2 = (-p.k2_r * d2r[0] - k2rc * pa2[0], -p.k2_r * d2r[1] - k2rc * pa2[1],
+        pa2 = so3.vee_pa_product_t(r2, r1) if k2rc else _ZERO
+        k2r = p.k2_r
+        corr2 = (-k2r * d2r[0] - k2rc * pa2[0], -k2r * d2r[1] - k2rc * pa2[1],
                  -k2rc * pa2[2] + (yaw_rate1 if aiding else 0.0))
         corr2_body = so3.mul_t_vec(r2, corr2)
         omega2 = (w2[0] + corr2_body[0], w2[1] + corr2_body[1], w2[2] + corr2_body[2])
