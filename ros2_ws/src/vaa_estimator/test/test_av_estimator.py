@@ -174,14 +174,14 @@ def test_invalid_parameters_are_refused_with_their_name():
 def test_motor_current_compensation_removes_the_esc_field_from_the_magnetometer():
     coupling = (0.3e-6, 0.1e-6, -0.2e-6, 0.15e-6, -0.1e-6, 0.25e-6, 0.1e-6, -0.2e-6,
                 0.4e-6, 0.3e-6, 0.35e-6, 0.3e-6)           # T/A, 3 x 4 (the simulator's)
-    currents = (8.0, 8.0, 8.0, 8.0)
+    currents = (8.0, 0.0, 0.0, 8.0)          # field mostly across the heading: turns it
     disturbed = tuple(FIELD[r] + sum(coupling[4 * r + j] * currents[j] for j in range(4))
                       for r in range(3))
 
     def yaw_after(params):
         est = AvEstimator(params)
         still(est, 1.0, mocap=False)            # aligned on the clean field, motors off
-        for k in range(2000):                   # 10 s with the motors drawing 32 A
+        for k in range(2000):                   # 10 s with two motors drawing 8 A each
             t = 1.0 + k * DT
             est.esc(t, currents)
             est.mag(t, disturbed)
