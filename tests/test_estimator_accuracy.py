@@ -103,3 +103,15 @@ def test_adapting_a_wrong_drag_coefficient_degrades_velocity_and_attitude_less(t
     fixed = evaluate.metrics(*drag_run(tmp_path / 'f', False), start=20.0)
     assert adapted['velocity_body_rms'] < 0.5 * fixed['velocity_body_rms']
     assert adapted['tilt_rms_deg'] <= fixed['tilt_rms_deg'] + 0.01
+
+
+def test_when_the_vicon_returns_the_published_attitude_does_not_jump(tmp_path):
+    truth, est = simulate_and_replay(tmp_path, 'mocap_dropout', duration=40.0)
+    t = est.t - truth.t[0]
+    window = (t > 34.5) & (t < 37.0)                 # the Vicon comes back at 35 s
+    q = est.q_ned_frd[window]
+    steps = [2.0 * math.degrees(math.acos(min(1.0, abs(float(a @ b)))))
+             for a, b in zip(q[:-1], q[1:], strict=True)]
+    err = evaluate.metrics(truth, est, start=34.5, end=35.0)['max_tilt_deg']
+    assert max(steps) < 0.2                          # per 5 ms sample: no jump ...
+    assert max(steps) < max(err, 0.2)                # ... larger than the error it removes

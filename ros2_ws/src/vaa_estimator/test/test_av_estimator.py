@@ -192,3 +192,29 @@ def test_motor_current_compensation_removes_the_esc_field_from_the_magnetometer(
     raw = yaw_after(EstimatorParams())
     assert compensated < 0.1
     assert raw > 2.0                                       # the interference turns the heading
+
+
+def test_a_gyro_bias_appearing_after_start_up_is_learned_with_the_right_sign():
+    est = AvEstimator()
+    still(est, 1.0)
+    bias = (0.004, -0.003, 0.002)
+    for k in range(int(60.0 / DT)):        # 60 s still, aided, with a new gyro bias
+        t = 1.0 + k * DT
+        est.mag(t, FIELD)
+        if k % 5 == 0:
+            est.velocity(VelocityInput(t, (0.0, 0.0, 0.0), (1, 0, 0, 0), (0, 0, -1), t))
+        out = est.imu(t, bias, LEVEL_F)
+    np.testing.assert_allclose(out.gyro_bias_inertial, bias, atol=0.001)
+    np.testing.assert_allclose(out.gyro_bias, bias, atol=0.001)     # Filter 1 takes it over
+    assert angle_deg(out.q_ned_frd, (1, 0, 0, 0)) < 0.2
+
+
+def test_the_coupling_pulls_filter_1_onto_filter_2_while_aided():
+    est = AvEstimator()
+    still(est, 1.0)
+    est.r1 = so3.exp_rotation((math.radians(2.0), 0.0, 0.0))       # Filter 1 alone is off
+    out = est.imu(1.0, (0, 0, 0), LEVEL_F)
+    assert math.degrees(out.filter_disagreement) == pytest.approx(2.0, abs=0.05)   # 1 step in
+    out = still(est, 2.0, t0=1.0 + DT)
+    assert math.degrees(out.filter_disagreement) < 0.05                  # k1_rc = 2 1/s
+    assert angle_deg(out.q_ned_frd, (1, 0, 0, 0)) < 0.05
