@@ -387,9 +387,10 @@ class AvEstimator:
             e1[1] = v1[1] - v_drag[1]
         leak_z = 0.0
         if v_err is not None:                 # Remark 2: V_z from the rotated inertial velocity
-            vm_body = so3.mul_t_vec(r1, (v2[0] - v_err[0] - wind[0], v2[1] - v_err[1] - wind[1],
-                                         v2[2] - v_err[2] - wind[2]))
-            e1[2] = v1[2] - vm_body[2]
+            # (R1^T (v_meas - W))_z, v_meas ~ v2 - ~v2
+            e1[2] = v1[2] - (r1[2] * (v2[0] - v_err[0] - wind[0])
+                             + r1[5] * (v2[1] - v_err[1] - wind[1])
+                             + r1[8] * (v2[2] - v_err[2] - wind[2]))
         else:
             leak_z = p.vz_leak * v1[2]
         self._innov_body = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
@@ -407,25 +408,27 @@ class AvEstimator:
                -wxv[1] + gu1 * down1[1] + a1[1] - k1v * e1[1] - k1vc * d1vc[1],
                -wxv[2] + gu1 * down1[2] + a1[2] - k1v * e1[2] - k1vc * d1vc[2] - leak_z)
         # attitude innovation (7b), world frame: D1r = (g/u1) (R1 ~V1) x e3
-        re1 = so3.mul_vec(r1, (e1[0], e1[1], e1[2]))
         gu = g / self.u1
-        d1r = (gu * re1[1], -gu * re1[0], 0.0)
+        re1x = r1[0] * e1[0] + r1[1] * e1[1] + r1[2] * e1[2]              # (R1 ~V1)_x
+        re1y = r1[3] * e1[0] + r1[4] * e1[1] + r1[5] * e1[2]              # (R1 ~V1)_y
+        d1r = (gu * re1y, -gu * re1x, 0.0)
         k1r = p.k1_r_aided if aiding else p.k1_r
-        corr1 = [-k1r * d1r[0], -k1r * d1r[1], 0.0]                        # world-frame rate
-        if aiding and p.k1_rc:
+        cx, cy, cz = -k1r * d1r[0], -k1r * d1r[1], 0.0                    # world-frame rate
+        k1rc = p.k1_rc
+        if aiding and k1rc:
             pa = so3.vee_pa_product_t(r1, r2)
-            for i in range(3):
-                corr1[i] -= p.k1_rc * pa[i]
+            cx -= k1rc * pa[0]
+            cy -= k1rc * pa[1]
+            cz -= k1rc * pa[2]
         yaw_rate1 = self._yaw_corrections(t, r1)
-        corr1[2] += yaw_rate1
-        corr1_body = so3.mul_t_vec(r1, (corr1[0], corr1[1], corr1[2]))
+        corr1_body = so3.mul_t_vec(r1, (cx, cy, cz + yaw_rate1))
         omega1 = (w1[0] + corr1_body[0], w1[1] + corr1_body[1], w1[2] + corr1_body[2])
 
         # ---------------------------------------------------- Filter 2 (inertial frame)
         w2 = (gyro[0] - self.b2w[0], gyro[1] - self.b2w[1], gyro[2] - self.b2w[2])
         a2 = (accel[0] - self.b2a[0], accel[1] - self.b2a[1], accel[2] - self.b2a[2])
         r2a = so3.mul_vec(r2, a2)
-        r1v1 = so3.mul_vec(r1, v1)
+        r1v1 = so3.mul_vec(r1, v1)                                        # R1 V1 (wind, 11a)
         e2 = v_err if v_err is not None else _ZERO
         k2vc = p.k2_vc if aiding else p.coupling_dropout
         gu2 = g * self.u2
@@ -471,7 +474,9 @@ class AvEstimator:
             e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
         if v_err is not None and not saturated:
             e2_body = so3.mul_t_vec(r2, e2)
-            d2r_body = so3.mul_t_vec(r2, d2r)
+            d2r_body = (gu_2 * (r2[0] * e2[1] - r2[3] * e2[0]),             # R2^T D2r
+                        gu_2 * (r2[1] * e2[1] - r2[4] * e2[0]),
+                        gu_2 * (r2[2] * e2[1] - r2[5] * e2[0]))
             kb = dt * p.k2_ba
             self.b2a = (self.b2a[0] + kb * e2_body[0], self.b2a[1] + kb * e2_body[1],
                         self.b2a[2] + kb * e2_body[2])
