@@ -48,3 +48,16 @@ def test_av_estimator_publishes_at_the_imu_rate_aided_and_matching_truth(ros_env
     assert stats['initialized'] and stats['inertial_aiding'] and stats['status'] == 2
     assert stats['compared'] > 1000
     assert stats['max_error_deg'] < 1.0
+
+
+@pytest.mark.parametrize('module, param', [
+    ('vaa_estimator.av_estimator_node', 'k1_v:=-1.0'),
+    ('vaa_sim.sim_node', 'scenario:=no_such_scenario'),
+])
+def test_a_bad_parameter_stops_the_node_with_exit_code_2_and_one_fatal_line(
+        ros_env, module, param):
+    result = subprocess.run([sys.executable, '-m', module, '--ros-args', '-p', param],
+                            env=ros_env, capture_output=True, text=True, timeout=30, check=False)
+    assert result.returncode == 2
+    fatal = [line for line in (result.stdout + result.stderr).splitlines() if 'FATAL' in line]
+    assert len(fatal) == 1 and 'bad parameter' in fatal[0]

@@ -13,16 +13,14 @@ vaa_estimator.params.RANGES). Bad samples are counted by the core, never fatal.
 from __future__ import annotations
 
 import dataclasses
-import sys
 
-import rclpy
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.ros_node import run_node
 from vaa_estimator import ros_state
 from vaa_estimator.av_estimator import AvEstimator
 from vaa_estimator.params import RANGES, EstimatorParameterError, EstimatorParams
@@ -54,11 +52,7 @@ class AvEstimatorNode(Node):
                 f.name, declared, _descriptor(f.name, default)).value
             if isinstance(default, tuple):
                 values[f.name] = tuple(float(v) for v in values[f.name])
-        try:
-            params = EstimatorParams(**values).validate()
-        except EstimatorParameterError as exc:
-            self.get_logger().fatal(f'bad parameter: {exc}')
-            raise SystemExit(2) from None
+        params = EstimatorParams(**values).validate()    # EstimatorParameterError: exit 2
         self.core = AvEstimator(params)
         self.encoder = ros_state.EstimatorEncoder()
         self.state_pub = self.create_publisher(EstimatorState, '/uav/estimator/state', CONTROL)
@@ -100,20 +94,8 @@ class AvEstimatorNode(Node):
 
 
 def main(args=None) -> None:
-    """Run the node until SIGINT."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = AvEstimatorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        sys.exit(exc.code)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the node until SIGINT; exit code 2 on bad parameters."""
+    run_node(AvEstimatorNode, 'av_estimator', args, config_errors=(EstimatorParameterError,))
 
 
 if __name__ == '__main__':

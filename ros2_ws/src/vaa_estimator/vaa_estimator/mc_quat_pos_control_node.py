@@ -19,14 +19,12 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.ros_node import run_node
 from vaa_estimator.conversions import (
     gps_measurement,
     mocap_measurement,
@@ -137,20 +135,8 @@ def _float_descriptor(description: str, low: float, high: float) -> ParameterDes
 
 def main(args=None) -> None:
     """Run the node until SIGINT; exit code 2 on bad parameters."""
-    rclpy.init(args=args)
-    try:
-        node = McQuatPosControlNode()
-    except (MocapVelocityError, ParameterException) as error:
-        rclpy.logging.get_logger('mc_quat_pos_control').fatal(f'bad parameter: {error}')
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(McQuatPosControlNode, 'mc_quat_pos_control', args,
+             config_errors=(MocapVelocityError,))
 
 
 if __name__ == '__main__':

@@ -37,15 +37,13 @@ import math
 from functools import partial
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.ros_node import run_node
 from vaa_msgs.msg import EstimatorState, LinkStatus, TrajectorySetpoint, VehicleCommand
 from vaa_sim.link import MOCAP_CHANNEL, LinkError, LinkParams, RadioLink, windows_from_flat
 
@@ -198,20 +196,7 @@ class RadioLinkNode(Node):
 
 def main(args=None) -> None:
     """Run the radio link until SIGINT; exit code 2 on bad parameters."""
-    rclpy.init(args=args)
-    try:
-        node = RadioLinkNode()
-    except (LinkError, ParameterException) as error:
-        rclpy.logging.get_logger('radio_link').fatal(f'bad parameter: {error}')
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(RadioLinkNode, 'radio_link', args, config_errors=(LinkError,))
 
 
 if __name__ == '__main__':

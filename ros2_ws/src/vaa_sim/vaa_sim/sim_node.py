@@ -26,12 +26,12 @@ import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.ros_node import run_node
 from vaa_msgs.msg import ActuatorCommand, EscStatus, RcInput, SimTruth
 from vaa_sim import scenario as scenarios
 from vaa_sim.conversions import SimEncoder
@@ -63,10 +63,7 @@ class SimNode(Node):
         self.declare_parameter('publish_clock', False, ParameterDescriptor(
             description='publish /clock with the simulation time (for use_sim_time)'))
         name = self.get_parameter('scenario').value
-        try:
-            self.scenario = scenarios.load(name)
-        except ParameterError as exc:
-            raise SystemExit(f'sim: bad scenario: {exc}') from None
+        self.scenario = scenarios.load(name)        # ParameterError: exit 2 (run_node)
         seed = int(self.get_parameter('seed').value)
         self.rtf = float(self.get_parameter('real_time_factor').value)
         self.actuator_timeout = float(self.get_parameter('actuator_timeout').value)
@@ -166,18 +163,8 @@ class SimNode(Node):
 
 
 def main(args=None) -> None:
-    """Run the sim node until SIGINT."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the sim node until SIGINT; exit code 2 on a bad scenario or parameter."""
+    run_node(SimNode, 'sim', args, config_errors=(ParameterError,))
 
 
 if __name__ == '__main__':

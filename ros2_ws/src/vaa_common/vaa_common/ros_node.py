@@ -1,0 +1,37 @@
+"""One ``main()`` for every node: init, build, spin, clean shutdown, exit codes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+
+def run_node(factory: Callable[[], Node], name: str, args=None,
+             config_errors: tuple[type[BaseException], ...] = ()) -> None:
+    """Build the node with ``factory`` and spin it until SIGINT or an external shutdown.
+
+    A parameter error (rclpy's ParameterException or one of ``config_errors``)
+    while building is logged once as fatal and exits with code 2; the node
+    is always destroyed and the context shut down.
+    """
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except (ParameterException, *config_errors) as error:
+        rclpy.logging.get_logger(name).fatal(f'bad parameter: {error}')
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
+    except BaseException:
+        rclpy.try_shutdown()
+        raise
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
