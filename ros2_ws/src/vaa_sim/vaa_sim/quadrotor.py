@@ -126,8 +126,10 @@ class Quadrotor:
         self._n_sum = 0
         return f, w
 
-    def _accumulate(self) -> None:
-        sf, sw, f, w = self._sum_f, self._sum_w, self.f, self.w
+    def step(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
+        """Advance by ``dt`` s with per-motor thrust commands [N] and the wind [m/s NED]."""
+        self._physics(dt, thrust_command, armed, wind_ned)
+        sf, sw, f, w = self._sum_f, self._sum_w, self.f, self.w     # IMU increments
         sf[0] += f[0]
         sf[1] += f[1]
         sf[2] += f[2]
@@ -135,11 +137,6 @@ class Quadrotor:
         sw[1] += w[1]
         sw[2] += w[2]
         self._n_sum += 1
-
-    def step(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
-        """Advance by ``dt`` s with per-motor thrust commands [N] and the wind [m/s NED]."""
-        self._physics(dt, thrust_command, armed, wind_ned)
-        self._accumulate()
 
     def _physics(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
         p = self.params
