@@ -27,7 +27,12 @@ from vaa_sim.simulation import StepOutput
 
 
 class FlightStack(Protocol):
-    """Anything that turns sensor outputs + a setpoint into motor commands."""
+    """Anything that turns sensor outputs + a setpoint into motor commands.
+
+    A stack may also define ``on_mocap(sample: MocapSample)``: the batch runner
+    then calls it with each Vicon pose as it reaches the vehicle (after the
+    radio link: 40 Hz, delayed), as mc_quat_pos_control receives it live.
+    """
 
     def update(self, out: StepOutput, setpoint: Setpoint) -> tuple[list[float], bool]:
         """Return (motor thrusts [N] as a list of 4 floats, armed) for this physics step."""

@@ -125,12 +125,16 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
             for sample in out.mocap:
                 msg = enc.mocap(sample, epoch + sample.t)
                 rec.write('/gs/mocap/pose', msg, t)
-                link.offer('mocap', t, msg, scenario.link.mocap_rate_cap_hz)
+                link.offer('mocap', t, (sample, msg), scenario.link.mocap_rate_cap_hz)
                 next_delivery = link.next_delivery()
             if next_delivery is not None and t >= next_delivery:
                 for channel, payload in link.due(t):
                     if channel == 'mocap':
-                        rec.write('/uav/mocap/pose', payload, t)
+                        sample, msg = payload
+                        rec.write('/uav/mocap/pose', msg, t)
+                        on_mocap = getattr(stack, 'on_mocap', None)
+                        if on_mocap is not None:      # the vehicle side receives the Vicon
+                            on_mocap(sample)
                     elif channel == 'setpoint':
                         vehicle_sp, msg = payload
                         rec.write('/uav/setpoint', msg, t)

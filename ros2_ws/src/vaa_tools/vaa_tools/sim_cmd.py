@@ -19,8 +19,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         'sim', help='batch-simulate a scenario into a bag',
         description='Fly a scenario in the batch simulator (1 kHz physics; sensors, Vicon, radio '
                     'link and faults as in the live graph) faster than real time, and write a '
-                    'rosbag2 MCAP bag (metadata v9) with the topics of a live recording. Until '
-                    'the estimator and controller cores exist, the vehicle flies on a truth-fed '
+                    'rosbag2 MCAP bag (metadata v9) with the topics of a live recording. '
+                    '--stack paper flies on the project\'s av_estimator and velocity/attitude '
+                    'controller cores (no ground truth); --stack truth on the truth-fed '
                     'stand-in autopilot (vaa_sim.flight_stack.TruthAutopilot).',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument('--scenario', default='figure8',
@@ -31,6 +32,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('-o', '--output', type=Path, help='bag directory to create (must not exist)')
     p.add_argument('--start-time', type=float, default=None,
                    help='Unix time [s] of simulation time 0 in the stamps (default 2026-01-01)')
+    p.add_argument('--stack', choices=('truth', 'paper'), default='truth',
+                   help='flight stack: truth-fed stand-in, or estimator + controller cores')
     p.add_argument('--list', action='store_true', help='list the scenarios and exit')
     p.set_defaults(func=run)
 
@@ -63,8 +66,12 @@ def run(args: argparse.Namespace) -> int:
     start = ros_batch.DEFAULT_START_TIME if args.start_time is None else args.start_time
     bar = Progress(f'vaa sim {sc.name}', duration)
     try:
-        result = ros_batch.run_batch(sc, duration, args.seed, args.output, start_time=start,
-                                     progress=bar.update)
+        stack = None
+        if args.stack == 'paper':
+            from vaa_tools.paper_stack import EstimatorControllerStack
+            stack = EstimatorControllerStack()
+        result = ros_batch.run_batch(sc, duration, args.seed, args.output, flight_stack=stack,
+                                     start_time=start, progress=bar.update)
     finally:
         bar.close()
     print(f'{sc.name}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s '

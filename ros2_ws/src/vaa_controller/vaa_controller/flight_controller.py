@@ -1,0 +1,151 @@
+"""mc_att_vel_controller's core: setpoints to motor thrusts (issue 5 in progress).
+
+Setpoint -> position loop -> velocity controller -> attitude controller ->
+mixer; failsafes, arming and manual mode are still to come. Frames: world {A} NED, heading frame {C} (NED rotated about down by the
+vehicle's yaw), body {B} FRD. A setpoint (vaa_msgs/TrajectorySetpoint
+semantics) is converted to a desired ground velocity in the body frame:
+position modes go through a P loop with velocity feed-forward
+(``v_d = v_ff + Kp_pos (p_d - p)``, limited to ``v_max_xy``/``v_max_z``),
+velocity mode uses the velocity directly (rotated from its frame). The
+velocity controller (Sec. 4) gives q_d and T_d; the attitude controller
+gives the torque; the mixer the motor thrusts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from vaa_controller.attitude_controller import AttitudeController, AttitudeControlParams
+from vaa_controller.mixer import Mixer, MixerGeometry
+from vaa_controller.velocity_controller import (
+    VelocityController,
+    VelocityControlParams,
+    rotation,
+)
+
+MODE_POSITION, MODE_VELOCITY, MODE_POSITION_VELOCITY = 1, 2, 3
+YAW_HOLD, YAW_ANGLE, YAW_RATE = 0, 1, 2
+FRAME_WORLD, FRAME_HEADING, FRAME_BODY = 0, 1, 2
+
+
+@dataclasses.dataclass(frozen=True)
+class Setpoint:
+    """A validated setpoint (TrajectorySetpoint semantics, NED/FRD, SI)."""
+
+    mode: int
+    frame: int = FRAME_WORLD
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    acceleration: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    yaw_mode: int = YAW_HOLD
+    yaw: float = 0.0
+    yaw_rate: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class FlightControlParams:
+    """Outer-loop gains and limits plus the inner controllers' parameters."""
+
+    velocity: VelocityControlParams = dataclasses.field(default_factory=VelocityControlParams)
+    attitude: AttitudeControlParams = dataclasses.field(default_factory=AttitudeControlParams)
+    mixer: MixerGeometry = dataclasses.field(default_factory=MixerGeometry)
+    kp_position: tuple[float, float, float] = (1.5, 1.5, 1.5)   # [1/s]
+    v_max_xy: float = 3.0                                      # [m/s]
+    v_max_z: float = 1.5                                       # [m/s]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlOutput:
+    """Motor thrusts and what produced them."""
+
+    motor_thrust: np.ndarray          # [N]
+    q_d: tuple[float, float, float, float]
+    thrust: float                     # [N]
+    v_d_ned: np.ndarray               # [m/s]
+    error_frd: np.ndarray             # [m/s]
+    delta_hat: np.ndarray             # [m/s^2]
+    saturation: int
+
+
+def _yaw(q) -> float:
+    w, x, y, z = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _rot_z(yaw: float, v) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
+
+
+class FlightController:
+    """One ``update`` per estimator sample (200 Hz)."""
+
+    def __init__(self, params: FlightControlParams | None = None):
+        """Build the inner controllers."""
+        self.p = params or FlightControlParams()
+        self.velocity = VelocityController(self.p.velocity)
+        self.attitude = AttitudeController(self.p.attitude)
+        self.mixer = Mixer(self.p.mixer)
+        self._yaw_hold: float | None = None
+
+    def reset(self) -> None:
+        """Clear integrators and the held yaw (arming, mode change)."""
+        self.velocity.reset()
+        self.attitude.reset()
+        self._yaw_hold = None
+
+    def desired_velocity_ned(self, sp: Setpoint, q, position_ned) -> tuple[np.ndarray, float]:
+        """(v_d in NED [m/s], feed-forward acceleration along it is handled by the caller)."""
+        yaw = _yaw(q)
+        r = rotation(q)
+
+        def to_world(v):
+            if sp.frame == FRAME_HEADING:
+                return _rot_z(yaw, v)
+            if sp.frame == FRAME_BODY:
+                return r @ np.asarray(v, float)
+            return np.asarray(v, float)
+
+        v = np.zeros(3)
+        if sp.mode in (MODE_VELOCITY, MODE_POSITION_VELOCITY):
+            v = to_world(sp.velocity)
+        if sp.mode in (MODE_POSITION, MODE_POSITION_VELOCITY):
+            target = np.asarray(sp.position, float)
+            if sp.frame != FRAME_WORLD:   # an offset in the heading/body frame
+                target = np.asarray(position_ned, float) + to_world(sp.position)
+            v = v + np.asarray(self.p.kp_position) * (target - np.asarray(position_ned, float))
+        horizontal = math.hypot(v[0], v[1])
+        if horizontal > self.p.v_max_xy:
+            v[:2] *= self.p.v_max_xy / horizontal
+        v[2] = min(self.p.v_max_z, max(-self.p.v_max_z, v[2]))
+        return v, yaw
+
+    def update(self, dt: float, sp: Setpoint, q, omega_frd, v_ned, v_air_frd, position_ned
+               ) -> ControlOutput:
+        """Setpoint + estimate (q FRD->NED, body rate, NED velocity, air velocity, position)."""
+        v_d_ned, yaw = self.desired_velocity_ned(sp, q, position_ned)
+        if sp.yaw_mode == YAW_ANGLE:
+            yaw_d = sp.yaw
+            self._yaw_hold = None
+        else:
+            if self._yaw_hold is None:
+                self._yaw_hold = yaw
+            if sp.yaw_mode == YAW_RATE:
+                self._yaw_hold += sp.yaw_rate * dt
+            yaw_d = self._yaw_hold
+        r = rotation(q)
+        a_ff = np.asarray(sp.acceleration, float) if sp.frame == FRAME_WORLD else np.zeros(3)
+        v_body = r.T @ np.asarray(v_ned, float)
+        v_d_body = r.T @ v_d_ned
+        # d/dt (R^T v_d) = R^T a_ff - omega x V_d: the controller's -dV_d - omega x V_d
+        # then leaves -R^T a_ff, the feed-forward of the desired world acceleration
+        dv_d_body = r.T @ a_ff - np.cross(np.asarray(omega_frd, float), v_d_body)
+        cmd = self.velocity.update(dt, q, omega_frd, v_body, v_air_frd, v_d_body, dv_d_body,
+                                   yaw_d)
+        torque, _ = self.attitude.update(dt, q, omega_frd, cmd.q_d)
+        motors, mix_flags = self.mixer.mix(cmd.thrust, torque)
+        return ControlOutput(motors, cmd.q_d, cmd.thrust, v_d_ned, cmd.error_frd,
+                             cmd.delta_hat, cmd.saturation | mix_flags)
