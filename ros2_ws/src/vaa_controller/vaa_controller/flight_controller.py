@@ -1,8 +1,9 @@
 """mc_att_vel_controller's core: setpoints to motor thrusts (issue 5 in progress).
 
 Setpoint -> position loop -> velocity controller -> attitude controller ->
-mixer; failsafes, arming and manual mode are still to come. Frames: world {A} NED, heading frame {C} (NED rotated about down by the
-vehicle's yaw), body {B} FRD. A setpoint (vaa_msgs/TrajectorySetpoint
+mixer; failsafes, arming and manual mode are still to come. Frames: world
+{A} NED, heading frame {C} (NED rotated about down by the vehicle's yaw),
+body {B} FRD. A setpoint (vaa_msgs/TrajectorySetpoint
 semantics) is converted to a desired ground velocity in the body frame:
 position modes go through a P loop with velocity feed-forward
 (``v_d = v_ff + Kp_pos (p_d - p)``, limited to ``v_max_xy``/``v_max_z``),
