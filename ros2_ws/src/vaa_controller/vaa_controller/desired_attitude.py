@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+from vaa_common.rotations import matrix_to_quaternion
+
 Vec = tuple[float, float, float]
 
 #: Below this |gamma x eta| the heading is treated as undefined (about 0.6 deg from parallel).
@@ -62,25 +64,8 @@ def desired_rotation(gamma_ned: Vec, yaw: float, previous_right: Vec | None = No
 
 def rotation_to_quaternion(chi: Vec, nu: Vec, gamma: Vec) -> tuple[float, float, float, float]:
     """(w, x, y, z) with w >= 0 of the rotation whose columns are chi, nu, gamma."""
-    r00, r10, r20 = chi
-    r01, r11, r21 = nu
-    r02, r12, r22 = gamma
-    trace = r00 + r11 + r22
-    if trace > 0.0:
-        s = 2.0 * math.sqrt(1.0 + trace)
-        q = (0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s)
-    elif r00 > r11 and r00 > r22:
-        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
-        q = ((r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s)
-    elif r11 > r22:
-        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
-        q = ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
-        q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
-    n = math.sqrt(sum(c * c for c in q))
-    q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
-    return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
+    return matrix_to_quaternion((chi[0], nu[0], gamma[0], chi[1], nu[1], gamma[1],
+                                 chi[2], nu[2], gamma[2]))
 
 
 def desired_quaternion(gamma_ned: Vec, yaw: float, previous_right: Vec | None = None
