@@ -27,6 +27,8 @@ setup(
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'mc_att_vel_controller = vaa_controller.mc_att_vel_controller_node:main',
+        ],
     },
 )

@@ -45,15 +45,14 @@ class SupervisorParams:
 
     hold_timeout: float = 0.5
     land_timeout: float = 5.0
-    estimator_timeout: float = 0.1
     land_speed: float = 0.5
     touchdown_time: float = 1.0
     arm_throttle_max: float = -0.8      # RC throttle channel in [-1, 1] must be below this
 
     def __post_init__(self) -> None:
         """Validate the ordering of the timeouts."""
-        if not (0 < self.hold_timeout < self.land_timeout and self.estimator_timeout > 0
-                and self.land_speed > 0 and self.touchdown_time >= 0):
+        if not (0 < self.hold_timeout < self.land_timeout and self.land_speed > 0
+                and self.touchdown_time >= 0):
             raise ValueError(f'invalid supervisor parameters: {self}')
 
 

@@ -1,0 +1,93 @@
+"""Test node: flies the live graph through the ground-station topics, then goes silent.
+
+Publishes /gs/setpoint (position hold at 1 m, 20 Hz) for --fly seconds after
+the estimator is initialised, sends ARM on /gs/command, then stops sending
+and listens for --listen seconds. Prints one JSON line: the highest truth
+altitude, the (mode, failsafe) sequence of /uav/control/status, whether it
+ended disarmed, and the final truth altitude.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import threading
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from vaa_common.qos import CONTROL
+from vaa_msgs.msg import (
+    ControllerStatus,
+    EstimatorState,
+    SimTruth,
+    TrajectorySetpoint,
+    VehicleCommand,
+)
+
+
+def main() -> None:
+    """Fly, go silent, report."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument('--fly', type=float, default=6.0)
+    parser.add_argument('--listen', type=float, default=14.0)
+    args = parser.parse_args()
+    rclpy.init()
+    node = Node('controller_pilot')
+    sp_pub = node.create_publisher(TrajectorySetpoint, '/gs/setpoint', CONTROL)
+    cmd_pub = node.create_publisher(VehicleCommand, '/gs/command', CONTROL)
+    seen = {'initialized': False, 'max_alt': 0.0, 'alt': 0.0, 'status': [], 'armed': None}
+
+    def on_state(msg):
+        seen['initialized'] = seen['initialized'] or msg.initialized
+
+    def on_truth(msg):
+        seen['alt'] = -msg.position.z
+        seen['max_alt'] = max(seen['max_alt'], seen['alt'])
+
+    def on_status(msg):
+        key = [int(msg.mode), int(msg.failsafe)]
+        if not seen['status'] or seen['status'][-1] != key:
+            seen['status'].append(key)
+        seen['armed'] = bool(msg.armed)
+
+    node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
+    node.create_subscription(SimTruth, '/sim/truth', on_truth, CONTROL)
+    node.create_subscription(ControllerStatus, '/uav/control/status', on_status, CONTROL)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin():
+        try:
+            executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 15.0
+    while not seen['initialized'] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    start = time.monotonic()
+    armed_sent = False
+    while time.monotonic() - start < args.fly:
+        sp = TrajectorySetpoint(mode=TrajectorySetpoint.MODE_POSITION,
+                                yaw_mode=TrajectorySetpoint.YAW_ANGLE)
+        sp.position.z = -1.0
+        sp_pub.publish(sp)
+        if not armed_sent and time.monotonic() - start > 0.3:
+            cmd_pub.publish(VehicleCommand(command=VehicleCommand.ARM, source='pilot'))
+            armed_sent = True
+        time.sleep(0.05)
+    seen['alt_when_silent'] = seen['alt']
+    time.sleep(args.listen)
+    print(json.dumps(seen), flush=True)
+    rclpy.try_shutdown()
+    thread.join(timeout=5.0)
+    node.destroy_node()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,59 @@
+"""The live graph flies on its own estimator and controller, then fails safe.
+
+sim -> radio_link -> mc_quat_pos_control -> av_estimator -> mc_att_vel_controller
+-> sim, all real processes; a pilot process sends setpoints and ARM through
+the ground-station topics and then goes silent: the vehicle must hold, then
+land and disarm (issue 5's setpoint failsafe).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from processes import stop
+
+NODES = Path(__file__).parent / 'nodes'
+MODE_HOLD, MODE_LAND = 4, 3
+FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST = 1, 2
+
+
+def node(module: str, env, *params: str) -> subprocess.Popen:
+    args = [sys.executable, '-m', module, '--ros-args']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+
+
+@pytest.fixture
+def graph(ros_env):
+    procs = [node('vaa_sim.sim_node', ros_env, 'scenario:=hover', 'seed:=4'),
+             node('vaa_sim.radio_link_node', ros_env),
+             node('vaa_estimator.mc_quat_pos_control_node', ros_env),
+             node('vaa_estimator.av_estimator_node', ros_env),
+             node('vaa_controller.mc_att_vel_controller_node', ros_env)]
+    yield procs
+    for proc in procs:
+        stop(proc)
+
+
+def test_it_takes_off_then_holds_lands_and_disarms_when_the_setpoints_stop(ros_env, graph):
+    result = subprocess.run([sys.executable, str(NODES / 'controller_pilot.py'),
+                             '--fly', '7', '--listen', '14'], env=ros_env,
+                            capture_output=True, text=True, timeout=90, check=False)
+    for proc in graph:
+        assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
+    assert result.returncode == 0, result.stderr
+    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    assert seen['alt_when_silent'] > 0.7                      # flew up to about 1 m
+    statuses = [tuple(s) for s in seen['status']]
+    assert (MODE_HOLD, FAILSAFE_SETPOINT_TIMEOUT) in statuses
+    assert (MODE_LAND, FAILSAFE_SETPOINT_LOST) in statuses
+    assert statuses.index((MODE_HOLD, FAILSAFE_SETPOINT_TIMEOUT)) < statuses.index(
+        (MODE_LAND, FAILSAFE_SETPOINT_LOST))
+    assert seen['armed'] is False                             # disarmed after touchdown
+    assert seen['alt'] < 0.05
