@@ -57,3 +57,19 @@ def test_it_takes_off_then_holds_lands_and_disarms_when_the_setpoints_stop(ros_e
         (MODE_LAND, FAILSAFE_SETPOINT_LOST))
     assert seen['armed'] is False                             # disarmed after touchdown
     assert seen['alt'] < 0.05
+
+
+def test_kill_stops_the_motors_at_once_and_keeps_them_off(ros_env, graph):
+    result = subprocess.run([sys.executable, str(NODES / 'controller_pilot.py'),
+                             '--fly', '6', '--listen', '2', '--kill'], env=ros_env,
+                            capture_output=True, text=True, timeout=90, check=False)
+    assert result.returncode == 0, result.stderr
+    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    assert seen['alt_when_silent'] > 0.7
+    after = seen['after_kill']
+    assert after, 'no actuator message after KILL'
+    off = [entry for entry in after if not entry[1]]
+    assert off and off[0][0] < 0.1                 # the first disarmed command within 100 ms
+    first_off = after.index(off[0])
+    assert all(not armed and thrust == 0.0 for _, armed, thrust in after[first_off:])
+    assert seen['armed'] is False

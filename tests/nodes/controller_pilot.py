@@ -20,6 +20,7 @@ from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
 from vaa_msgs.msg import (
+    ActuatorCommand,
     ControllerStatus,
     EstimatorState,
     SimTruth,
@@ -33,6 +34,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--fly', type=float, default=6.0)
     parser.add_argument('--listen', type=float, default=14.0)
+    parser.add_argument('--kill', action='store_true',
+                        help='send KILL instead of going silent; report the actuator messages')
     args = parser.parse_args()
     rclpy.init()
     node = Node('controller_pilot')
@@ -56,6 +59,15 @@ def main() -> None:
     node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
     node.create_subscription(SimTruth, '/sim/truth', on_truth, CONTROL)
     node.create_subscription(ControllerStatus, '/uav/control/status', on_status, CONTROL)
+    seen['after_kill'] = []
+    kill_time = [None]
+
+    def on_actuators(msg):
+        if kill_time[0] is not None:
+            seen['after_kill'].append([time.monotonic() - kill_time[0], bool(msg.armed),
+                                       max(msg.motor_thrust)])
+
+    node.create_subscription(ActuatorCommand, '/uav/actuators', on_actuators, CONTROL)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
 
@@ -82,7 +94,11 @@ def main() -> None:
             armed_sent = True
         time.sleep(0.05)
     seen['alt_when_silent'] = seen['alt']
+    if args.kill:
+        kill_time[0] = time.monotonic()
+        cmd_pub.publish(VehicleCommand(command=VehicleCommand.KILL, source='pilot'))
     time.sleep(args.listen)
+    seen['after_kill'] = seen['after_kill'][:50]
     print(json.dumps(seen), flush=True)
     rclpy.try_shutdown()
     thread.join(timeout=5.0)
