@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 
 
 def stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
@@ -15,3 +16,12 @@ def stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def start_node(module: str, env: dict[str, str], *params: str) -> subprocess.Popen:
+    """``python -m module --ros-args -p name:=value ...``; stderr kept for failure messages."""
+    args = [sys.executable, '-m', module, '--ros-args']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)

@@ -14,19 +14,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from processes import start_node as node
 from processes import stop
 
 NODES = Path(__file__).parent / 'nodes'
 MODE_HOLD, MODE_LAND = 4, 3
 FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST = 1, 2
-
-
-def node(module: str, env, *params: str) -> subprocess.Popen:
-    args = [sys.executable, '-m', module, '--ros-args']
-    for p in params:
-        args += ['-p', p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
 
 
 @pytest.fixture

@@ -12,17 +12,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from processes import start_node as node
 from processes import stop
 
 NODES = Path(__file__).parent / 'nodes'
-
-
-def node(module: str, env, *params: str) -> subprocess.Popen:
-    args = [sys.executable, '-m', module, '--ros-args']
-    for p in params:
-        args += ['-p', p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
 
 
 @pytest.fixture

@@ -12,22 +12,14 @@ import sys
 from pathlib import Path
 
 import pytest
-from processes import stop
+from processes import start_node, stop
 
 NODES = Path(__file__).parent / 'nodes'
 
 
-def start_sim(env, *params: str) -> subprocess.Popen:
-    args = [sys.executable, '-m', 'vaa_sim.sim_node', '--ros-args']
-    for p in params:
-        args += ['-p', p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
-
-
 def stop_and_read(proc: subprocess.Popen) -> str:
     stop(proc)
-    return proc.communicate()[0]
+    return proc.communicate()[1]
 
 
 def probe(env, *args: str, timeout: float = 60.0) -> dict:
@@ -39,7 +31,7 @@ def probe(env, *args: str, timeout: float = 60.0) -> dict:
 
 @pytest.fixture
 def sim(ros_env):
-    proc = start_sim(ros_env, 'scenario:=hover', 'seed:=3')
+    proc = start_node('vaa_sim.sim_node', ros_env, 'scenario:=hover', 'seed:=3')
     yield proc
     stop_and_read(proc)
 

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from background_spin import spin_in_background
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -68,17 +67,7 @@ def main() -> None:
                                        max(msg.motor_thrust)])
 
     node.create_subscription(ActuatorCommand, '/uav/actuators', on_actuators, CONTROL)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-
-    def spin():
-        try:
-            executor.spin()
-        except ExternalShutdownException:
-            pass
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
+    stop_spinning = spin_in_background(node)
     deadline = time.monotonic() + 15.0
     while not seen['initialized'] and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -100,9 +89,7 @@ def main() -> None:
     time.sleep(args.listen)
     seen['after_kill'] = seen['after_kill'][:50]
     print(json.dumps(seen), flush=True)
-    rclpy.try_shutdown()
-    thread.join(timeout=5.0)
-    node.destroy_node()
+    stop_spinning()
 
 
 if __name__ == '__main__':

@@ -10,11 +10,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from background_spin import spin_in_background
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -61,17 +60,7 @@ def main() -> None:
 
     node.create_subscription(SimTruth, '/sim/truth', on_truth, CONTROL)
     node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-
-    def spin():
-        try:
-            executor.spin()
-        except ExternalShutdownException:
-            pass
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
+    stop_spinning = spin_in_background(node)
     time.sleep(args.warmup + args.duration)
     state = last.get('state')
     span = stamps[-1] - stamps[0] if len(stamps) > 1 else 0.0
@@ -82,9 +71,7 @@ def main() -> None:
         'status': int(state.status) if state else None,
         'compared': len(errors), 'max_error_deg': max(errors) if errors else None,
     }), flush=True)
-    rclpy.try_shutdown()
-    thread.join(timeout=5.0)
-    node.destroy_node()
+    stop_spinning()
 
 
 if __name__ == '__main__':

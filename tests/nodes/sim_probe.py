@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import threading
 import time
 
 import rclpy
+from background_spin import spin_in_background
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 
@@ -57,16 +56,7 @@ def main() -> None:
         def command():
             pub.publish(ActuatorCommand(motor_thrust=[args.thrust] * 4, armed=args.armed))
         node.create_timer(0.01, command)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    def spin():
-        try:
-            executor.spin()
-        except ExternalShutdownException:
-            pass
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
+    stop_spinning = spin_in_background(node)
     time.sleep(args.duration)
     result = {}
     for topic, values in stamps.items():
@@ -79,9 +69,7 @@ def main() -> None:
     result['imu_frame'] = imu.header.frame_id if imu else None
     result['imu_acc_z'] = imu.linear_acceleration.z if imu else None
     print(json.dumps(result), flush=True)
-    rclpy.try_shutdown()          # makes executor.spin() return
-    thread.join(timeout=5.0)
-    node.destroy_node()
+    stop_spinning()
 
 
 if __name__ == '__main__':

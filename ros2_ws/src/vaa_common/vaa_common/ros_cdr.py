@@ -29,6 +29,12 @@ _ARRAY = re.compile(r'^(?P<base>[\w/]+)\[(?P<n>\d+)\]$')
 _ENCAPSULATION = b'\x00\x01\x00\x00'
 
 
+def stamp_parts(t: float) -> tuple[int, int]:
+    """Seconds -> (sec, nanosec) of a builtin_interfaces/Time, rounded to the nanosecond."""
+    ns = int(round(t * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
 class CdrLayoutError(ValueError):
     """The message type cannot be packed with a fixed layout (e.g. a sequence field)."""
 

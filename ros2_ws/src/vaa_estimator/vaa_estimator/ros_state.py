@@ -14,7 +14,7 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.frames import flu_to_frd, frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
-from vaa_common.ros_cdr import CdrPacker
+from vaa_common.ros_cdr import CdrPacker, stamp_parts
 from vaa_estimator import so3
 from vaa_estimator.av_estimator import EstimatorOutput, VelocityInput
 from vaa_msgs.msg import EscStatus, VelocityMeasurement
@@ -23,12 +23,6 @@ from vaa_msgs.msg import EscStatus, VelocityMeasurement
 def seconds(stamp) -> float:
     """builtin_interfaces/Time -> seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
-
-
-def stamp_parts(t: float) -> tuple[int, int]:
-    """Seconds -> (sec, nanosec)."""
-    ns = int(round(t * 1e9))
-    return ns // 1_000_000_000, ns % 1_000_000_000
 
 
 def imu_sample(msg: Imu) -> tuple[float, tuple, tuple]:

@@ -14,6 +14,7 @@ import numpy as np
 
 from vaa_common.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
 from vaa_common.ros_cdr import CdrPacker
+from vaa_common.ros_cdr import stamp_parts as stamp
 from vaa_msgs.msg import TrajectorySetpoint
 from vaa_sim.mission import Setpoint
 from vaa_sim.params import ImuParams, MagParams
@@ -24,12 +25,6 @@ from vaa_sim.simulation import EscSample, RcSample, TruthSample
 BODY_FRAME = 'base_link'
 WORLD_FRAME = 'map'
 NED_FRAME = 'ned'
-
-
-def stamp(t: float) -> tuple[int, int]:
-    """Seconds -> (sec, nanosec), rounded to the nanosecond."""
-    ns = int(round(t * 1e9))
-    return ns // 1_000_000_000, ns % 1_000_000_000
 
 
 def _diag(value: float) -> tuple[float, ...]:

@@ -70,8 +70,8 @@ class SimNode(Node):
         self.sim = Simulation(self.scenario.sim, np.random.default_rng(seed), self.scenario.faults)
         self.sim.set_rc(self.scenario.rc)
         self.encoder = SimEncoder(self.scenario.sim.imu, self.scenario.sim.mag)
-        self.epoch_ns = self.get_clock().now().nanoseconds
-        self.epoch = self.epoch_ns * 1e-9
+        self.epoch_ns = 0          # set when the physics clock starts (loop)
+        self.epoch = 0.0
 
         self.pubs = {
             'imu': self.create_publisher(Imu, '/uav/imu', SENSOR),
@@ -119,6 +119,9 @@ class SimNode(Node):
     def loop(self) -> None:
         """Physics thread: step the simulation to keep up with wall time."""
         sim, enc = self.sim, self.encoder
+        # Simulation time 0 is now, on both clocks: stamps = node clock at start + sim time.
+        self.epoch_ns = self.get_clock().now().nanoseconds
+        self.epoch = self.epoch_ns * 1e-9
         wall0 = time.monotonic()
         behind_warned = False
         while self._running and rclpy.ok():
