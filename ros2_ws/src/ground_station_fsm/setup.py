@@ -26,6 +26,8 @@ setup(
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'ground_station_fsm = ground_station_fsm.ground_station_fsm_node:main',
+        ],
     },
 )
