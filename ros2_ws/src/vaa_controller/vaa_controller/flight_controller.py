@@ -21,6 +21,8 @@ import numpy as np
 
 from vaa_controller.attitude_controller import AttitudeController, AttitudeControlParams
 from vaa_controller.mixer import Mixer, MixerGeometry
+from vaa_controller.pid_velocity_controller import PidVelocityController, PidVelocityParams
+from vaa_controller.reference_model import VelocityReference
 from vaa_controller.velocity_controller import (
     VelocityController,
     VelocityControlParams,
@@ -56,6 +58,19 @@ class FlightControlParams:
     kp_position: tuple[float, float, float] = (1.5, 1.5, 1.5)   # [1/s]
     v_max_xy: float = 3.0                                      # [m/s]
     v_max_z: float = 1.5                                       # [m/s]
+    #: 'paper': the Lyapunov controller of Sec. 4; 'pid': the PX4-style baseline
+    velocity_law: str = 'paper'
+    #: [rad/s] natural frequency of the velocity reference model (reference_model.py)
+    velocity_reference_wn: float = 5.0
+    pid: PidVelocityParams = dataclasses.field(default_factory=PidVelocityParams)
+
+    def __post_init__(self) -> None:
+        """Validate the outer loop and the choice of velocity law."""
+        if self.velocity_law not in ('paper', 'pid'):
+            raise ValueError(f"velocity_law must be 'paper' or 'pid', not {self.velocity_law!r}")
+        if not (all(k > 0 for k in self.kp_position) and self.v_max_xy > 0
+                and self.v_max_z > 0):
+            raise ValueError(f'invalid position-loop parameters: {self}')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,16 +102,22 @@ class FlightController:
     def __init__(self, params: FlightControlParams | None = None):
         """Build the inner controllers."""
         self.p = params or FlightControlParams()
-        self.velocity = VelocityController(self.p.velocity)
+        self.velocity: VelocityController | PidVelocityController = (
+            VelocityController(self.p.velocity) if self.p.velocity_law == 'paper'
+            else PidVelocityController(self.p.pid))
         self.attitude = AttitudeController(self.p.attitude)
         self.mixer = Mixer(self.p.mixer)
+        self.reference = VelocityReference(self.p.velocity_reference_wn)
         self._yaw_hold: float | None = None
+        self._v_d_prev: np.ndarray | None = None
 
     def reset(self) -> None:
         """Clear integrators and the held yaw (arming, mode change)."""
         self.velocity.reset()
         self.attitude.reset()
+        self.reference.active = False
         self._yaw_hold = None
+        self._v_d_prev = None
 
     def desired_velocity_ned(self, sp: Setpoint, q, position_ned) -> tuple[np.ndarray, float]:
         """(v_d in NED [m/s], feed-forward acceleration along it is handled by the caller)."""
@@ -139,6 +160,15 @@ class FlightController:
             yaw_d = self._yaw_hold
         r = rotation(q)
         a_ff = np.asarray(sp.acceleration, float) if sp.frame == FRAME_WORLD else np.zeros(3)
+        if sp.mode == MODE_VELOCITY:
+            # velocity commands are steps: shape them, feed the shaped acceleration forward
+            if not self.reference.active:
+                start = self._v_d_prev if self._v_d_prev is not None else v_ned
+                self.reference.reset(start)
+            v_d_ned, a_ff = self.reference.update(dt, v_d_ned)
+        else:
+            self.reference.active = False
+        self._v_d_prev = v_d_ned
         v_body = r.T @ np.asarray(v_ned, float)
         v_d_body = r.T @ v_d_ned
         # d/dt (R^T v_d) = R^T a_ff - omega x V_d: the controller's -dV_d - omega x V_d

@@ -47,9 +47,9 @@ class VelocityControlParams:
 
     mass: float = 1.5                                   # [kg] as the controller believes
     drag_coefficient: float = 0.05                      # [s/m] c
-    kp: tuple[float, float, float] = (2.5, 2.5, 3.0)    # [1/s]
-    ki: tuple[float, float, float] = (1.5, 1.5, 2.0)    # [1/s^2]
-    k_delta: float = 0.05                               # [1/s] integrator leak
+    kp: tuple[float, float, float] = (4.0, 4.0, 5.0)    # [1/s]
+    ki: tuple[float, float, float] = (4.0, 4.0, 6.0)    # [1/s^2]
+    k_delta: float = 0.01                               # [1/s] integrator leak
     integral_input_max: float = 1.0                     # [m/s] Sat(~V) bound
     delta_max: float = 5.0                              # [m/s^2] integrator bound
     tilt_max: float = math.radians(35.0)                # [rad]

@@ -1,6 +1,8 @@
 """``vaa bench``: speed benchmarks that print numbers (never pass/fail).
 
-vaa bench sim    batch simulator speed as a multiple of real time
+vaa bench sim         batch simulator speed as a multiple of real time
+vaa bench estimator   estimator time per step vs Mahony, replay time
+vaa bench controller  velocity-step and figure-eight tracking vs a PID baseline
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e.add_argument('--seed', type=int, default=1)
     e.add_argument('--repeat', type=int, default=3, help='timed passes (best is reported)')
     e.set_defaults(func=bench_estimator)
+    from vaa_tools import controller_bench
+    controller_bench.add_parser(targets)
 
 
 def bench_sim(args: argparse.Namespace) -> int:
