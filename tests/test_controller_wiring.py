@@ -9,8 +9,10 @@ land and disarm (issue 5's setpoint failsafe).
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -19,7 +21,7 @@ from processes import stop
 
 NODES = Path(__file__).parent / 'nodes'
 MODE_HOLD, MODE_LAND = 4, 3
-FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST = 1, 2
+FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST, FAILSAFE_ESTIMATOR_INVALID = 1, 2, 3
 
 
 @pytest.fixture
@@ -66,3 +68,27 @@ def test_kill_stops_the_motors_at_once_and_keeps_them_off(ros_env, graph):
     first_off = after.index(off[0])
     assert all(not armed and thrust == 0.0 for _, armed, thrust in after[first_off:])
     assert seen['armed'] is False
+
+
+def test_when_the_estimator_dies_in_flight_it_lands_upright_on_the_imu_and_disarms(ros_env,
+                                                                                  graph):
+    pilot = subprocess.Popen([sys.executable, str(NODES / 'controller_pilot.py'),
+                              '--fly', '16', '--listen', '4'], env=ros_env,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert pilot.stdout.readline().strip() == 'ARM sent'
+        time.sleep(6.0)                                   # climbing to and holding 1 m
+        estimator = graph[3]
+        estimator.send_signal(signal.SIGKILL)             # av_estimator dies, no goodbye
+        out, err = pilot.communicate(timeout=60)
+    finally:
+        if pilot.poll() is None:
+            pilot.kill()
+    assert pilot.returncode == 0, err
+    seen = json.loads(out.strip().splitlines()[-1])
+    assert seen['max_alt'] > 0.7
+    statuses = [tuple(s) for s in seen['status']]
+    assert (MODE_LAND, FAILSAFE_ESTIMATOR_INVALID) in statuses
+    assert seen['alt'] < 0.05                             # on the ground
+    assert seen['armed'] is False                         # and disarmed
+    assert seen['max_tilt_deg'] < 15.0                    # upright all the way

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 
 import rclpy
@@ -45,9 +46,17 @@ def main() -> None:
     def on_state(msg):
         seen['initialized'] = seen['initialized'] or msg.initialized
 
+    seen['max_tilt_deg'] = 0.0
+    t_start = time.monotonic()
+
     def on_truth(msg):
         seen['alt'] = -msg.position.z
         seen['max_alt'] = max(seen['max_alt'], seen['alt'])
+        q = msg.attitude
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (q.x * q.x + q.y * q.y)))))
+        if tilt > seen['max_tilt_deg']:
+            seen['max_tilt_deg'] = tilt
+            seen['max_tilt_at'] = [round(time.monotonic() - t_start, 2), round(seen['alt'], 3)]
 
     def on_status(msg):
         key = [int(msg.mode), int(msg.failsafe)]
@@ -81,6 +90,7 @@ def main() -> None:
         if not armed_sent and time.monotonic() - start > 0.3:
             cmd_pub.publish(VehicleCommand(command=VehicleCommand.ARM, source='pilot'))
             armed_sent = True
+            print('ARM sent', flush=True)
         time.sleep(0.05)
     seen['alt_when_silent'] = seen['alt']
     if args.kill:

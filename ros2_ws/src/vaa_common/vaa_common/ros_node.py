@@ -16,7 +16,11 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
 
     A parameter error (rclpy's ParameterException or one of ``config_errors``)
     while building is logged once as fatal and exits with code 2; the node
-    is always destroyed and the context shut down.
+    is always destroyed and the context shut down. SIGINT can shut the
+    context down while the node is being built or inside a callback, and
+    rclpy then raises whatever the interrupted call raises ("context is
+    invalid", a conversion error...): once the context is no longer ok, such
+    an exception is a clean stop (exit 0), not a crash.
     """
     rclpy.init(args=args)
     try:
@@ -25,13 +29,23 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
         rclpy.logging.get_logger(name).fatal(f'bad parameter: {error}')
         rclpy.try_shutdown()
         raise SystemExit(2) from None
-    except BaseException:
+    except BaseException as error:
+        interrupted = isinstance(error, KeyboardInterrupt) or not rclpy.ok()
         rclpy.try_shutdown()
+        if interrupted:
+            return
         raise
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
     finally:
-        node.destroy_node()
+        try:
+            node.destroy_node()
+        except Exception:
+            if rclpy.ok():
+                raise
         rclpy.try_shutdown()

@@ -73,6 +73,7 @@ def test_an_invalid_estimator_lands_on_attitude_only():
     s.setpoint(1.0, VEL)
     d = s.decide(1.1, estimator_ok=False, landed=False, position_ned=HERE)
     assert d.mode == MODE_LAND and d.failsafe == FAILSAFE_ESTIMATOR_INVALID and d.attitude_only
+    assert 'estimator' in s.message
 
 
 def test_landing_disarms_after_the_touchdown_time():
@@ -101,3 +102,16 @@ def test_bad_setpoints_are_refused_counted_and_do_not_replace_the_last_good_one(
 def test_a_nan_in_a_field_the_mode_does_not_use_is_accepted():
     s = armed_supervisor()
     assert s.setpoint(1.0, Setpoint(MODE_VELOCITY, position=(math.nan, 0.0, 0.0)))
+
+
+def test_a_recovered_estimator_only_lands_the_vehicle_until_it_is_disarmed():
+    s = armed_supervisor()
+    s.setpoint(1.0, VEL)
+    assert s.decide(1.1, estimator_ok=False, landed=False, position_ned=HERE).attitude_only
+    s.setpoint(1.2, VEL)
+    d = s.decide(1.2, estimator_ok=True, landed=False, position_ned=HERE)
+    assert d.mode == MODE_LAND and d.failsafe == FAILSAFE_ESTIMATOR_INVALID
+    assert not d.attitude_only and d.setpoint.velocity[2] > 0.0
+    assert s.command(5.0, DISARM, True, landed=True) and s.command(6.0, ARM, True, True)
+    s.setpoint(6.0, VEL)
+    assert s.decide(6.0, True, False, HERE).failsafe == FAILSAFE_NONE

@@ -1,7 +1,9 @@
-"""mc_att_vel_controller's core: setpoints to motor thrusts (issue 5 in progress).
+"""mc_att_vel_controller's core: setpoints (or RC sticks) to motor thrusts.
 
-Setpoint -> position loop -> velocity controller -> attitude controller ->
-mixer; failsafes, arming and manual mode are still to come. Frames: world
+Setpoint -> position loop -> velocity reference model (velocity setpoints
+only) -> velocity controller -> attitude controller -> mixer; manual flight
+(``update_manual``, manual.py) skips the outer loops. Arming and failsafes
+are the supervisor's (supervisor.py). Frames: world
 {A} NED, heading frame {C} (NED rotated about down by the vehicle's yaw),
 body {B} FRD. A setpoint (vaa_msgs/TrajectorySetpoint
 semantics) is converted to a desired ground velocity in the body frame:
@@ -20,6 +22,7 @@ import math
 import numpy as np
 
 from vaa_controller.attitude_controller import AttitudeController, AttitudeControlParams
+from vaa_controller.manual import ManualCommand, quaternion_from_euler
 from vaa_controller.mixer import Mixer, MixerGeometry
 from vaa_controller.pid_velocity_controller import PidVelocityController, PidVelocityParams
 from vaa_controller.reference_model import VelocityReference
@@ -180,3 +183,42 @@ class FlightController:
         motors, mix_flags = self.mixer.mix(cmd.thrust, torque)
         return ControlOutput(motors, cmd.q_d, cmd.thrust, v_d_ned, cmd.error_frd,
                              cmd.delta_hat, cmd.saturation | mix_flags)
+
+    def update_manual(self, dt: float, cmd: ManualCommand, q, omega_frd, v_ned, v_air_frd
+                      ) -> ControlOutput:
+        """Manual flight (manual.py): attitude sticks, or velocity sticks in {C} with stick thrust.
+
+        The heading integrates the yaw-rate stick from the current yaw. With
+        velocity sticks the velocity controller flies the horizontal velocity
+        (shaped by the reference model) and the stick's thrust replaces T_d;
+        the vertical axis has no velocity error (it follows the estimate).
+        """
+        yaw = _yaw(q)
+        if self._yaw_hold is None:
+            self._yaw_hold = yaw
+        self._yaw_hold = math.remainder(self._yaw_hold + cmd.yaw_rate * dt, 2.0 * math.pi)
+        v_ned = np.asarray(v_ned, float)
+        omega = np.asarray(omega_frd, float)
+        flags = 0
+        if cmd.velocity_sticks:
+            if not self.reference.active:
+                self.reference.reset((v_ned[0], v_ned[1], 0.0))
+            v_cmd = _rot_z(yaw, (cmd.velocity_c[0], cmd.velocity_c[1], 0.0))
+            v_r, a_r = self.reference.update(dt, v_cmd)
+            v_d_ned = np.array([v_r[0], v_r[1], v_ned[2]])
+            a_ff = np.array([a_r[0], a_r[1], 0.0])
+            r = rotation(q)
+            v_d_body = r.T @ v_d_ned
+            dv_d_body = r.T @ a_ff - np.cross(omega, v_d_body)
+            vc = self.velocity.update(dt, q, omega, r.T @ v_ned, v_air_frd, v_d_body,
+                                      dv_d_body, self._yaw_hold)
+            q_d, error, delta, flags = vc.q_d, vc.error_frd, vc.delta_hat, vc.saturation
+        else:
+            self.reference.active = False
+            q_d = quaternion_from_euler(cmd.roll, cmd.pitch, self._yaw_hold)
+            v_d_ned, error, delta = v_ned, np.zeros(3), np.asarray(self.velocity.delta_hat)
+        self._v_d_prev = v_d_ned
+        torque, _ = self.attitude.update(dt, q, omega, q_d)
+        motors, mix_flags = self.mixer.mix(cmd.thrust, torque)
+        return ControlOutput(motors, tuple(q_d), float(cmd.thrust), v_d_ned, error,
+                             np.asarray(delta).copy(), flags | mix_flags)

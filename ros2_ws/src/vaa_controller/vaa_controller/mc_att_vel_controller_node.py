@@ -1,42 +1,58 @@
-"""The ``mc_att_vel_controller`` node (issue 5 in progress: no manual/RC mode yet).
+"""The ``mc_att_vel_controller`` node: supervisor + flight controller on the estimator.
 
-Runs once per /uav/estimator/state message (the IMU rate): Supervisor
-(arming, failsafes) -> FlightController (position loop, the paper's velocity
-controller, attitude controller, mixer). Subscribes /uav/estimator/state,
-/uav/estimator/odom (position, map ENU), /uav/setpoint, /uav/command;
-publishes /uav/actuators (per-motor thrust, N), /uav/control/attitude_setpoint
-and /uav/control/status (20 Hz). Touchdown: in LAND, a commanded thrust
-below 70 % of hover with |v_z| < 0.15 m/s counts as on the ground.
+Runs once per /uav/estimator/state message (the IMU rate, 200 Hz; its
+``angular_velocity`` is the bias-corrected gyro of that IMU sample):
+Supervisor (arming, failsafes, RC manual mode) -> FlightController (position
+loop, reference model, the paper's velocity controller, attitude controller,
+mixer). While the estimate is stale or invalid it runs on /uav/imu instead:
+an attitude-only landing dead-reckoned from the last good estimate
+(fallback.py). Subscribes /uav/estimator/state, /uav/estimator/odom
+(position, map ENU), /uav/imu (FLU), /uav/setpoint, /uav/command, /uav/rc;
+publishes /uav/actuators (per-motor
+thrust, N, at the estimator rate), /uav/control/attitude_setpoint and
+/uav/control/status (20 Hz). Parameters: vaa_controller.params (units,
+ranges) and config/mc_att_vel_controller.yaml; read once at start.
+Touchdown: in LAND, a commanded thrust below 70 % of hover with
+|v_z| < 0.15 m/s counts as on the ground.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from geometry_msgs.msg import Quaternion, Vector3
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
+from sensor_msgs.msg import Imu
 
-from vaa_common.frames import enu_to_ned
-from vaa_common.qos import CONTROL
+from vaa_common.frames import enu_to_ned, flu_to_frd
+from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_node import run_node
-from vaa_controller.flight_controller import FlightController, FlightControlParams, Setpoint
-from vaa_controller.supervisor import MODE_LAND, Supervisor, SupervisorParams
-from vaa_controller.velocity_controller import GRAVITY, VelocityControlParams
+from vaa_controller.fallback import AttitudeOnlyLanding
+from vaa_controller.flight_controller import FlightController, Setpoint
+from vaa_controller.params import RANGES, ControllerParams
+from vaa_controller.supervisor import MODE_LAND, Supervisor
+from vaa_controller.velocity_controller import GRAVITY
 from vaa_msgs.msg import (
     ActuatorCommand,
     AttitudeSetpoint,
     ControllerStatus,
     EstimatorState,
+    RcInput,
     TrajectorySetpoint,
     VehicleCommand,
 )
 
 
-def _range(text: str, low: float, high: float) -> ParameterDescriptor:
+def _descriptor(name: str) -> ParameterDescriptor:
+    if name not in RANGES:
+        return ParameterDescriptor(description="velocity law: 'paper' (Sec. 4) or 'pid'",
+                                   read_only=True)
+    low, high, text = RANGES[name]
     return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
-        FloatingPointRange(from_value=low, to_value=high)])
+        FloatingPointRange(from_value=float(low), to_value=float(high))])
 
 
 def _v(msg: Vector3) -> tuple[float, float, float]:
@@ -53,26 +69,21 @@ class McAttVelControllerNode(Node):
     def __init__(self) -> None:
         """Declare parameters, build the cores, create the topics."""
         super().__init__('mc_att_vel_controller')
-        mass = self.declare_parameter('mass', 1.5, _range('[kg] vehicle mass', 0.05, 50.0)).value
-        c = self.declare_parameter('drag_coefficient', 0.05,
-                                   _range('[s/m] rotor-drag coefficient', 0.0, 1.0)).value
-        tilt = self.declare_parameter('tilt_max_deg', 35.0,
-                                      _range('[deg] tilt limit', 5.0, 80.0)).value
-        self.estimator_timeout = self.declare_parameter(
-            'estimator_timeout', 0.1, _range('[s] estimate older than this = invalid',
-                                             0.01, 5.0)).value
-        sup = SupervisorParams(
-            hold_timeout=self.declare_parameter(
-                'setpoint_hold_timeout', 0.5, _range('[s] then hold position', 0.05, 10.0)).value,
-            land_timeout=self.declare_parameter(
-                'setpoint_land_timeout', 5.0, _range('[s] then land', 0.1, 60.0)).value,
-            land_speed=self.declare_parameter(
-                'land_speed', 0.5, _range('[m/s] descent speed', 0.05, 3.0)).value)
-        self.supervisor = Supervisor(sup)
-        self.hover = mass * GRAVITY
-        self.controller = FlightController(FlightControlParams(
-            velocity=VelocityControlParams(mass=mass, drag_coefficient=c,
-                                           tilt_max=math.radians(tilt))))
+        values = {}
+        for f in dataclasses.fields(ControllerParams):
+            values[f.name] = self.declare_parameter(f.name, f.default,
+                                                    _descriptor(f.name)).value
+        params = ControllerParams(**values)
+        flight, supervisor, self.estimator_timeout = params.build()
+        self.supervisor = Supervisor(supervisor)
+        self.hover = params.mass * GRAVITY
+        self.controller = FlightController(flight)
+        self.fallback = AttitudeOnlyLanding(params.mass, params.land_speed, params.thrust_min,
+                                            params.thrust_max)
+        self.get_logger().info(
+            f'velocity law {params.velocity_law}, mass {params.mass} kg, tilt limit '
+            f'{params.tilt_max_deg} deg, setpoint hold/land after '
+            f'{params.setpoint_hold_timeout}/{params.setpoint_land_timeout} s')
         self.act_pub = self.create_publisher(ActuatorCommand, '/uav/actuators', CONTROL)
         self.att_pub = self.create_publisher(AttitudeSetpoint, '/uav/control/attitude_setpoint',
                                              CONTROL)
@@ -83,6 +94,11 @@ class McAttVelControllerNode(Node):
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
         self.create_subscription(VehicleCommand, '/uav/command', self.command_callback, CONTROL)
+        self.create_subscription(RcInput, '/uav/rc', self.rc_callback, SENSOR)
+        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR)
+        self._imu_t: float | None = None
+        self._state_t = -math.inf
+        self._on_imu = False
         self.create_timer(0.05, self.status_callback)
         self._state: EstimatorState | None = None
         self._state_wall = -math.inf
@@ -96,17 +112,49 @@ class McAttVelControllerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _estimator_ok(self, now: float) -> bool:
+        """Initialised, running, and fresh: by arrival time and against the IMU's own stamps.
+
+        The estimate's stamp is the stamp of its IMU sample, so comparing it with
+        the newest IMU stamp needs no clock agreement between machines; it also
+        makes a late, queued estimate (a dead estimator's last words) stale.
+        """
         s = self._state
-        return (s is not None and s.initialized and s.status in (2, 3)
-                and now - self._state_wall <= self.estimator_timeout)
+        if s is None or not s.initialized or s.status not in (2, 3):
+            return False
+        if now - self._state_wall > self.estimator_timeout:
+            return False
+        return self._imu_t is None or self._imu_t - self._state_t <= self.estimator_timeout
 
     def _landed(self) -> bool:
         s, last = self._state, self._last
+        if self._decision is not None and self._decision.attitude_only:
+            return self.fallback.landed(self.hover)
         if s is None:
             return True
         if last is None:                   # not flying yet: on the ground
             return True
         return last.thrust < 0.7 * self.hover and abs(s.velocity_world.z) < 0.15
+
+    def imu_callback(self, msg: Imu) -> None:
+        """Dead-reckon on the raw IMU; fly the attitude-only landing while the estimate is bad."""
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        dt = 0.0 if self._imu_t is None else min(0.05, max(0.0, t - self._imu_t))
+        self._imu_t = t
+        now = self._now()
+        if self._estimator_ok(now):
+            return                                     # the estimator path flies
+        if self.supervisor.armed and not self.supervisor.killed and not self._on_imu:
+            s = self._state
+            self.get_logger().warning(
+                'estimate unusable: '
+                + ('none' if s is None else
+                   f'initialized {s.initialized}, status {s.status}, '
+                   f'{now - self._state_wall:.3f} s since the last one, IMU '
+                   f'{(self._imu_t or 0.0) - self._state_t:.3f} s ahead of it'))
+        self._on_imu = True
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        self.fallback.propagate(dt, flu_to_frd((w.x, w.y, w.z)), flu_to_frd((a.x, a.y, a.z)))
+        self._step(msg.header.stamp, now, False, dt)
 
     def odom_callback(self, msg: Odometry) -> None:
         """Keep the estimated position (map ENU -> NED)."""
@@ -120,10 +168,15 @@ class McAttVelControllerNode(Node):
         if not self.supervisor.setpoint(self._now(), sp):
             self.get_logger().warning(self.supervisor.message, throttle_duration_sec=1.0)
 
+    def rc_callback(self, msg: RcInput) -> None:
+        """Keep the latest RC sample (manual mode, arming throttle check)."""
+        self.supervisor.rc(self._now(), list(msg.channels), bool(msg.valid))
+
     def command_callback(self, msg: VehicleCommand) -> None:
         """ARM / DISARM / KILL."""
         now = self._now()
-        ok = self.supervisor.command(now, msg.command, self._estimator_ok(now), self._landed())
+        ok = self.supervisor.command(now, msg.command, self._estimator_ok(now), self._landed(),
+                                     self.supervisor.rc_throttle(now))
         (self.get_logger().info if ok else self.get_logger().warning)(self.supervisor.message)
         if msg.command == VehicleCommand.KILL:
             self._publish_motors(msg.header.stamp, [0.0] * 4, False)
@@ -132,35 +185,59 @@ class McAttVelControllerNode(Node):
             self._last = None
 
     def state_callback(self, msg: EstimatorState) -> None:
-        """One control step per estimate."""
-        self._state, self._state_wall = msg, self._now()
+        """One control step per estimate (a bad estimate leaves the step to the IMU path)."""
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if t <= self._state_t:
+            return                                     # out of order or repeated: ignore
+        self._state, self._state_wall, self._state_t = msg, self._now(), t
         dt = 0.005 if self._t_prev is None else min(0.05, max(1e-4, t - self._t_prev))
         self._t_prev = t
         now = self._now()
         ok = self._estimator_ok(now)
+        self.supervisor.estimator(bool(msg.initialized), int(msg.aiding_resets))
+        if ok:
+            self._on_imu = False
+            self.fallback.seed(_q(msg.attitude), _v(msg.velocity_world), _v(msg.gyro_bias),
+                               _v(msg.accel_bias))
+            self._step(msg.header.stamp, now, True, dt)
+
+    def _step(self, stamp, now: float, ok: bool, dt: float) -> None:
+        """Supervisor decision and one control step."""
+        msg = self._state
         decision = self.supervisor.decide(now, ok, self._landed() and self._in_land(),
                                           self._position)
+        if self._decision is not None and decision.mode != self._decision.mode:
+            self.get_logger().info(f'mode {decision.mode}, failsafe {decision.failsafe}: '
+                                   f'{self.supervisor.message}')
         self._decision = decision
-        if not decision.armed or decision.setpoint is None:
+        if decision.reset_integrators:
+            self.controller.reset()
+        if not decision.motors_on:
             self._last = None
-            self._publish_motors(msg.header.stamp, [0.0] * 4, False)
+            self._publish_motors(stamp, [0.0] * 4, False)
             return
         if decision.attitude_only:
-            # no usable estimate: level, heading kept, slightly under hover (descends)
-            sp_q = (1.0, 0.0, 0.0, 0.0)
-            torque, _ = self.controller.attitude.update(dt, _q(msg.attitude),
-                                                        _v(msg.angular_velocity), sp_q)
-            motors, _ = self.controller.mixer.mix(0.9 * self.hover, torque)
-            self._publish_motors(msg.header.stamp, [float(v) for v in motors], True)
+            if not self.fallback.seeded:               # never had an estimate: cannot fly
+                self._publish_motors(stamp, [0.0] * 4, False)
+                return
+            q_d, thrust = self.fallback.command(dt)
+            torque, _ = self.controller.attitude.update(dt, tuple(self.fallback.q),
+                                                        tuple(self.fallback.omega), q_d)
+            motors, _ = self.controller.mixer.mix(thrust, torque)
+            self._publish_motors(stamp, [float(v) for v in motors], True)
             return
-        out = self.controller.update(dt, decision.setpoint, _q(msg.attitude),
-                                     _v(msg.angular_velocity), _v(msg.velocity_world),
-                                     _v(msg.velocity_body), self._position)
+        if decision.manual is not None:
+            out = self.controller.update_manual(dt, decision.manual, _q(msg.attitude),
+                                                _v(msg.angular_velocity),
+                                                _v(msg.velocity_world), _v(msg.velocity_body))
+        else:
+            out = self.controller.update(dt, decision.setpoint, _q(msg.attitude),
+                                         _v(msg.angular_velocity), _v(msg.velocity_world),
+                                         _v(msg.velocity_body), self._position)
         self._last = out
-        self._publish_motors(msg.header.stamp, [float(v) for v in out.motor_thrust], True)
+        self._publish_motors(stamp, [float(v) for v in out.motor_thrust], True)
         att = AttitudeSetpoint()
-        att.header.stamp = msg.header.stamp
+        att.header.stamp = stamp
         att.attitude = Quaternion(w=out.q_d[0], x=out.q_d[1], y=out.q_d[2], z=out.q_d[3])
         att.thrust = float(out.thrust)
         self.att_pub.publish(att)
@@ -181,7 +258,7 @@ class McAttVelControllerNode(Node):
         msg = ControllerStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.armed = self.supervisor.armed
-        msg.landed = self._landed()
+        msg.landed = bool(self._landed())
         msg.mode = d.mode if d is not None else 0
         msg.failsafe = d.failsafe if d is not None else 0
         if last is not None:
@@ -190,6 +267,8 @@ class McAttVelControllerNode(Node):
             msg.integrator = Vector3(x=float(last.delta_hat[0]), y=float(last.delta_hat[1]),
                                      z=float(last.delta_hat[2]))
             msg.thrust = float(last.thrust)
+            _, qx, qy, _ = last.q_d
+            msg.tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (qx * qx + qy * qy))))
             msg.saturation = int(last.saturation) & 0xFF
         msg.rejected_setpoints = self.supervisor.rejected_setpoints
         msg.message = self.supervisor.message

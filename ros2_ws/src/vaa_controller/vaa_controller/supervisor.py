@@ -9,13 +9,24 @@ flight controller should fly. Times are seconds on the caller's clock.
 | no setpoint for ``hold_timeout`` (0.5 s) | HOLD where it went quiet | SETPOINT_TIMEOUT |
 | no setpoint for ``land_timeout`` (5 s) | LAND at the current x, y | SETPOINT_LOST |
 | estimator uninitialised or stale | LAND on attitude only | ESTIMATOR_INVALID |
+| estimator healthy again after that | LAND (latched until disarmed) | ESTIMATOR_INVALID |
+| RC channel 5 low, RC fresh | MANUAL (attitude sticks) / MANUAL_VELOCITY | NONE |
+| RC channel 5 was low, RC lost for ``rc_timeout`` | LAND at the current x, y | RC_LOST |
 | KILL | motors off at once, until re-armed | KILLED |
+
+Integrators are reset (``Decision.reset_integrators``) when the loops in use
+change (manual attitude, manual velocity, automatic) and when the estimator
+re-initialises or resets its aiding; switching between the automatic modes
+(position, velocity, hold, land) keeps them, since they all run the same
+velocity loop and its integrator holds the model error (mass, drag) that
+the next mode needs too.
 
 ARM is accepted only while disarmed with a healthy estimator (and, when an
 RC is present, the throttle stick low); DISARM only on the ground; KILL
 always. LAND disarms after ``touchdown_time`` on the ground. A setpoint is
-refused as a whole when its mode is 0 (not set) or unknown, and when a field
-its mode uses is NaN/Inf; every refusal is counted and has a message.
+refused as a whole when its mode is 0 (not set) or unknown, and when a
+component its mode uses is NaN/Inf or beyond its plausibility limit
+(``SetpointLimits``); each bad component is counted and named in the message.
 """
 
 from __future__ import annotations
@@ -24,6 +35,9 @@ import dataclasses
 import math
 
 from vaa_controller.flight_controller import (
+    FRAME_BODY,
+    FRAME_HEADING,
+    FRAME_WORLD,
     MODE_POSITION,
     MODE_POSITION_VELOCITY,
     MODE_VELOCITY,
@@ -32,9 +46,17 @@ from vaa_controller.flight_controller import (
     YAW_RATE,
     Setpoint,
 )
+from vaa_controller.manual import (
+    ManualCommand,
+    ManualParams,
+    channels_valid,
+    command_from_sticks,
+    manual_selected,
+)
 
 ARM, DISARM, KILL = 1, 2, 3
 MODE_MANUAL, MODE_AUTO_VELOCITY, MODE_AUTO_POSITION, MODE_LAND, MODE_HOLD = 0, 1, 2, 3, 4
+MODE_MANUAL_VELOCITY = 5
 FAILSAFE_NONE, FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST = 0, 1, 2
 FAILSAFE_ESTIMATOR_INVALID, FAILSAFE_RC_LOST, FAILSAFE_KILLED = 3, 4, 5
 
@@ -48,11 +70,20 @@ class SupervisorParams:
     land_speed: float = 0.5
     touchdown_time: float = 1.0
     arm_throttle_max: float = -0.8      # RC throttle channel in [-1, 1] must be below this
+    manual: ManualParams = dataclasses.field(default_factory=ManualParams)
+    #: plausibility limits of setpoint components: |position| [m], |velocity| [m/s],
+    #: |acceleration| [m/s^2], |yaw_rate| [rad/s]; beyond them a setpoint is refused
+    position_limit: float = 1000.0
+    velocity_limit: float = 20.0
+    acceleration_limit: float = 30.0
+    yaw_rate_limit: float = 2.0 * math.pi
 
     def __post_init__(self) -> None:
-        """Validate the ordering of the timeouts."""
+        """Validate the ordering of the timeouts and positive limits."""
         if not (0 < self.hold_timeout < self.land_timeout and self.land_speed > 0
-                and self.touchdown_time >= 0):
+                and self.touchdown_time >= 0 and -1.0 <= self.arm_throttle_max <= 1.0
+                and min(self.position_limit, self.velocity_limit, self.acceleration_limit,
+                        self.yaw_rate_limit) > 0):
             raise ValueError(f'invalid supervisor parameters: {self}')
 
 
@@ -63,8 +94,15 @@ class Decision:
     armed: bool
     mode: int
     failsafe: int
-    setpoint: Setpoint | None        # None: motors off (disarmed, killed)
+    setpoint: Setpoint | None        # None: motors off, or manual flight (``manual``)
     attitude_only: bool = False      # land level on attitude alone (no usable estimate)
+    manual: ManualCommand | None = None   # manual flight: what the sticks ask for
+    reset_integrators: bool = False  # the loops changed or the estimator reset
+
+    @property
+    def motors_on(self) -> bool:
+        """Whether this step flies (armed with a setpoint, manual sticks or attitude-only)."""
+        return self.armed and (self.setpoint is not None or self.manual is not None)
 
 
 class Supervisor:
@@ -82,6 +120,45 @@ class Supervisor:
         self._hold: Setpoint | None = None
         self._ground_since: float | None = None
         self._landing = False
+        self._rc: tuple[float, ...] | None = None
+        self._rc_t = -math.inf
+        self._rc_manual = False          # channel 5 low in the last valid RC sample
+        self._loops: str | None = None   # 'manual', 'manual_velocity', 'auto'
+        self._reset_pending = False
+        self._estimator: tuple[bool, int] | None = None
+        self._estimator_lost = False
+
+    def rc(self, t: float, channels, valid: bool) -> None:
+        """An RC sample: ``channels`` in [-1, 1] (vaa_msgs/RcInput), receiver ``valid`` flag."""
+        if valid and channels_valid(channels):
+            self._rc = tuple(float(c) for c in channels)
+            self._rc_t = t
+            self._rc_manual = manual_selected(self._rc)
+
+    def rc_throttle(self, t: float) -> float | None:
+        """The throttle stick if a fresh RC sample exists (for the arming check), else None."""
+        if self._rc is None or t - self._rc_t > self.p.manual.rc_timeout:
+            return None
+        return self._rc[2]
+
+    def estimator(self, initialized: bool, aiding_resets: int) -> None:
+        """Note the estimator state; re-initialisation or an aiding reset resets integrators."""
+        if self._estimator is not None:
+            was_init, resets = self._estimator
+            if (initialized and not was_init) or aiding_resets != resets:
+                self._reset_pending = True
+        self._estimator = (initialized, aiding_resets)
+
+    def _finish(self, d: Decision) -> Decision:
+        """Flag an integrator reset when the loops in use change (see the module docstring)."""
+        loops = None
+        if d.motors_on:
+            loops = ('auto' if d.manual is None else
+                     'manual_velocity' if d.manual.velocity_sticks else 'manual')
+        reset = self._reset_pending or (loops is not None and loops != self._loops)
+        self._loops = loops
+        self._reset_pending = False
+        return dataclasses.replace(d, reset_integrators=reset) if reset else d
 
     def command(self, t: float, command: int, estimator_ok: bool, landed: bool,
                 throttle: float | None = None) -> bool:
@@ -102,6 +179,7 @@ class Supervisor:
                 return False
             self.armed, self.killed, self._landing = True, False, False
             self._ground_since = None
+            self._estimator_lost = False
             self.message = 'armed'
             return True
         if command == DISARM:
@@ -116,31 +194,37 @@ class Supervisor:
 
     def setpoint(self, t: float, sp: Setpoint) -> bool:
         """Accept a setpoint, or refuse it (counted) with a message naming the reason."""
-        used: list[tuple[str, tuple[float, ...] | float]] = []
+        p = self.p
+        used: list[tuple[str, tuple[float, ...], float]] = []
         if sp.mode in (MODE_POSITION, MODE_POSITION_VELOCITY):
-            used.append(('position', sp.position))
+            used.append(('position', sp.position, p.position_limit))
         if sp.mode in (MODE_VELOCITY, MODE_POSITION_VELOCITY):
-            used.append(('velocity', sp.velocity))
-        used.append(('acceleration', sp.acceleration))
+            used.append(('velocity', sp.velocity, p.velocity_limit))
+        used.append(('acceleration', sp.acceleration, p.acceleration_limit))
         if sp.yaw_mode == YAW_ANGLE:
-            used.append(('yaw', sp.yaw))
+            used.append(('yaw', (sp.yaw,), 100.0))
         elif sp.yaw_mode == YAW_RATE:
-            used.append(('yaw_rate', sp.yaw_rate))
-        reason = None
+            used.append(('yaw_rate', (sp.yaw_rate,), p.yaw_rate_limit))
+        bad: list[str] = []
         if sp.mode not in (MODE_POSITION, MODE_VELOCITY, MODE_POSITION_VELOCITY):
-            reason = (f'mode {sp.mode} is not set (0) or unknown: use 1 position, 2 velocity, '
-                      '3 both')
+            bad.append(f'mode {sp.mode} is not set (0) or unknown: use 1 position, 2 velocity, '
+                       '3 both')
         elif sp.yaw_mode not in (YAW_HOLD, YAW_ANGLE, YAW_RATE):
-            reason = f'yaw_mode {sp.yaw_mode} unknown'
+            bad.append(f'yaw_mode {sp.yaw_mode} unknown: use 0 hold, 1 angle, 2 rate')
+        elif sp.frame not in (FRAME_WORLD, FRAME_HEADING, FRAME_BODY):
+            bad.append(f'frame {sp.frame} unknown: use 0 world, 1 heading, 2 body')
         else:
-            for name, value in used:
-                values = value if isinstance(value, tuple) else (value,)
-                if not all(math.isfinite(v) for v in values):
-                    reason = f'{name} is not finite'
-                    break
-        if reason is not None:
-            self.rejected_setpoints += 1
-            self.message = f'setpoint refused: {reason}'
+            for name, values, limit in used:
+                axes = 'xyz' if len(values) == 3 else ('',)
+                for axis, v in zip(axes, values, strict=True):
+                    label = f'{name}.{axis}' if axis else name
+                    if not math.isfinite(v):
+                        bad.append(f'{label} is not finite')
+                    elif abs(v) > limit:
+                        bad.append(f'{label} = {v:g} beyond +-{limit:g}')
+        if bad:
+            self.rejected_setpoints += len(bad)
+            self.message = 'setpoint refused: ' + '; '.join(bad)
             return False
         self._setpoint, self._setpoint_t = sp, t
         self._hold = None
@@ -148,6 +232,9 @@ class Supervisor:
 
     def decide(self, t: float, estimator_ok: bool, landed: bool, position_ned) -> Decision:
         """The decision for this control step."""
+        return self._finish(self._decide(t, estimator_ok, landed, position_ned))
+
+    def _decide(self, t: float, estimator_ok: bool, landed: bool, position_ned) -> Decision:
         p = self.p
         if self.killed:
             return Decision(False, MODE_MANUAL, FAILSAFE_KILLED, None)
@@ -163,8 +250,22 @@ class Supervisor:
             self._ground_since = None
         land = Setpoint(MODE_VELOCITY, velocity=(0.0, 0.0, p.land_speed), yaw_mode=YAW_HOLD)
         if not estimator_ok:
-            self._landing = True
+            if not self._estimator_lost:
+                self.message = 'estimator stale or invalid: attitude-only landing on the IMU'
+            self._estimator_lost = self._landing = True
             return Decision(True, MODE_LAND, FAILSAFE_ESTIMATOR_INVALID, land, True)
+        if self._estimator_lost:        # latched: a recovered estimator only lands it
+            return Decision(True, MODE_LAND, FAILSAFE_ESTIMATOR_INVALID, land)
+        if self._rc_manual:
+            if self.rc_throttle(t) is not None:
+                self._landing = False
+                cmd = command_from_sticks(self._rc, p.manual)
+                mode = MODE_MANUAL_VELOCITY if cmd.velocity_sticks else MODE_MANUAL
+                return Decision(True, mode, FAILSAFE_NONE, None, manual=cmd)
+            if not self._landing:
+                self.message = 'RC lost in manual mode: landing'
+            self._landing = True
+            return Decision(True, MODE_LAND, FAILSAFE_RC_LOST, land)
         age = t - self._setpoint_t
         if self._setpoint is not None and age <= p.hold_timeout:
             self._landing = False

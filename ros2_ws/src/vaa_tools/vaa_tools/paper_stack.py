@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vaa_controller.fallback import AttitudeOnlyLanding
 from vaa_controller.flight_controller import (
     FRAME_WORLD,
     YAW_ANGLE,
@@ -30,9 +31,16 @@ class EstimatorControllerStack:
     """FlightStack made of the project's estimator and controller cores."""
 
     def __init__(self, estimator: EstimatorParams | None = None,
-                 control: FlightControlParams | None = None):
-        """Build the cores."""
+                 control: FlightControlParams | None = None,
+                 estimator_failure_time: float | None = None):
+        """Build the cores; ``estimator_failure_time`` [s]: the estimator dies then."""
         self.estimator = AvEstimator(estimator)
+        self.failure_time = estimator_failure_time
+        p = control or FlightControlParams()
+        self.fallback = AttitudeOnlyLanding(p.velocity.mass, 0.5, p.velocity.thrust_min,
+                                            p.velocity.thrust_max)
+        self._imu_t: float | None = None
+        self.fallback_ground_since: float | None = None
         self.mocap = MocapVelocity(MocapVelocityParams())
         self.controller = FlightController(control)
         self._thrust = [0.0, 0.0, 0.0, 0.0]
@@ -61,6 +69,8 @@ class EstimatorControllerStack:
         if out.imu is None:
             return self._thrust, self._armed
         t = out.imu.t
+        if self.failure_time is not None and t >= self.failure_time:
+            return self._fly_fallback(t, out.imu.gyro_frd, out.imu.accel_frd)
         o = est.imu(t, out.imu.gyro_frd, out.imu.accel_frd)
         self.last_estimate = o
         dt = 0.005 if self._t_prev is None else t - self._t_prev
@@ -86,4 +96,27 @@ class EstimatorControllerStack:
         cmd = self.controller.update(dt, sp, o.q_ned_frd, o.angular_velocity_frd,
                                      o.velocity_world_ned, o.velocity_body_frd, o.position_ned)
         self._thrust = [float(v) for v in np.asarray(cmd.motor_thrust)]
+        self.fallback.seed(o.q_ned_frd, o.velocity_world_ned, o.gyro_bias, o.accel_bias)
+        return self._thrust, True
+
+    def _fly_fallback(self, t: float, gyro, accel) -> tuple[list[float], bool]:
+        """The node's attitude-only landing on raw IMU samples after the estimator died."""
+        dt = 0.005 if self._t_prev is None else t - self._t_prev
+        self._t_prev = t
+        if not self._armed:
+            return [0.0] * 4, False
+        fb = self.fallback
+        fb.propagate(dt, gyro, accel)
+        q_d, thrust = fb.command(dt)
+        torque, _ = self.controller.attitude.update(dt, tuple(fb.q), tuple(fb.omega), q_d)
+        motors, _ = self.controller.mixer.mix(thrust, torque)
+        hover = self.controller.p.velocity.mass * 9.80665
+        if fb.landed(hover):
+            self.fallback_ground_since = self.fallback_ground_since or t
+            if t - self.fallback_ground_since >= 1.0:
+                self._armed = False
+                return [0.0] * 4, False
+        else:
+            self.fallback_ground_since = None
+        self._thrust = [float(v) for v in motors]
         return self._thrust, True

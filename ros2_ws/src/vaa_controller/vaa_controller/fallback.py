@@ -1,0 +1,125 @@
+"""Attitude-only landing when the estimator is stale or invalid (pure logic).
+
+When no usable estimate arrives (the av_estimator process died, or it
+reports a fault) the vehicle must still come down upright. From the last
+good estimate (attitude, ground velocity, gyro and accelerometer biases) the
+controller dead-reckons on the raw IMU at its own rate, FRD -> NED:
+
+    dq/dt = q (x) (0, omega - b_w) / 2              (attitude)
+    dv_z/dt = (R (a - b_a))_z + g                   (vertical velocity only)
+
+and flies a level attitude at the current heading with a PI on the vertical
+velocity towards ``land_speed`` (down):
+
+    T = m (g - k_p (v_land - v_z) - k_i int(v_land - v_z)) / cos(tilt)
+
+On the ground the vehicle cannot descend, so the integral lowers the thrust;
+below 70 % of hover thrust for the touchdown time counts as landed (in the
+air so little thrust would make it fall, and the loop would push back) and
+the supervisor disarms. The touchdown impact (specific force above
+``impact`` = 2 g) is a faster sign: from then on the thrust goes to its
+minimum at once, so the vehicle cannot bounce back up on a velocity estimate
+that missed the impact (a lost IMU sample). Gyro integration drifts slowly (the biases were
+estimated up to the failure) and the vertical velocity by ``|b_a error| t``
+(0.02 m/s^2 gives 0.1 m/s after 5 s): good for the few seconds a landing from
+the lab's 1.5 m takes, not for flying on. So that a drifting estimate cannot
+hover the vehicle forever, the descent speed asked for grows by ``ramp``
+(m/s per s) after ``ramp_after`` s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vaa_controller.velocity_controller import GRAVITY, rotation
+
+
+def _normalize(q: np.ndarray) -> np.ndarray:
+    q = q / np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+class AttitudeOnlyLanding:
+    """Dead reckoning from the last good estimate and a level PI descent (module docstring)."""
+
+    def __init__(self, mass: float, land_speed: float, thrust_min: float, thrust_max: float,
+                 kp: float = 3.0, ki: float = 1.0, ramp_after: float = 5.0,
+                 ramp: float = 0.1):
+        """Believed mass [kg], descent speed [m/s], thrust band [N], PI gains [1/s, 1/s^2]."""
+        if not (mass > 0 and land_speed > 0 and 0 <= thrust_min < thrust_max and kp > 0
+                and ki >= 0):
+            raise ValueError('invalid attitude-only landing parameters')
+        self.mass, self.land_speed = mass, land_speed
+        self.thrust_min, self.thrust_max = thrust_min, thrust_max
+        self.kp, self.ki = kp, ki
+        self.ramp_after, self.ramp = ramp_after, ramp
+        self._t = 0.0
+        self.impact = 2.0 * GRAVITY
+        self.touched_down = False
+        self.seeded = False
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])
+        self.v_z = 0.0
+        self.gyro_bias = np.zeros(3)
+        self.accel_bias = np.zeros(3)
+        self.omega = np.zeros(3)
+        self.thrust = mass * GRAVITY
+        self._integral = 0.0
+        self._engaged = False
+
+    def seed(self, q_ned_frd, v_ned, gyro_bias_frd, accel_bias_frd) -> None:
+        """Take the latest good estimate; ends an engaged landing's integral."""
+        self.q = _normalize(np.array(q_ned_frd, float))
+        self.v_z = float(v_ned[2])
+        self.gyro_bias = np.array(gyro_bias_frd, float)
+        self.accel_bias = np.array(accel_bias_frd, float)
+        self.seeded = True
+        self._engaged = False
+        self.touched_down = False
+
+    def landed(self, hover_thrust: float) -> bool:
+        """Whether the thrust is so low that the vehicle must be on the ground."""
+        return bool(self._engaged and (self.touched_down or self.thrust < 0.7 * hover_thrust))
+
+    def propagate(self, dt: float, gyro_frd, accel_frd) -> None:
+        """Advance the attitude and vertical velocity by one IMU sample of ``dt`` [s]."""
+        if not self.seeded or dt <= 0:
+            return
+        w = np.asarray(gyro_frd, float) - self.gyro_bias
+        self.omega = w
+        angle = float(np.linalg.norm(w)) * dt
+        if angle > 0.0:
+            axis = w / np.linalg.norm(w)
+            s = math.sin(angle / 2)
+            dq = np.array([math.cos(angle / 2), *(axis * s)])
+            a, b = self.q, dq
+            self.q = _normalize(np.array([
+                a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]]))
+        f = np.asarray(accel_frd, float) - self.accel_bias
+        self.v_z += dt * (float(rotation(self.q)[2, :] @ f) + GRAVITY)
+        if self._engaged and float(np.linalg.norm(f)) > self.impact:
+            self.touched_down = True
+
+    def command(self, dt: float) -> tuple[tuple[float, float, float, float], float]:
+        """(level q_d at the current heading, collective thrust [N]) for this step."""
+        w, x, y, z = self.q
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        q_d = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        if q_d[0] < 0:
+            q_d = tuple(-v for v in q_d)
+        if not self._engaged:
+            self._integral, self._engaged, self._t = 0.0, True, 0.0
+        self._t += dt
+        v_land = self.land_speed + self.ramp * max(0.0, self._t - self.ramp_after)
+        err = v_land - self.v_z                        # > 0: should descend faster
+        self._integral = max(-GRAVITY, min(GRAVITY, self._integral + dt * err))
+        cos_tilt = max(0.5, 1.0 - 2.0 * (x * x + y * y))
+        thrust = self.mass * (GRAVITY - self.kp * err - self.ki * self._integral) / cos_tilt
+        if self.touched_down:
+            thrust = self.thrust_min
+        self.thrust = min(self.thrust_max, max(self.thrust_min, thrust))
+        return q_d, self.thrust
