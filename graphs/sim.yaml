@@ -1,0 +1,60 @@
+# The simulation graph: the simulated vehicle and the flight stack that exists today.
+#   python scripts/launch.py graphs/sim.yaml                 # until Ctrl-C
+#   python scripts/launch.py graphs/sim.yaml --duration 30   # stops itself, exit 0 if clean
+#   python scripts/launch.py graphs/sim.yaml --dry-run       # the command lines
+# Format: docs/LAUNCH.md. Groups (--only): `uav` is what runs on the vehicle; the
+# simulator stands in for the vehicle's hardware (IMU, magnetometer, motors), so it
+# belongs there. `gs` is the ground station; radio_link (the emulated radio that joins
+# both sides) sits there, next to the Vicon it relays.
+# Every node uses absolute topic names (/uav/..., /gs/...): namespaces name the nodes
+# (/uav/av_estimator), they do not move topics.
+description: simulated vehicle + estimator + controller (the ground-station FSM comes next)
+
+defaults:
+  restart: never          # in simulation a crash is a bug to see, not to hide
+
+nodes:
+  - name: sim
+    package: vaa_sim
+    executable: sim
+    namespace: /uav
+    group: uav
+    param_files: [$(find-pkg-share vaa_sim)/config/sim.yaml]
+
+  - name: radio_link
+    package: vaa_sim
+    executable: radio_link
+    namespace: /gs
+    group: gs
+    param_files: [$(find-pkg-share vaa_sim)/config/radio_link.yaml]
+
+  - name: mc_quat_pos_control
+    package: vaa_estimator
+    executable: mc_quat_pos_control
+    namespace: /uav
+    group: uav
+    param_files: [$(find-pkg-share vaa_estimator)/config/mc_quat_pos_control.yaml]
+
+  - name: av_estimator
+    package: vaa_estimator
+    executable: av_estimator
+    namespace: /uav
+    group: uav
+    param_files: [$(find-pkg-share vaa_estimator)/config/av_estimator.yaml]
+
+  - name: mc_att_vel_controller
+    package: vaa_controller
+    executable: mc_att_vel_controller
+    namespace: /uav
+    group: uav
+    param_files: [$(find-pkg-share vaa_controller)/config/mc_att_vel_controller.yaml]
+
+  # The ground-station state machine owns the terminal (one integer per line);
+  # enabled once the node exists. Stopping the graph stops it first.
+  # - name: ground_station_fsm
+  #   package: ground_station_fsm
+  #   executable: ground_station_fsm
+  #   namespace: /gs
+  #   group: gs
+  #   console: true
+  #   stop_timeout: 30.0    # time to land before the rest of the graph is stopped

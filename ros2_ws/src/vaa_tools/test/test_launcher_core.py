@@ -1,0 +1,423 @@
+"""The launcher's pure part: graph validation, substitutions, parameters, command lines.
+
+No process is started here (tests/test_launcher.py does that); a fake ament
+prefix in tmp_path stands in for the install tree.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import pytest
+import yaml
+
+from vaa_tools import launcher
+from vaa_tools.launcher import (
+    GraphError,
+    RestartPolicy,
+    build_plan,
+    describe_exit,
+    find_executable,
+    find_package_share,
+    load_graph,
+    parameter_value,
+    parse_graph,
+    plan_node,
+    read_param_sections,
+    section_applies,
+    select_nodes,
+    substitute,
+)
+
+REPO = Path(__file__).resolve().parents[4]
+
+
+@pytest.fixture
+def prefix(tmp_path) -> dict[str, str]:
+    """An ament prefix with package ``demo`` (executable ``talker``, config/demo.yaml)."""
+    root = tmp_path / 'install'
+    (root / 'share' / 'ament_index' / 'resource_index' / 'packages').mkdir(parents=True)
+    (root / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'demo').write_text('')
+    (root / 'share' / 'demo' / 'config').mkdir(parents=True)
+    (root / 'share' / 'demo' / 'config' / 'demo.yaml').write_text(
+        '# comment\ntalker:\n  ros__parameters:\n    rate: 1e-3   # s\n    label: hi\n'
+        'other:\n  ros__parameters:\n    rate: 5.0\n')
+    exe = root / 'lib' / 'demo' / 'talker'
+    exe.parent.mkdir(parents=True)
+    exe.write_text('#!/bin/sh\n')
+    exe.chmod(0o755)
+    (root / 'lib' / 'demo' / 'notes.txt').write_text('not executable')
+    return {'AMENT_PREFIX_PATH': f'{tmp_path / "empty"}{os.pathsep}{root}', 'HOME': '/home/x'}
+
+
+def graph_of(tmp_path: Path, *nodes: dict, **top) -> launcher.Graph:
+    path = tmp_path / 'graph.yaml'
+    path.write_text(yaml.safe_dump({'nodes': list(nodes), **top}, sort_keys=False))
+    return load_graph(path)
+
+
+def talker(**keys) -> dict:
+    return {'name': 'talker', 'package': 'demo', 'executable': 'talker', 'group': 'uav', **keys}
+
+
+def error_of(tmp_path: Path, *nodes: dict, **top) -> str:
+    with pytest.raises(GraphError) as info:
+        graph_of(tmp_path, *nodes, **top)
+    return str(info.value)
+
+
+# -- graph validation ---------------------------------------------------------------------
+
+
+def test_a_valid_node_gets_the_documented_defaults(tmp_path):
+    graph = graph_of(tmp_path, talker())
+    node = graph.nodes[0]
+    assert (node.namespace, node.console, node.ros_args, node.param_files) == ('/', False,
+                                                                                True, ())
+    assert node.restart == RestartPolicy('never', 3, 1.0, 30.0)
+    assert (node.stop_timeout, node.kill_timeout) == (5.0, 3.0)
+
+
+def test_defaults_fill_every_node_and_a_node_key_wins(tmp_path):
+    graph = graph_of(tmp_path, talker(name='a'), talker(name='b', group='gs'),
+                     defaults={'group': 'uav', 'restart': 'always', 'namespace': 'uav'})
+    assert [(n.group, n.restart.policy, n.namespace) for n in graph.nodes] == [
+        ('uav', 'always', '/uav'), ('gs', 'always', '/uav')]
+
+
+def test_an_unknown_field_is_an_error_naming_the_node_and_suggesting_the_key(tmp_path):
+    message = error_of(tmp_path, talker(paramfiles=['x.yaml']))
+    assert message.endswith("node 'talker': paramfiles: unknown field; did you mean "
+                            "'param_files'?")
+
+
+def test_an_unknown_top_level_field_is_an_error(tmp_path):
+    assert 'node: unknown field' in error_of(tmp_path, talker(), node=[])
+
+
+@pytest.mark.parametrize(('keys', 'expected'), [
+    ({'group': 'air'}, "group: 'air' is not one of gs, uav"),
+    ({'restart': {'policy': 'sometimes'}}, "restart.policy: 'sometimes' is not one of never, "
+                                           'on-failure, always'),
+    ({'restart': {'max_restarts': -2}}, 'restart.max_restarts: must be an integer >= 0'),
+    ({'restart': {'backof': 1}}, "restart.backof: unknown field; did you mean 'backoff'?"),
+    ({'namespace': 'uav/2x'}, "namespace: 'uav/2x' is not a valid namespace"),
+    ({'console': 'yes'}, "console: must be true or false, not 'yes'"),
+    ({'stop_timeout': 0}, 'stop_timeout: must be a number of seconds >= 0.1, not 0'),
+    ({'param_files': 'a.yaml'}, "param_files: must be a list of strings, not 'a.yaml'"),
+    ({'parameters': {'rate': None}}, 'parameters.rate: None is not a parameter value'),
+    ({'parameters': {'bad-name': 1}}, 'parameters.bad-name: is not a valid parameter name'),
+    ({'parameters': {'mixed': [1, 'a']}}, 'parameters.mixed: a list parameter holds one type'),
+    ({'env': {'A': True}}, 'env.A: must be a string (or null: unset), not True'),
+    ({'log_level': 'loud'}, "log_level: 'loud' is not one of debug, info, warn, error, fatal"),
+    ({'command': ['x']}, 'command: give either package + executable or command, not both'),
+])
+def test_a_bad_field_is_an_error_naming_the_node_and_the_field(tmp_path, keys, expected):
+    message = error_of(tmp_path, talker(**keys))
+    assert f"node 'talker': {expected}" in message
+    assert message.startswith(str(tmp_path / 'graph.yaml'))
+
+
+def test_a_node_without_a_name_or_executable_or_group_is_an_error(tmp_path):
+    assert 'nodes[0]: name: None is not a valid node name' in error_of(
+        tmp_path, {'package': 'demo', 'executable': 'talker', 'group': 'uav'})
+    assert "node 'x': executable: missing" in error_of(tmp_path, {'name': 'x', 'group': 'uav'})
+    assert "node 'x': executable: missing (package and executable go together)" in error_of(
+        tmp_path, {'name': 'x', 'package': 'demo', 'group': 'uav'})
+    assert "node 'talker': group: missing: one of gs, uav" in error_of(
+        tmp_path, {'name': 'talker', 'package': 'demo', 'executable': 'talker'})
+
+
+def test_two_nodes_with_one_name_or_two_console_nodes_are_errors(tmp_path):
+    assert "node 'talker': name: two nodes have this name" in error_of(tmp_path, talker(),
+                                                                       talker())
+    assert 'console: only one node may own the terminal, not a, b' in error_of(
+        tmp_path, talker(name='a', console=True), talker(name='b', console=True))
+
+
+def test_reserved_names_are_refused(tmp_path):
+    assert "'launch' is reserved" in error_of(tmp_path, talker(name='launch'))
+
+
+def test_a_plain_command_with_ros_args_false_refuses_ros_only_keys(tmp_path):
+    assert "node 'x': remap: needs --ros-args, but ros_args is false" in error_of(
+        tmp_path, {'name': 'x', 'command': ['echo'], 'group': 'gs', 'ros_args': False,
+                   'remap': {'a': 'b'}})
+
+
+def test_a_duplicate_yaml_key_and_bad_yaml_are_errors_with_the_line(tmp_path):
+    path = tmp_path / 'graph.yaml'
+    path.write_text('nodes:\n  - name: a\n    name: b\n')
+    with pytest.raises(GraphError, match=r"duplicate key 'name' \(line 3, column 5\)"):
+        load_graph(path)
+    path.write_text('nodes: [\n')
+    with pytest.raises(GraphError, match='not valid YAML'):
+        load_graph(path)
+    with pytest.raises(GraphError, match='cannot read the graph file'):
+        load_graph(tmp_path / 'missing.yaml')
+
+
+def test_an_empty_graph_is_an_error():
+    with pytest.raises(GraphError, match='nodes: must be a non-empty list of nodes'):
+        parse_graph({'nodes': []}, Path('g.yaml'))
+
+
+# -- selection ----------------------------------------------------------------------------
+
+
+def test_only_keeps_the_group_and_namespace_prefixes_every_node(tmp_path):
+    graph = graph_of(tmp_path, talker(name='a', namespace='/uav'),
+                     talker(name='b', group='gs', namespace='/gs'), talker(name='c'))
+    assert [n.name for n in select_nodes(graph, 'uav')] == ['a', 'c']
+    assert [n.fqn for n in select_nodes(graph, None, 'uav2')] == ['/uav2/uav/a', '/uav2/gs/b',
+                                                                  '/uav2/c']
+    with pytest.raises(GraphError, match="no node is in group 'gs'"):
+        select_nodes(graph_of(tmp_path, talker()), 'gs')
+    with pytest.raises(GraphError, match="'2x' is not a valid namespace"):
+        select_nodes(graph, None, '2x')
+
+
+# -- substitutions and the ament index ----------------------------------------------------
+
+
+def test_find_pkg_share_and_env_substitutions_expand(prefix):
+    share = Path(prefix['AMENT_PREFIX_PATH'].split(os.pathsep)[1]) / 'share' / 'demo'
+    assert substitute('$(find-pkg-share demo)/config/a.yaml', prefix) == f'{share}/config/a.yaml'
+    assert substitute('$(env HOME)/x', prefix) == '/home/x/x'
+    assert find_package_share('demo', prefix) == share
+
+
+@pytest.mark.parametrize(('text', 'expected'), [
+    ('$(find-pkg-share nope)', "package 'nope' not found in AMENT_PREFIX_PATH"),
+    ('$(env NOT_SET)', '$(env NOT_SET): the variable is not set'),
+    ('$(find-pkg-prefix demo)', 'unknown substitution $(find-pkg-prefix demo)'),
+])
+def test_a_bad_substitution_is_an_error_saying_why(prefix, text, expected):
+    with pytest.raises(GraphError) as info:
+        substitute(text, prefix)
+    assert expected in str(info.value)
+
+
+def test_executables_resolve_like_ros2_run_and_a_missing_one_lists_what_exists(prefix):
+    assert find_executable('demo', 'talker', prefix).parts[-3:] == ('lib', 'demo', 'talker')
+    with pytest.raises(GraphError, match="no executable 'listener' .*; it has: talker$"):
+        find_executable('demo', 'listener', prefix)
+    with pytest.raises(GraphError, match='AMENT_PREFIX_PATH is empty'):
+        find_executable('demo', 'talker', {})
+
+
+# -- parameters ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(('value', 'text'), [
+    (True, 'true'), (3, '3'), (0.5, '0.5'), (1e-05, '1e-05'), ('hover', 'hover'),
+    ('/a/b.yaml', '/a/b.yaml'), ('true', "'true'"), ('1.5', "'1.5'"), ('', "''"),
+    ("it's", "'it''s'"), ([1, 2.5], '[1.0, 2.5]'), (['a', 'on'], "[a, 'on']"), ([], '[]'),
+])
+def test_parameter_values_render_so_rcl_reads_the_same_type(value, text):
+    assert parameter_value(value) == text
+
+
+def test_parameter_sections_keep_the_source_text_under_a_wildcard_key(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('uav:\n  sim:\n    ros__parameters:\n      a: 1e-3  # s\n      b: {c: 2}\n'
+                    '"/**":\n  ros__parameters: {x: [1, 2]}\n')
+    sections = read_param_sections(path)
+    assert [s.key for s in sections] == ['/uav/sim', '/**']
+    assert '      a: 1e-3  # s' in sections[0].text.splitlines()      # verbatim
+    for section in sections:
+        assert list(yaml.safe_load(section.text)) == ['/**']
+    assert yaml.safe_load(sections[0].text)['/**']['ros__parameters']['b'] == {'c': 2}
+
+
+@pytest.mark.parametrize(('text', 'expected'), [
+    ('- a\n', 'a parameter file is a mapping of node names'),
+    ('sim:\n  ros__parameters: 3\n', 'p.yaml: sim: ros__parameters must be a mapping'),
+    ('sim: 3\n', "'sim' should hold ros__parameters (a node) or nodes"),
+    ('sim: {}\n', 'no ros__parameters section'),
+])
+def test_a_malformed_parameter_file_is_an_error_saying_what_is_wrong(tmp_path, text, expected):
+    path = tmp_path / 'p.yaml'
+    path.write_text(text)
+    with pytest.raises(GraphError) as info:
+        read_param_sections(path)
+    assert expected in str(info.value)
+
+
+@pytest.mark.parametrize(('key', 'applies'), [
+    ('/**', True), ('sim', True), ('/uav/sim', True), ('/uav2/uav/sim', True),
+    ('/uav/*', True), ('/**/sim', True), ('/sim', False), ('other', False), ('/gs/sim', False),
+])
+def test_a_section_applies_by_name_fully_qualified_name_or_wildcard(key, applies):
+    assert section_applies(key, 'sim', ['/uav2/uav/sim', '/uav/sim']) is applies
+
+
+# -- command lines ------------------------------------------------------------------------
+
+
+def test_the_command_line_has_name_namespace_files_parameters_overrides_and_remaps(
+        tmp_path, prefix):
+    graph = graph_of(tmp_path, talker(
+        namespace='uav', param_files=['$(find-pkg-share demo)/config/demo.yaml'],
+        parameters={'label': 'true', 'nested': {'gain': 2}}, remap={'/uav/imu': '/uav/imu2'},
+        args=['--verbose'], log_level='warn', env={'A': 1, 'B': None}))
+    override = tmp_path / 'override.yaml'
+    override.write_text('talker:\n  ros__parameters:\n    rate: 2.0\n')
+    params_dir = tmp_path / 'params'
+    params_dir.mkdir()
+    overrides = launcher.load_overrides(override, graph)
+    proc = plan_node(graph.nodes[0], graph, prefix, params_dir, overrides)
+    own, extra = params_dir / 'talker.00.params.yaml', params_dir / 'talker.01.override.yaml'
+    assert proc.argv == [
+        str(find_executable('demo', 'talker', prefix)), '--verbose', '--ros-args',
+        '-r', '__node:=talker', '-r', '__ns:=/uav', '--log-level', 'warn',
+        '--params-file', str(own), '-p', "label:='true'", '-p', 'nested.gain:=2',
+        '--params-file', str(extra), '-r', '/uav/imu:=/uav/imu2']
+    assert yaml.safe_load(own.read_text()) == {
+        '/**': {'ros__parameters': {'rate': '1e-3', 'label': 'hi'}}}   # PyYAML 1.1 reads a str
+    assert '    rate: 1e-3   # s' in own.read_text()         # rcl reads the text: a double
+    assert yaml.safe_load(extra.read_text()) == {'/**': {'ros__parameters': {'rate': 2.0}}}
+    assert proc.env == {'A': '1', 'B': None}
+    assert proc.shell_line().startswith('env -u B A=1 /')
+
+
+def test_a_parameter_file_without_a_section_for_the_node_is_an_error(tmp_path, prefix):
+    path = tmp_path / 'p.yaml'
+    path.write_text('someone_else:\n  ros__parameters: {a: 1}\n')
+    graph = graph_of(tmp_path, talker(param_files=['p.yaml']))          # relative to the graph
+    with pytest.raises(GraphError) as info:
+        plan_node(graph.nodes[0], graph, prefix, tmp_path)
+    assert (f"node 'talker': param_files[0]: {path} has no section for this node (it has: "
+            f"someone_else; expected 'talker', '/talker' or '/**')") in str(info.value)
+
+
+def test_an_unresolvable_executable_or_package_names_the_node(tmp_path, prefix):
+    graph = graph_of(tmp_path, talker(executable='listener'),
+                     talker(name='b', package='nope'))
+    with pytest.raises(GraphError, match="node 'talker': executable: package 'demo' has no"):
+        plan_node(graph.nodes[0], graph, prefix, tmp_path)
+    with pytest.raises(GraphError, match="node 'b': executable: package 'nope' not found"):
+        plan_node(graph.nodes[1], graph, prefix, tmp_path)
+
+
+def test_an_override_naming_no_node_is_an_error_and_star_star_applies_to_all(tmp_path, prefix):
+    graph = graph_of(tmp_path, talker(namespace='/uav'), talker(name='b'))
+    path = tmp_path / 'o.yaml'
+    path.write_text('talkr:\n  ros__parameters: {a: 1}\n')
+    with pytest.raises(GraphError, match="'talkr' names no node of the graph "
+                                         r'\(nodes: talker, b; /\*\* for all\)'):
+        launcher.load_overrides(path, graph)
+    path.write_text('"/**":\n  ros__parameters: {a: 1}\n/uav2/uav/talker:\n'
+                    '  ros__parameters: {a: 2}\n')
+    plan = build_plan(graph, prefix, tmp_path, params=path, namespace='uav2')
+    assert [a for a in plan[0].argv if a.endswith('.yaml')] == [
+        str(tmp_path / 'talker.00.override.yaml'), str(tmp_path / 'talker.01.override.yaml')]
+    assert [a for a in plan[1].argv if a.endswith('.yaml')] == [
+        str(tmp_path / 'b.00.override.yaml')]
+
+
+def test_record_puts_the_recorder_first_with_the_directory_as_its_last_argument(
+        tmp_path, prefix):
+    graph = graph_of(tmp_path, talker())
+    plan = build_plan(graph, prefix, tmp_path, record='/tmp/bag1')
+    assert [p.name for p in plan] == ['recorder', 'talker']
+    assert plan[0].argv[1:] == ['-m', 'vaa_tools.cli_bag', 'record', '-a', '-o', '/tmp/bag1']
+    assert plan[0].recorder and plan[0].stop_timeout == 15.0
+    graph = graph_of(tmp_path, talker(), recorder={'command': ['ros2', 'bag', 'record', '-a',
+                                                               '-o'], 'stop_timeout': 30})
+    plan = build_plan(graph, prefix, tmp_path, record='b')
+    assert (plan[0].argv, plan[0].stop_timeout) == (['ros2', 'bag', 'record', '-a', '-o', 'b'],
+                                                    30.0)
+
+
+def test_a_command_node_runs_its_command_with_ros_args_unless_told_not_to(tmp_path, prefix):
+    graph = graph_of(tmp_path,
+                     {'name': 'a', 'command': ['python3', '$(env HOME)/a.py'], 'group': 'gs'},
+                     {'name': 'b', 'command': ['echo'], 'args': ['hi'], 'ros_args': False,
+                      'group': 'gs'})
+    a, b = build_plan(graph, prefix, tmp_path)
+    assert a.argv == ['python3', '/home/x/a.py', '--ros-args', '-r', '__node:=a', '-r',
+                      '__ns:=/']
+    assert b.argv == ['echo', 'hi']
+
+
+# -- restart policy and reports -----------------------------------------------------------
+
+
+def test_the_restart_policy_decides_by_exit_code_and_count_and_doubles_the_backoff():
+    on_failure = RestartPolicy('on-failure', max_restarts=2, backoff=0.5, backoff_max=1.5)
+    assert [on_failure.wants_restart(1, n) for n in range(3)] == [True, True, False]
+    assert not on_failure.wants_restart(0, 0)
+    assert RestartPolicy('always').wants_restart(0, 0)
+    assert not RestartPolicy('never').wants_restart(1, 0)
+    assert RestartPolicy('always', max_restarts=-1).wants_restart(-9, 1000)
+    assert [on_failure.delay(n) for n in range(4)] == [0.5, 1.0, 1.5, 1.5]
+
+
+def test_an_exit_is_described_by_code_or_signal():
+    assert describe_exit(3) == 'exit code 3'
+    assert describe_exit(-9) == 'killed by signal 9 (SIGKILL)'
+
+
+# -- the project's graph and the command line ---------------------------------------------
+
+
+def test_the_simulation_graph_holds_the_five_nodes_in_their_groups():
+    graph = load_graph(REPO / 'graphs' / 'sim.yaml')
+    assert [(n.name, n.package, n.executable, n.group, n.namespace) for n in graph.nodes] == [
+        ('sim', 'vaa_sim', 'sim', 'uav', '/uav'),
+        ('radio_link', 'vaa_sim', 'radio_link', 'gs', '/gs'),
+        ('mc_quat_pos_control', 'vaa_estimator', 'mc_quat_pos_control', 'uav', '/uav'),
+        ('av_estimator', 'vaa_estimator', 'av_estimator', 'uav', '/uav'),
+        ('mc_att_vel_controller', 'vaa_controller', 'mc_att_vel_controller', 'uav', '/uav')]
+    assert all(n.restart.policy == 'never' and not n.console for n in graph.nodes)
+
+
+@pytest.mark.skipif('vaa_sim' not in os.environ.get('AMENT_PREFIX_PATH', ''),
+                    reason='needs the built workspace (source scripts/env.sh)')
+def test_the_simulation_graph_resolves_in_the_built_workspace(tmp_path):
+    plan = build_plan(load_graph(REPO / 'graphs' / 'sim.yaml'), os.environ, tmp_path)
+    assert all(Path(p.argv[0]).is_file() for p in plan)
+    assert sorted(f.name for f in tmp_path.iterdir()) == [
+        'av_estimator.00.params.yaml', 'mc_att_vel_controller.00.params.yaml',
+        'mc_quat_pos_control.00.params.yaml', 'radio_link.00.params.yaml', 'sim.00.params.yaml']
+
+
+def test_list_prints_the_selected_nodes(capsys, tmp_path):
+    path = graph_of(tmp_path, talker(), talker(name='fsm', group='gs', console=True)).path
+    assert launcher.main([str(path), '--list', '--only', 'gs']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ['NAME', 'GROUP', 'NAMESPACE', 'RUNS', 'RESTART']
+    assert lines[1].split() == ['fsm', 'gs', '/', 'demo/talker', 'never', 'console']
+    assert len(lines) == 2
+
+
+def test_dry_run_prints_each_command_line(capsys, tmp_path, prefix, monkeypatch):
+    monkeypatch.setenv('AMENT_PREFIX_PATH', prefix['AMENT_PREFIX_PATH'])
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    path = graph_of(tmp_path, talker(parameters={'rate': 2.0})).path
+    assert launcher.main([str(path), '--dry-run', '--namespace', 'uav2']) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == '# talker (group uav, namespace /uav2)'
+    assert out[1].endswith('/lib/demo/talker --ros-args -r __node:=talker -r __ns:=/uav2 '
+                           '-p rate:=2.0')
+    assert out[2].startswith(f'# parameter files written to {tmp_path}')
+
+
+@pytest.mark.parametrize(('args', 'expected'), [
+    (['--duration', '0'], '--duration: must be > 0 s, not 0'),
+    (['--script', 'x.txt'], '--script: no node of the selection has console: true'),
+    (['--params', '/no/such.yaml'], '--params: /no/such.yaml: no such file'),
+])
+def test_bad_options_are_one_line_errors_with_exit_code_2(capsys, tmp_path, args, expected):
+    path = graph_of(tmp_path, talker()).path
+    assert launcher.main([str(path), *args]) == 2
+    assert capsys.readouterr().err.splitlines() == [f'launch.py: error: {expected}']
+
+
+def test_record_into_an_existing_directory_is_refused(capsys, tmp_path):
+    path = graph_of(tmp_path, talker()).path
+    assert launcher.main([str(path), '--record', str(tmp_path)]) == 2
+    assert 'already exists' in capsys.readouterr().err

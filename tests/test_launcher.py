@@ -1,0 +1,316 @@
+"""scripts/launch.py with real processes: stopping, escalation, crashes, restarts, no orphans.
+
+Most graphs run tests/nodes/launch_child.py (a plain process that does what its
+options say) so the process handling is tested quickly; the last tests start
+real ROS nodes over DDS, including the whole simulation graph.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+LAUNCH = REPO / 'scripts' / 'launch.py'
+NODES = Path(__file__).parent / 'nodes'
+CHILD = NODES / 'launch_child.py'
+
+
+def child(*args: str) -> list[str]:
+    return [sys.executable, str(CHILD), *args]
+
+
+def node(name: str, *args: str, **keys) -> dict:
+    return {'name': name, 'command': child(*args), 'group': 'uav', **keys}
+
+
+def write_graph(tmp_path: Path, *nodes: dict, **top) -> Path:
+    path = tmp_path / 'graph.yaml'
+    path.write_text(yaml.safe_dump({'nodes': list(nodes), **top}, sort_keys=False))
+    return path
+
+
+def launch(graph: Path, env, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(LAUNCH), str(graph), *args], env=env,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def start_launcher(graph: Path, env, tmp_path: Path, *args: str) -> subprocess.Popen:
+    out = open(tmp_path / 'launch.out', 'w')
+    err = open(tmp_path / 'launch.err', 'w')
+    return subprocess.Popen([sys.executable, str(LAUNCH), str(graph), *args], env=env,
+                            stdout=out, stderr=err, text=True)
+
+
+def alive(pid: int) -> bool:
+    """A live process (zombies count as dead: they are only waiting to be reaped)."""
+    try:
+        stat = Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return False
+    return stat.rsplit(')', 1)[1].split()[0] not in ('Z', 'X')
+
+
+def pids(path: Path) -> list[int]:
+    return [int(p) for p in path.read_text().split()] if path.exists() else []
+
+
+def wait_for(predicate, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+        time.sleep(0.05)
+
+
+def finish(proc: subprocess.Popen, timeout: float = 30.0) -> int:
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        raise
+
+
+def test_sigint_to_the_launcher_stops_every_child_and_grandchild_and_exits_130(ros_env,
+                                                                              tmp_path):
+    pidfile, grandchildren = tmp_path / 'pids', tmp_path / 'grandchildren'
+    graph = write_graph(
+        tmp_path, node('one', '--pidfile', str(pidfile), '--spawn-child', str(grandchildren)),
+        node('two', '--pidfile', str(pidfile)))
+    proc = start_launcher(graph, ros_env, tmp_path)
+    wait_for(lambda: len(pids(pidfile)) == 2 and len(pids(grandchildren)) == 1, 20,
+             'both children and the grandchild')
+    everyone = pids(pidfile) + pids(grandchildren)
+    assert all(alive(p) for p in everyone)
+    proc.send_signal(signal.SIGINT)
+    assert finish(proc) == 130
+    assert [p for p in everyone if alive(p)] == []
+    out = (tmp_path / 'launch.out').read_text()
+    assert out.count('stopping on SIGINT') == 2          # each child got SIGINT, once
+    assert 'all 2 processes ended cleanly (exit code 130)' in (tmp_path / 'launch.err').read_text()
+
+
+def test_sigterm_to_the_launcher_stops_the_graph_cleanly_and_exits_143(ros_env, tmp_path):
+    pidfile = tmp_path / 'pids'
+    graph = write_graph(tmp_path, node('one', '--pidfile', str(pidfile)))
+    proc = start_launcher(graph, ros_env, tmp_path)
+    wait_for(lambda: len(pids(pidfile)) == 1, 20, 'the child')
+    proc.send_signal(signal.SIGTERM)
+    assert finish(proc) == 143
+    assert not alive(pids(pidfile)[0])
+    assert 'stopping on SIGINT' in (tmp_path / 'launch.out').read_text()
+
+
+def test_a_child_that_ignores_sigint_and_sigterm_is_escalated_to_sigkill(ros_env, tmp_path):
+    pidfile = tmp_path / 'pids'
+    graph = write_graph(tmp_path, node('stubborn', '--pidfile', str(pidfile), '--ignore-sigint',
+                                       '--ignore-sigterm', stop_timeout=1.0, kill_timeout=1.0),
+                        node('polite'))
+    result = launch(graph, ros_env, '--duration', '1.5')
+    assert result.returncode == 1, result.stderr
+    assert 'stubborn did not stop within 1 s of SIGINT: sending SIGTERM' in result.stderr
+    assert 'stubborn did not stop within 1 s of SIGTERM: sending SIGKILL' in result.stderr
+    assert 'stubborn needed SIGKILL to stop' in result.stderr
+    assert 'polite' not in result.stderr.split('exit code 1:')[1]      # it stopped cleanly
+    assert not alive(pids(pidfile)[0])
+
+
+def test_a_crashing_node_is_reported_with_its_exit_code_and_last_lines_and_stops_the_graph(
+        ros_env, tmp_path):
+    pidfile = tmp_path / 'pids'
+    graph = write_graph(
+        tmp_path, node('crasher', '--lines', '15', '--exit-after', '0.5', '--exit-code', '3'),
+        node('steady', '--pidfile', str(pidfile)))
+    result = launch(graph, ros_env)
+    assert result.returncode == 1, result.stderr
+    assert 'crasher died: exit code 3' in result.stderr
+    report = [line.split('| ', 1)[1] for line in result.stderr.splitlines() if '  | ' in line]
+    # its last 10 lines (stdout and stderr are two pipes: their relative order may vary)
+    assert len(report) == 10 and report[-1] == 'exiting with code 3'
+    assert {'line 13', 'line 14', 'line 15'} < set(report)
+    assert not {f'line {i}' for i in range(1, 6)} & set(report)
+    assert 'stopped after' in result.stderr and 'crasher died: exit code 3' in \
+        result.stderr.splitlines()[-1]
+    assert '[crasher]' in result.stdout and '[steady]' in result.stdout
+    assert not alive(pids(pidfile)[0])
+
+
+def test_the_restart_policy_restarts_a_failing_node_max_restarts_times_then_gives_up(
+        ros_env, tmp_path):
+    pidfile = tmp_path / 'pids'
+    restart = {'policy': 'on-failure', 'max_restarts': 2, 'backoff': 0.2}
+    graph = write_graph(tmp_path, node('flaky', '--pidfile', str(pidfile), '--exit-after', '0.1',
+                                       '--exit-code', '4', restart=restart),
+                        node('steady'))
+    result = launch(graph, ros_env)
+    assert result.returncode == 1, result.stderr
+    assert len(pids(pidfile)) == 3                      # the first run and two restarts
+    assert 'flaky: restart 1 (of 2) in 0.2 s' in result.stderr
+    assert 'flaky: restart 2 (of 2) in 0.4 s' in result.stderr      # backoff doubles
+    assert 'flaky is not restarted (restart policy on-failure after 2 restarts)' in result.stderr
+
+
+def test_a_node_that_recovers_after_restarts_lets_the_graph_finish_with_exit_0(ros_env,
+                                                                              tmp_path):
+    counter = tmp_path / 'runs'
+    graph = write_graph(tmp_path, node('flaky', '--fail-runs', '2', '--counter', str(counter),
+                                       restart={'policy': 'on-failure', 'backoff': 0.1}))
+    result = launch(graph, ros_env, '--duration', '2')
+    assert result.returncode == 0, result.stderr
+    assert counter.read_text() == '3'
+    assert result.stderr.count('flaky died: exit code 1') == 2
+
+
+def test_duration_stops_the_graph_cleanly_and_exits_0(ros_env, tmp_path):
+    graph = write_graph(tmp_path, node('one', '--lines', '2'), node('two_longer_name'))
+    start = time.monotonic()
+    result = launch(graph, ros_env, '--duration', '3')
+    elapsed = time.monotonic() - start
+    assert result.returncode == 0, result.stderr
+    assert 3.0 <= elapsed < 20.0
+    assert 'stopping the graph: --duration 3 s elapsed' in result.stderr
+    # prefixes are aligned on the longest name
+    assert '[one]             line 1' in result.stdout.splitlines()
+    assert any(line.startswith('[two_longer_name] ros-args: --ros-args -r __node:=two_longer_name')
+               for line in result.stdout.splitlines())
+    assert '[one]             a line on stderr' in result.stderr.splitlines()
+
+
+def test_sigkill_of_the_launcher_leaves_no_orphan(ros_env, tmp_path):
+    ros_env['TMPDIR'] = str(tmp_path)          # its parameter folder cannot be cleaned up
+    pidfile = tmp_path / 'pids'
+    graph = write_graph(tmp_path, node('one', '--pidfile', str(pidfile)),
+                        node('two', '--pidfile', str(pidfile), '--ignore-sigint'))
+    proc = start_launcher(graph, ros_env, tmp_path)
+    wait_for(lambda: len(pids(pidfile)) == 2, 20, 'both children')
+    children = pids(pidfile)
+    proc.kill()
+    proc.wait()
+    wait_for(lambda: not any(alive(p) for p in children), 10, 'the orphans to die (PDEATHSIG)')
+
+
+def test_the_console_node_reads_the_script_and_writes_unprefixed_and_its_exit_ends_the_graph(
+        ros_env, tmp_path):
+    script, pidfile = tmp_path / 'commands.txt', tmp_path / 'pids'
+    script.write_text('1\n7\n')
+    # the console node waits for the other one to be up, so the SIGINT that its end
+    # causes does not catch the other one in Python's start-up (which exits 1 then)
+    graph = write_graph(tmp_path, node('fsm', '--wait-for', str(pidfile), '--echo-stdin',
+                                       console=True, group='gs'),
+                        node('other', '--pidfile', str(pidfile)))
+    result = launch(graph, ros_env, '--script', str(script))
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines.index('got: 1') < lines.index('got: 7')          # the console's own stdout
+    assert 'fsm finished: exit code 0; stopping the graph' in result.stderr
+    assert '[fsm]    a line on stderr' in result.stderr.splitlines()   # its logs are prefixed
+
+
+def test_record_starts_the_recorder_first_and_stops_it_after_every_node(ros_env, tmp_path):
+    pidfile, result_file = tmp_path / 'pids', tmp_path / 'recorder.json'
+    bag = tmp_path / 'bag'
+    graph = write_graph(tmp_path, node('one', '--pidfile', str(pidfile)),
+                        node('two', '--pidfile', str(pidfile), '--ignore-sigint',
+                             stop_timeout=0.5),
+                        recorder={'command': child('--check-stopped', str(pidfile), '--result',
+                                                   str(result_file))})
+    result = launch(graph, ros_env, '--record', str(bag), '--duration', '2')
+    assert result.returncode == 1, result.stderr          # 'two' needed SIGTERM
+    started = [line.split(']', 1)[1].split(':')[0].strip() for line in result.stderr.splitlines()
+               if ': started' in line]
+    assert started == ['recorder', 'one', 'two']
+    recorded = json.loads(result_file.read_text())
+    assert len(recorded['pids']) == 2 and recorded['alive'] == []
+    assert recorded['extra'] == [str(bag)]                     # DIR is the last argument
+
+
+def test_bad_graph_file_is_one_line_on_stderr_naming_the_node_and_field_and_exit_2(ros_env,
+                                                                                  tmp_path):
+    graph = write_graph(tmp_path, node('one', restart='sometimes'))
+    result = launch(graph, ros_env)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"launch.py: error: {graph}: node 'one': restart.policy: 'sometimes' is not one of "
+        f'never, on-failure, always']
+
+
+def test_a_program_that_cannot_be_started_is_reported_and_the_graph_stops_with_exit_1(
+        ros_env, tmp_path):
+    pidfile = tmp_path / 'pids'
+    graph = write_graph(tmp_path, node('one', '--pidfile', str(pidfile)),
+                        {'name': 'ghost', 'command': [str(tmp_path / 'no_such_program')],
+                         'group': 'gs'})
+    result = launch(graph, ros_env)
+    assert result.returncode == 1, result.stderr
+    assert f'ghost: cannot start {tmp_path / "no_such_program"}' in result.stderr
+    assert 'ghost could not be started' in result.stderr.splitlines()[-1]
+    assert not any(alive(p) for p in pids(pidfile))
+
+
+def test_talker_and_listener_wired_over_dds_through_the_launcher(ros_env, tmp_path):
+    graph = write_graph(
+        tmp_path,
+        {'name': 'talker', 'command': [sys.executable, str(NODES / 'wiring_talker.py')],
+         'namespace': '/uav', 'group': 'uav'},
+        {'name': 'listener', 'command': [sys.executable, str(NODES / 'wiring_listener.py')],
+         'args': ['estimator', '--count', '3'], 'ros_args': False, 'group': 'gs'})
+    result = launch(graph, ros_env, '--duration', '40')
+    assert result.returncode == 0, result.stderr
+    assert 'listener finished: exit code 0' in result.stderr
+    received = [line for line in result.stdout.splitlines() if line.startswith('[listener]')]
+    assert len(json.loads(received[-1].split(']', 1)[1])) == 3
+
+
+def test_the_simulation_graph_starts_all_five_nodes_and_exits_0_after_its_duration(ros_env):
+    result = launch(REPO / 'graphs' / 'sim.yaml', ros_env, '--duration', '8', timeout=90)
+    assert result.returncode == 0, result.stderr[-3000:]
+    lines = result.stderr.splitlines()
+    for name, logger in [('sim', 'uav.sim'), ('radio_link', 'gs.radio_link'),
+                         ('mc_quat_pos_control', 'uav.mc_quat_pos_control'),
+                         ('av_estimator', 'uav.av_estimator'),
+                         ('mc_att_vel_controller', 'uav.mc_att_vel_controller')]:
+        prefix = f'[{name}]'.ljust(len('[mc_att_vel_controller]') + 1)
+        assert any(line.startswith(prefix + '[INFO]') and f'[{logger}]' in line
+                   for line in lines), f'no log line of {name}'
+    assert 'all 5 processes ended cleanly (exit code 0)' in lines[-1]
+
+
+def test_only_namespace_and_params_reach_the_real_node(ros_env, tmp_path):
+    override = tmp_path / 'override.yaml'
+    override.write_text('radio_link:\n  ros__parameters:\n    latency: 0.05\n')
+    result = launch(REPO / 'graphs' / 'sim.yaml', ros_env, '--only', 'gs', '--namespace',
+                    'uav2', '--params', str(override), '--duration', '3')
+    assert result.returncode == 0, result.stderr
+    started = [line for line in result.stderr.splitlines() if ': started' in line]
+    assert len(started) == 1 and 'radio_link: started' in started[0]
+    assert any('[uav2.gs.radio_link]' in line and 'latency 50.0 +- 2.0 ms' in line
+               for line in result.stderr.splitlines())
+
+
+def project_recorder_exists() -> bool:
+    """Whether ``python -m vaa_tools.cli_bag`` can run (it is being written in parallel)."""
+    spec = importlib.util.find_spec('vaa_tools.cli_bag')
+    if spec is None or spec.submodule_search_locations is None:
+        return spec is not None
+    return importlib.util.find_spec('vaa_tools.cli_bag.__main__') is not None
+
+
+@pytest.mark.skipif(not project_recorder_exists(),
+                    reason='python -m vaa_tools.cli_bag (ros2 bag record) is not runnable yet')
+def test_record_with_the_project_recorder_writes_a_bag_of_the_graph(ros_env, tmp_path):
+    graph = write_graph(
+        tmp_path, {'name': 'talker', 'command': [sys.executable, str(NODES / 'wiring_talker.py')],
+                   'group': 'uav'})
+    bag = tmp_path / 'bag'
+    result = launch(graph, ros_env, '--record', str(bag), '--duration', '5')
+    assert result.returncode == 0, result.stderr
+    assert (bag / 'metadata.yaml').is_file()
