@@ -77,20 +77,29 @@ def main() -> None:
 
     node.create_subscription(ActuatorCommand, '/uav/actuators', on_actuators, CONTROL)
     stop_spinning = spin_in_background(node)
-    deadline = time.monotonic() + 15.0
+    deadline = time.monotonic() + 30.0
     while not seen['initialized'] and time.monotonic() < deadline:
         time.sleep(0.05)
-    start = time.monotonic()
-    armed_sent = False
-    while time.monotonic() - start < args.fly:
+
+    def hold_setpoint() -> None:
         sp = TrajectorySetpoint(mode=TrajectorySetpoint.MODE_POSITION,
                                 yaw_mode=TrajectorySetpoint.YAW_ANGLE)
         sp.position.z = -1.0
         sp_pub.publish(sp)
-        if not armed_sent and time.monotonic() - start > 0.3:
+
+    # ARM (repeated every 0.5 s until the controller reports armed, as a ground station does)
+    deadline = time.monotonic() + 15.0
+    next_arm = time.monotonic() + 0.3
+    while seen['armed'] is not True and time.monotonic() < deadline:
+        hold_setpoint()
+        if time.monotonic() >= next_arm:
             cmd_pub.publish(VehicleCommand(command=VehicleCommand.ARM, source='pilot'))
-            armed_sent = True
-            print('ARM sent', flush=True)
+            next_arm += 0.5
+        time.sleep(0.05)
+    print('ARM sent', flush=True)
+    start = time.monotonic()
+    while time.monotonic() - start < args.fly:
+        hold_setpoint()
         time.sleep(0.05)
     seen['alt_when_silent'] = seen['alt']
     if args.kill:

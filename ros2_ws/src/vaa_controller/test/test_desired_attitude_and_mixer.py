@@ -87,3 +87,25 @@ def test_roll_that_does_not_fit_is_scaled_and_the_thrust_shifted():
     wrench = m.a @ f
     assert wrench[1] > 0.0                       # still rolls the right way
     assert f.min() >= 0.0 and f.max() <= 10.34 + 1e-9
+
+
+def test_a_big_torque_at_low_thrust_never_raises_the_collective_beyond_ten_percent():
+    from vaa_controller.mixer import SATURATION_TILT, Mixer
+    mixer = Mixer()
+    for thrust in (0.5, 2.0, 8.0):
+        f, flags = mixer.mix(thrust, (3.0, -3.0, 0.5))          # far more than fits
+        assert sum(f) <= 1.1 * thrust + 1e-9                    # no lift-off on the ground
+        assert flags & SATURATION_TILT
+        assert f.min() >= 0.0
+
+
+def test_roll_pitch_that_fits_with_a_small_raise_is_kept_whole():
+    import numpy as np
+
+    from vaa_controller.mixer import Mixer
+    mixer = Mixer()
+    # 0.1 N per motor asked; the roll differential needs +-0.105 N: a 5 % raise
+    f, _ = mixer.mix(0.4, (0.0924, 0.0, 0.0))
+    torque = mixer.a @ f
+    np.testing.assert_allclose(torque[1], 0.0924, rtol=1e-9)
+    assert 0.4 < torque[0] <= 0.44

@@ -9,8 +9,11 @@ here again on purpose). ``f = A^-1 [T, tau]``.
 When a motor would leave ``[f_min, f_max]``:
 1. yaw is given up first: the yaw torque is scaled down (to zero if needed);
 2. then roll/pitch and thrust are kept by shifting the collective thrust
-   inside the band the roll/pitch differential needs;
-3. if roll/pitch alone does not fit, it is scaled down about that thrust.
+   inside the band the roll/pitch differential needs, but upwards by at most
+   ``raise_max`` (10 %) of the request: more thrust than asked for to win
+   torque ("air mode") is what bounces a landing vehicle back up and flips
+   it on the ground, so thrust ranks above roll/pitch;
+3. if roll/pitch does not fit about that collective, it is scaled down.
 The returned flags say which of these happened (ControllerStatus.saturation).
 """
 
@@ -36,6 +39,7 @@ class MixerGeometry:
     moment_coefficient: float = 0.016
     min_thrust: float = 0.0                 # [N] per motor
     max_thrust: float = 10.34               # [N] per motor
+    raise_max: float = 0.1                  # [-] collective raise allowed for roll/pitch
 
 
 class Mixer:
@@ -74,17 +78,22 @@ class Mixer:
         f = base + rp + k * yaw
         if f.min() >= lo - 1e-12 and f.max() <= hi + 1e-12:
             return f, flags | SATURATION_MOTOR
-        # 2. keep roll/pitch: shift the collective into the band rp allows
+        # 2. keep roll/pitch: shift the collective into the band rp allows (limited raise)
         diff = rp + k * yaw
-        span = diff.max() - diff.min()
-        if span <= hi - lo:
-            per_motor = thrust / 4.0
-            shift = min(max(per_motor, lo - diff.min()), hi - diff.max())
-            flags |= SATURATION_MOTOR | (SATURATION_THRUST if shift != per_motor else 0)
-            return np.clip(shift + diff, lo, hi), flags
-        # 3. roll/pitch does not fit even alone: scale it about the middle of the band
-        scale = (hi - lo) / span
-        diff = diff * scale
-        mid = 0.5 * (lo + hi) - 0.5 * (diff.max() + diff.min())
-        flags |= SATURATION_THRUST | SATURATION_TILT | SATURATION_MOTOR
-        return np.clip(mid + diff, lo, hi), flags
+        per_motor = thrust / 4.0
+        ceiling = min(hi, per_motor * (1.0 + g.raise_max))
+        shift = min(max(per_motor, lo - diff.min()), hi - diff.max(), ceiling)
+        shift = max(shift, lo)
+        flags |= SATURATION_MOTOR | (SATURATION_THRUST if abs(shift - per_motor) > 1e-12 else 0)
+        f = shift + diff
+        if f.min() >= lo - 1e-12 and f.max() <= hi + 1e-12:
+            return f, flags
+        # 3. roll/pitch does not fit about that collective: scale it down
+        scale = 1.0
+        for d in diff:
+            if d > 0:
+                scale = min(scale, (hi - shift) / d)
+            elif d < 0:
+                scale = min(scale, (lo - shift) / d)
+        flags |= SATURATION_TILT
+        return np.clip(shift + max(0.0, scale) * diff, lo, hi), flags
