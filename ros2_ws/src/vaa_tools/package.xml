@@ -13,6 +13,7 @@
   <exec_depend>vaa_sim</exec_depend>
   <exec_depend>vaa_estimator</exec_depend>
   <exec_depend>vaa_controller</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

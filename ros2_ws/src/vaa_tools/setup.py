@@ -23,6 +23,9 @@ setup(
     license='BSD-3-Clause',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': ['vaa = vaa_tools.cli:main'],
+        'console_scripts': [
+            'vaa = vaa_tools.cli:main',
+            'status_line = vaa_tools.status_line_node:main',
+        ],
     },
 )

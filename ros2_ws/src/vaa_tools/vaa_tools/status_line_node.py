@@ -1,0 +1,92 @@
+"""The ``status_line`` node: a one-line live status of the graph on stdout (status_line.py).
+
+Subscribes /gs/fsm/state, /uav/control/status, /uav/estimator/state,
+/uav/estimator/odom and (simulation only) /sim/truth. Parameters: ``period``
+[s] (0.2-60, default 2) between lines when something changed, ``heartbeat``
+[s] (1-600, default 10) between identical lines.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.node import Node
+
+from vaa_common.frames import enu_to_ned
+from vaa_common.qos import CONTROL, LATCHED
+from vaa_common.ros_node import run_node
+from vaa_msgs.msg import ControllerStatus, EstimatorState, FsmState, SimTruth
+from vaa_tools.status_line import Snapshot, Throttle, format_line, quaternion_angle_deg
+
+
+def _q(msg) -> tuple[float, float, float, float]:
+    return (msg.w, msg.x, msg.y, msg.z)
+
+
+class StatusLineNode(Node):
+    """Collects the latest of each topic; prints through the throttle."""
+
+    def __init__(self) -> None:
+        """Parameters, subscriptions, a 5 Hz check."""
+        super().__init__('status_line')
+
+        def rng(text, low, high):
+            return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
+                FloatingPointRange(from_value=low, to_value=high)])
+
+        period = self.declare_parameter('period', 2.0, rng('[s] between changed lines',
+                                                           0.2, 60.0)).value
+        heartbeat = self.declare_parameter('heartbeat', 10.0, rng('[s] between same lines',
+                                                                  1.0, 600.0)).value
+        self.throttle = Throttle(period, heartbeat)
+        self.snap = Snapshot()
+        self._q_est = None
+        self.create_subscription(FsmState, '/gs/fsm/state', self.on_fsm, LATCHED)
+        self.create_subscription(ControllerStatus, '/uav/control/status', self.on_status,
+                                 CONTROL)
+        self.create_subscription(EstimatorState, '/uav/estimator/state', self.on_state, CONTROL)
+        self.create_subscription(Odometry, '/uav/estimator/odom', self.on_odom, CONTROL)
+        self.create_subscription(SimTruth, '/sim/truth', self.on_truth, CONTROL)
+        self.create_timer(0.2, self.tick)
+
+    def on_fsm(self, msg: FsmState) -> None:
+        """FSM state code and name."""
+        self.snap.fsm_state, self.snap.fsm_name = int(msg.state), msg.name
+
+    def on_status(self, msg: ControllerStatus) -> None:
+        """Armed, controller mode, failsafe."""
+        self.snap.armed, self.snap.control_mode = bool(msg.armed), int(msg.mode)
+        self.snap.failsafe = int(msg.failsafe)
+
+    def on_state(self, msg: EstimatorState) -> None:
+        """Estimated velocity (NED) and attitude."""
+        v = msg.velocity_world
+        self.snap.velocity_ned = (v.x, v.y, v.z)
+        self._q_est = _q(msg.attitude)
+
+    def on_odom(self, msg: Odometry) -> None:
+        """Estimated position (map ENU -> NED)."""
+        p = msg.pose.pose.position
+        self.snap.position_ned = tuple(float(c) for c in enu_to_ned((p.x, p.y, p.z)))
+
+    def on_truth(self, msg: SimTruth) -> None:
+        """Attitude error of the estimate against the simulator's truth."""
+        if self._q_est is not None:
+            self.snap.attitude_error_deg = quaternion_angle_deg(self._q_est, _q(msg.attitude))
+
+    def tick(self) -> None:
+        """Print when due."""
+        line = format_line(self.snap)
+        if self.throttle.due(self.get_clock().now().nanoseconds * 1e-9, line):
+            print(line, file=sys.stdout, flush=True)
+
+
+def main(args=None) -> None:
+    """Run until SIGINT."""
+    run_node(StatusLineNode, 'status_line', args)
+
+
+if __name__ == '__main__':
+    main()
