@@ -14,6 +14,8 @@
   <exec_depend>vaa_estimator</exec_depend>
   <exec_depend>vaa_controller</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
