@@ -6,6 +6,7 @@ Subcommands so far:
     vaa replay    run the estimator offline on a bag
     vaa evaluate  estimator accuracy against the simulator's truth
     vaa bench     benchmarks that print numbers (``vaa bench sim``)
+    vaa bag       bag tools (``vaa bag repair DIR`` after a killed recorder)
 
 Later issues add ``plot`` and ``calibrate``.
 """
@@ -16,7 +17,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from vaa_tools import bench_cmd, evaluate_cmd, replay_cmd, ros_doctor, sim_cmd
+from vaa_tools import bench_cmd, cli_bag, evaluate_cmd, replay_cmd, ros_doctor, sim_cmd
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,12 +35,15 @@ def build_parser() -> argparse.ArgumentParser:
     replay_cmd.add_parser(sub)
     evaluate_cmd.add_parser(sub)
     bench_cmd.add_parser(sub)
+    cli_bag.add_vaa_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit code."""
     args = build_parser().parse_args(argv)
+    if args.command == 'bag':
+        return cli_bag.run(args)
     return int(args.func(args))
 
 

@@ -12,6 +12,12 @@ and Channel records as they are registered, Chunks each followed by their
 MessageIndex records, DataEnd (with the data-section CRC), the summary
 (Schemas, Channels, Statistics, ChunkIndexes), one SummaryOffset per group,
 Footer (with the summary CRC), magic. Integers are little endian.
+
+Flush policy: the stream is flushed to the operating system after every
+chunk (and its MessageIndex records), so when the writing process is killed
+(SIGKILL, a crash) every complete chunk is already in the file; only the
+open chunk is lost. :meth:`McapFileWriter.close_chunk` closes the open chunk
+early, which lets a recorder bound that loss in time.
 """
 
 from __future__ import annotations
@@ -76,6 +82,26 @@ class McapFileWriter:
         self._start = 0
         self._end = 0
         self._channel_counts: dict[int, int] = {}
+
+    @property
+    def size(self) -> int:
+        """Bytes the file would have if the open chunk were closed now (summary excluded)."""
+        return self._pos + len(self._chunk)
+
+    @property
+    def message_count(self) -> int:
+        """Messages added so far."""
+        return self._count
+
+    @property
+    def open_chunk_bytes(self) -> int:
+        """Uncompressed bytes of the open chunk (0 when none is open)."""
+        return len(self._chunk)
+
+    def close_chunk(self) -> None:
+        """Write the open chunk now (if any) and flush the stream to the operating system."""
+        self._flush_chunk()
+        self._out.flush()
 
     def _write(self, data: bytes) -> None:
         self._out.write(data)
@@ -159,6 +185,7 @@ class McapFileWriter:
             + _string(self._compression) + struct.pack('<QQ', len(payload), len(records)))))
         self._chunk = bytearray()
         self._index = {}
+        self._out.flush()
 
     def finish(self) -> None:
         """Flush the last chunk and write DataEnd, the summary and the Footer."""
@@ -184,3 +211,4 @@ class McapFileWriter:
         footer_head = struct.pack('<BQQQ', _FOOTER, 8 + 8 + 4, summary_start, offset_start)
         crc = zlib.crc32(footer_head, zlib.crc32(bytes(summary)))
         self._write(bytes(summary) + footer_head + struct.pack('<I', crc) + MAGIC)
+        self._out.flush()

@@ -1,8 +1,10 @@
-"""Read the messages of a rosbag2 bag directory (MCAP storage) as raw CDR bytes.
+"""Read the messages of a rosbag2 bag (MCAP storage) as raw CDR bytes.
 
 A small helper for tools and tests: it reads ``metadata.yaml`` for the list
-of MCAP files and yields every message of all of them in log-time order,
-using the ``mcap`` package. Times are integer nanoseconds.
+of MCAP files (``.mcap``, or ``.mcap.zstd`` when rosbag2 file compression is
+on) and yields every message of all of them in log-time order, using the
+``mcap`` package. A single ``.mcap`` file without a bag directory is read
+too (its summary gives the topics). Times are integer nanoseconds.
 """
 
 from __future__ import annotations
@@ -10,14 +12,15 @@ from __future__ import annotations
 import contextlib
 import heapq
 import os
-from collections.abc import Iterator
+import tempfile
+from collections.abc import Collection, Iterator
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import IO, Any, NamedTuple
 
-import yaml
 from mcap.reader import make_reader
 
 from vaa_common.bag.errors import BagError
+from vaa_common.bag.metadata import read_metadata
 
 
 class BagMessage(NamedTuple):
@@ -35,36 +38,52 @@ class BagMessage(NamedTuple):
     """Send time [ns]."""
 
 
-def _load_metadata(bag_dir: Path) -> dict[str, Any]:
-    """Return the ``rosbag2_bagfile_information`` mapping of a bag, or raise BagError."""
-    if not bag_dir.is_dir():
-        raise BagError(f'{bag_dir} is not a bag directory (it does not exist)')
-    path = bag_dir / 'metadata.yaml'
-    if not path.is_file():
-        raise BagError(f'{bag_dir} has no metadata.yaml')
-    try:
-        info = yaml.safe_load(path.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, TypeError, KeyError) as exc:
-        raise BagError(f'{path} is not rosbag2 metadata: {type(exc).__name__}') from None
-    if not isinstance(info, dict):
-        raise BagError(f'{path} is not rosbag2 metadata')
-    storage = info.get('storage_identifier')
-    if storage != 'mcap':
-        raise BagError(f'{bag_dir}: storage {storage!r} is not supported (only mcap)')
-    return info
-
-
 def _reason(exc: Exception) -> str:
     """One-line text of an exception, its type name when it has no message."""
     text = ' '.join(str(exc).split())
     return text or type(exc).__name__
 
 
-def _file_messages(path: Path, types: dict[str, str]) -> Iterator[BagMessage]:
+@contextlib.contextmanager
+def open_mcap(path: Path) -> Iterator[IO[bytes]]:
+    """Open an MCAP file for reading; a ``.zstd`` file is decompressed to a temporary file.
+
+    Args:
+        path: ``.mcap`` or ``.mcap.zstd`` file.
+
+    Yields:
+        A seekable binary stream of the MCAP data.
+
+    Raises:
+        BagError: If the file cannot be opened or decompressed.
+    """
+    try:
+        stream = open(path, 'rb')
+    except OSError as exc:
+        raise BagError(f'cannot open {path}: {exc.strerror}') from None
+    with stream:
+        if path.suffix != '.zstd':
+            yield stream
+            return
+        import zstandard
+
+        with tempfile.TemporaryFile() as plain:
+            try:
+                zstandard.ZstdDecompressor().copy_stream(stream, plain)
+            except zstandard.ZstdError as exc:
+                raise BagError(f'{path} is not a valid zstd file: {_reason(exc)}') from None
+            plain.seek(0)
+            yield plain
+
+
+def _file_messages(path: Path, types: dict[str, str], topics: Collection[str] | None,
+                   start_ns: int | None, end_ns: int | None) -> Iterator[BagMessage]:
     """Yield the messages of one MCAP file in log-time order; raise BagError if damaged."""
-    with open(path, 'rb') as stream:
+    with open_mcap(path) as stream:
         try:
-            records = make_reader(stream).iter_messages(log_time_order=True)
+            records = make_reader(stream).iter_messages(
+                topics=list(topics) if topics is not None else None, start_time=start_ns,
+                end_time=end_ns, log_time_order=True)
         except Exception as exc:  # mcap raises many types for damaged data
             raise BagError(f'{path} is not a readable MCAP file: {_reason(exc)}') from None
         while True:
@@ -73,20 +92,60 @@ def _file_messages(path: Path, types: dict[str, str]) -> Iterator[BagMessage]:
             except StopIteration:
                 return
             except Exception as exc:  # McapError, OSError, struct.error, zstd errors, ...
-                raise BagError(f'{path} is corrupt or truncated: {_reason(exc)}') from None
+                raise BagError(f'{path} is corrupt or truncated: {_reason(exc)} (try `vaa bag '
+                               f'repair {path.parent}`)') from None
             type_name = schema.name if schema is not None else types.get(channel.topic, '')
             yield BagMessage(channel.topic, type_name, message.data, message.log_time,
                              message.publish_time)
 
 
-def iter_messages(bag_dir: str | os.PathLike[str]) -> Iterator[BagMessage]:
-    """Iterate over every message of a bag, in log-time order across all its files.
+def bag_files(bag: str | os.PathLike[str]) -> list[Path]:
+    """Return the storage files of a bag: those listed in metadata.yaml, or the file itself.
+
+    Args:
+        bag: A bag directory, or one ``.mcap`` / ``.mcap.zstd`` file.
+
+    Returns:
+        The file paths, in the order metadata.yaml lists them.
+
+    Raises:
+        BagError: If the bag or its metadata is missing or invalid, or a listed file is missing.
+    """
+    bag = Path(bag)
+    if bag.is_file():
+        return [bag]
+    info = read_metadata(bag)
+    paths = [bag / Path(name).name for name in info['relative_file_paths']]
+    for path in paths:
+        if not path.is_file():
+            raise BagError(f'{path} is listed in metadata.yaml but does not exist')
+    return paths
+
+
+def _topic_types(bag: Path) -> dict[str, str]:
+    types: dict[str, str] = {}
+    if bag.is_file():
+        return types
+    info: dict[str, Any] = read_metadata(bag)
+    with contextlib.suppress(KeyError, TypeError):
+        for entry in info.get('topics_with_message_count') or []:
+            types[entry['topic_metadata']['name']] = entry['topic_metadata']['type']
+    return types
+
+
+def iter_messages(bag_dir: str | os.PathLike[str], topics: Collection[str] | None = None,
+                  start_ns: int | None = None,
+                  end_ns: int | None = None) -> Iterator[BagMessage]:
+    """Iterate over the messages of a bag, in log-time order across all its files.
 
     The directory and ``metadata.yaml`` are checked at once; a damaged MCAP
     file raises while iterating.
 
     Args:
-        bag_dir: The bag directory (holding ``metadata.yaml``).
+        bag_dir: The bag directory (holding ``metadata.yaml``), or one ``.mcap`` file.
+        topics: Only these topics (default all).
+        start_ns: Only messages logged at or after this time [ns].
+        end_ns: Only messages logged before this time [ns].
 
     Returns:
         An iterator of ``(topic, type, cdr_bytes, log_time_ns, publish_time_ns)``
@@ -97,18 +156,8 @@ def iter_messages(bag_dir: str | os.PathLike[str]) -> Iterator[BagMessage]:
             is missing or invalid, a listed file is missing, or (while iterating)
             a file is corrupt.
     """
-    bag_dir = Path(bag_dir)
-    info = _load_metadata(bag_dir)
-    names = info.get('relative_file_paths')
-    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise BagError(f'{bag_dir}/metadata.yaml has no relative_file_paths list')
-    paths = [bag_dir / name for name in names]
-    for path in paths:
-        if not path.is_file():
-            raise BagError(f'{path} is listed in metadata.yaml but does not exist')
-    types: dict[str, str] = {}
-    with contextlib.suppress(KeyError, TypeError):
-        for entry in info.get('topics_with_message_count') or []:
-            types[entry['topic_metadata']['name']] = entry['topic_metadata']['type']
-    return heapq.merge(*(_file_messages(p, types) for p in paths),
+    bag = Path(bag_dir)
+    paths = bag_files(bag)
+    types = _topic_types(bag)
+    return heapq.merge(*(_file_messages(p, types, topics, start_ns, end_ns) for p in paths),
                        key=lambda m: m.log_time_ns)
