@@ -1,0 +1,63 @@
+"""The screen ``scripts/start.sh`` prints before the graph starts (pure text).
+
+``python -m ground_station_fsm.banner --scenario figure8`` prints what runs,
+what to type (the state table of states.py, in short) and where things go.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+from collections.abc import Sequence
+
+from ground_station_fsm.states import TABLE
+
+NODES = ('sim (simulated vehicle, sensors, wind)', 'radio_link (the 3DR radio, 40 Hz Vicon)',
+         'mc_quat_pos_control (Vicon velocity)', 'av_estimator (the two coupled filters)',
+         'mc_att_vel_controller (velocity + attitude control, failsafes)',
+         'ground_station_fsm (this prompt)', 'status_line (one line every few seconds)')
+
+
+def text(scenario: str, script: str | None = None, record: str | None = None,
+         width: int = 78) -> str:
+    """The banner as one string."""
+    lines = ['=' * width,
+             f'VAA quadrotor stack: simulated flight, scenario {scenario!r}', '',
+             *textwrap.wrap('Running: ' + '; '.join(n.split(' (')[0] for n in NODES) + '.',
+                            width)]
+    if script:
+        lines.append(f'The ground station reads its commands from {script}.')
+    else:
+        lines += ['Type a state code and Enter at the prompt (one per line); `help` shows the '
+                  'table,', '`q` lands and quits. Try: 1 (take off), 7 (figure-eight), 3 (land).']
+    lines.append('')
+    cells = [f'{s.code:>2} {s.name}' for s in TABLE]
+    col = max(len(c) for c in cells) + 2
+    per_row = max(1, width // col)
+    for i in range(0, len(cells), per_row):
+        lines.append(''.join(c.ljust(col) for c in cells[i:i + per_row]).rstrip())
+    lines += ['', 'In another shell (after source scripts/env.sh):',
+              '  ros2 topic echo /gs/fsm/state        ros2 topic hz /uav/imu',
+              "  ros2 topic pub -1 /gs/fsm/command vaa_msgs/msg/FsmCommand '{state: 2}'"]
+    if record:
+        lines.append(f'Recording every topic into {record} (ros2 bag info {record}).')
+    lines += ['Ctrl-C lands the vehicle first when it is airborne, then stops everything.',
+              '=' * width]
+    return '\n'.join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the banner."""
+    parser = argparse.ArgumentParser(prog='python -m ground_station_fsm.banner',
+                                     description='Print the start-up screen of start.sh.')
+    parser.add_argument('--scenario', default='hover')
+    parser.add_argument('--script')
+    parser.add_argument('--record')
+    args = parser.parse_args(argv)
+    print(text(args.scenario, args.script, args.record))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,488 @@
+r"""The ``ground_station_fsm`` node: the integer-state machine on topics, with a terminal.
+
+Usage::
+
+    ground_station_fsm [--ros-args --params-file ground_station_fsm.yaml -p name:=value ...]
+    printf '1\nsleep 8\n7\nsleep 14\n3\n' | ground_station_fsm     # a scripted flight
+
+Publishes /gs/setpoint (vaa_msgs/TrajectorySetpoint, FRAME_WORLD, fenced;
+``setpoint_rate`` 50 Hz, CONTROL QoS; nothing in 0 and 99), /gs/command
+(vaa_msgs/VehicleCommand ARM/DISARM/KILL, CONTROL) and /gs/fsm/state
+(vaa_msgs/FsmState, LATCHED = transient local, on every change and at
+``state_rate`` 1 Hz). Subscribes /gs/fsm/command (vaa_msgs/FsmCommand,
+reliable volatile depth 10, so ``ros2 topic pub /gs/fsm/command
+vaa_msgs/msg/FsmCommand "{state: 2}"`` works), /gs/setpoint/external
+(TrajectorySetpoint for state 20, CONTROL), /gs/phone/command
+(vaa_msgs/PhoneCommand, CONTROL), /uav/estimator/state (EstimatorState:
+velocity, attitude/yaw, health; CONTROL), /gs/mocap/pose
+(geometry_msgs/PoseStamped, map ENU / base_link FLU, SENSOR: the position)
+and /uav/control/status (ControllerStatus: armed, landed; CONTROL).
+Rename any of them with ``-r from:=to``; across the radio, take the
+estimate from its 10 Hz telemetry with
+``-r /uav/estimator/state:=/gs/estimator/state`` (about half the CPU).
+
+The terminal (parameter ``terminal``, default true) reads stdin in a thread,
+one command per line (ground_station_fsm.terminal): an integer 0-99, help,
+q, sleep SECONDS, # comments. On a TTY it shows the prompt ``[2 hover]> ``;
+on a pipe there is no prompt, and end of input does NOT stop the node: it
+keeps flying the last state (stop it with SIGINT, or end the script with q).
+Every request (terminal, topic or phone), accepted or refused, and every
+automatic transition is one line on stdout, as are the vehicle's inputs
+starting and stopping (``vehicle: mocap pose received``, ``vehicle:
+estimator healthy``, ``vehicle: controller status received ...``). ``q`` on the ground quits at
+once; airborne it asks ``land (3) and quit after touchdown? [y/N]`` on a
+TTY and just does so from a script. Ctrl-D on a TTY is ``q``.
+
+Parameters (read-only; config/ground_station_fsm.yaml lists them all with
+their ranges): the FSM's, the trajectories' and the geofence's (see
+ground_station_fsm.machine.PARAMETERS), plus ``waypoint_file`` (YAML for
+state 5, re-read at every request of 5), ``setpoint_rate``, ``state_rate``,
+``phone_disconnect_timeout`` and ``terminal``. A bad value exits with code 2.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import queue
+import sys
+import threading
+import time
+from pathlib import Path
+
+from geometry_msgs.msg import PoseStamped, Vector3
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+
+from ground_station_fsm import states as st
+from ground_station_fsm import terminal as term
+from ground_station_fsm.machine import (
+    PARAMETERS,
+    FsmOutput,
+    GroundStationFsm,
+    PhoneInput,
+    default_value,
+    params_from_values,
+)
+from ground_station_fsm.trajectories import (
+    Setpoint,
+    WaypointError,
+    parse_waypoints,
+    yaw_from_quaternion,
+)
+from vaa_common.conversions import quaternion_to_np, vector3_to_np
+from vaa_common.frames import enu_to_ned, q_enu_flu_to_q_ned_frd
+from vaa_common.qos import CONTROL, LATCHED, SENSOR
+from vaa_common.ros_node import run_node
+from vaa_msgs.msg import (
+    ControllerStatus,
+    EstimatorState,
+    FsmCommand,
+    FsmState,
+    PhoneCommand,
+    TrajectorySetpoint,
+    VehicleCommand,
+)
+
+NODE_NAME = 'ground_station_fsm'
+COMMAND_CODES = {'arm': VehicleCommand.ARM, 'disarm': VehicleCommand.DISARM,
+                 'kill': VehicleCommand.KILL}
+ESTIMATOR_OK = (EstimatorState.STATUS_OK, EstimatorState.STATUS_DEGRADED)
+REFUSAL_REPEAT_S = 2.0     # the same refused external setpoint is reported this often
+ESTIMATOR_PERIOD_S = 0.02  # estimator states (200 Hz) are used at most at 50 Hz
+
+
+def _float_range(text: str, low: float, high: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
+        FloatingPointRange(from_value=float(low), to_value=float(high))])
+
+
+def _int_range(text: str, low: int, high: int) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text, read_only=True, integer_range=[
+        IntegerRange(from_value=int(low), to_value=int(high), step=1)])
+
+
+def _vector(msg: Vector3) -> tuple[float, float, float]:
+    return (float(msg.x), float(msg.y), float(msg.z))
+
+
+def setpoint_from_msg(msg: TrajectorySetpoint) -> Setpoint:
+    """The pure Setpoint of a TrajectorySetpoint message (fields copied, no checks)."""
+    return Setpoint(int(msg.mode), int(msg.frame), _vector(msg.position),
+                    _vector(msg.velocity), _vector(msg.acceleration), int(msg.yaw_mode),
+                    float(msg.yaw), float(msg.yaw_rate))
+
+
+class GroundStationFsmNode(Node):
+    """Thin wrapper: topics and stdin -> GroundStationFsm -> topics and stdout."""
+
+    def __init__(self) -> None:
+        """Declare the parameters, build the machine, create the topics and the terminal."""
+        super().__init__(NODE_NAME)
+        values = {}
+        for spec in PARAMETERS:
+            default = default_value(spec)
+            if isinstance(default, int):
+                descriptor = _int_range(spec.description, int(spec.low), int(spec.high))
+            else:
+                descriptor = _float_range(spec.description, spec.low, spec.high)
+            values[spec.name] = self.declare_parameter(spec.name, default, descriptor).value
+        self.machine = GroundStationFsm(params_from_values(values))   # ValueError: exit 2
+        self.waypoint_file = str(self.declare_parameter(
+            'waypoint_file', '', ParameterDescriptor(
+                description='YAML waypoints of state 5 (re-read at each request of 5)',
+                read_only=True)).value)
+        rate = self.declare_parameter('setpoint_rate', 50.0, _float_range(
+            '[Hz] /gs/setpoint rate and FSM step rate', 5.0, 200.0)).value
+        state_rate = self.declare_parameter('state_rate', 1.0, _float_range(
+            '[Hz] /gs/fsm/state repeat rate (also on every change)', 0.1, 50.0)).value
+        self.phone_disconnect_timeout = self.declare_parameter(
+            'phone_disconnect_timeout', 2.0, _float_range(
+                '[s] no PhoneCommand at all for this long = phone disconnected', 0.1,
+                60.0)).value
+        use_terminal = bool(self.declare_parameter('terminal', True, ParameterDescriptor(
+            description='read commands from stdin', read_only=True)).value)
+        if self.waypoint_file:
+            self._load_waypoints()          # a bad file at start: exit 2
+
+        self.setpoint_pub = self.create_publisher(TrajectorySetpoint, '/gs/setpoint', CONTROL)
+        self.command_pub = self.create_publisher(VehicleCommand, '/gs/command', CONTROL)
+        self.state_pub = self.create_publisher(FsmState, '/gs/fsm/state', LATCHED)
+        self.create_subscription(FsmCommand, '/gs/fsm/command', self.fsm_command_callback,
+                                 CONTROL)
+        self.create_subscription(TrajectorySetpoint, '/gs/setpoint/external',
+                                 self.external_callback, CONTROL)
+        self.create_subscription(PhoneCommand, '/gs/phone/command', self.phone_callback,
+                                 CONTROL)
+        self.create_subscription(EstimatorState, '/uav/estimator/state',
+                                 self.estimator_callback, CONTROL)
+        self.create_subscription(PoseStamped, '/gs/mocap/pose', self.pose_callback, SENSOR)
+        self.create_subscription(ControllerStatus, '/uav/control/status',
+                                 self.status_callback, CONTROL)
+        self.create_timer(1.0 / rate, self.step_callback)
+        self.create_timer(1.0 / state_rate, self.state_callback)
+
+        self._last_output: FsmOutput | None = None
+        # vehicle inputs, announced on stdout when they start and stop
+        self._pose_t: float | None = None
+        self._pose_stale = True
+        self._estimator_ok: bool | None = None
+        self._estimator_used = -math.inf
+        self._status_seen = False
+        self._pose_timeout = float(values['pose_timeout'])
+        self._phone_clients: dict[str, float] = {}
+        self._refusal = ('', -math.inf)
+        self._quit_after_landing = False
+        self._quitting = False
+        self._tty = use_terminal and sys.stdin is not None and sys.stdin.isatty()
+        # terminal thread -> executor: ('request', code) | ('quit', '') | ('land_quit', '')
+        # | ('say', text), handled in order at the next step
+        self._lines: queue.SimpleQueue[tuple[str, object]] = queue.SimpleQueue()
+        self._print_lock = threading.Lock()
+        self._snapshot = (st.IDLE, st.name_of(st.IDLE), False)
+        self._waiting_prompt: str | None = None   # what the terminal thread shows now
+        self._last_step_now = 0.0
+        self._say(f'{NODE_NAME}: state 0 idle; ' + (
+            'type help for the states' if use_terminal else 'terminal off'))
+        if use_terminal:
+            threading.Thread(target=self._terminal, name='terminal', daemon=True).start()
+
+    # ------------------------------------------------------------- terminal
+
+    def _prompt(self) -> str:
+        code, name, _ = self._snapshot
+        return term.prompt(code, name)
+
+    def _say(self, text: str) -> None:
+        """One line on stdout (on a TTY, over the prompt, which is then redrawn)."""
+        with self._print_lock:
+            waiting = self._waiting_prompt
+            if self._tty and waiting is not None:
+                sys.stdout.write('\r\033[K' + text + '\n' + waiting)
+            else:
+                sys.stdout.write(text + '\n')
+            sys.stdout.flush()
+
+    def _input(self, text: str) -> str:
+        """``input`` with ``text`` remembered for :meth:`_say` (TTY only)."""
+        self._waiting_prompt = text
+        try:
+            return input(text)
+        finally:
+            self._waiting_prompt = None
+
+    def _terminal(self) -> None:
+        """Read stdin (thread): parse, sleep here, hand the rest to the executor thread."""
+        stream = sys.stdin
+        try:
+            stream.reconfigure(errors='replace')     # type: ignore[union-attr]
+        except (AttributeError, ValueError):
+            pass
+        eof = False
+        while True:
+            try:
+                if self._tty:
+                    line = self._input(self._prompt())
+                    eof = False
+                else:
+                    line = stream.readline() if stream is not None else ''
+                    if line == '':
+                        self._lines.put(('closed', ''))
+                        return
+            except EOFError:                # Ctrl-D on a terminal: quit
+                if eof:                     # twice in a row: the terminal is gone
+                    self._lines.put(('closed', ''))
+                    return
+                eof, line = True, 'q'
+            except (OSError, ValueError, UnicodeDecodeError) as error:
+                self._lines.put(('say', f'stdin unreadable ({error}): terminal stopped, the '
+                                 'node keeps running'))
+                return
+            command = term.parse_line(line)
+            if isinstance(command, term.Sleep):
+                time.sleep(command.seconds)
+            elif isinstance(command, term.Error):
+                self._lines.put(('say', f'input error: {command.message}'))
+            elif isinstance(command, term.Help):
+                self._lines.put(('say', st.table_text()))
+            elif isinstance(command, term.Quit):
+                if not self._snapshot[2]:
+                    self._lines.put(('quit', ''))
+                elif not self._tty:
+                    self._lines.put(('land_quit', ''))
+                elif term.confirmed(self._ask(term.QUIT_QUESTION)):
+                    self._lines.put(('land_quit', ''))
+                else:
+                    self._lines.put(('say', 'not quitting'))
+            elif isinstance(command, term.Request):
+                self._lines.put(('request', command.code))
+
+    def _ask(self, question: str) -> str:
+        try:
+            return self._input(question)
+        except EOFError:
+            return ''
+
+    def _drain_terminal(self, now: float) -> None:
+        while True:
+            try:
+                item = self._lines.get_nowait()
+            except queue.Empty:
+                return
+            kind, value = item
+            if kind == 'say':
+                self._say(str(value))
+            elif kind == 'closed':
+                self._say(f'stdin closed: staying in state {self.machine.state} '
+                          f'{st.name_of(self.machine.state)} (stop the node with Ctrl-C or '
+                          'SIGINT)')
+            elif kind == 'quit' and not self.machine.vehicle_airborne():
+                self._say('quitting')
+                self._quitting = True
+                return
+            elif kind in ('quit', 'land_quit'):
+                self._quit_after_landing = True
+                self._request(st.LAND, 'terminal', now)
+                self._say('quitting after touchdown')
+            elif kind == 'request' and isinstance(value, int):
+                self._request(value, 'terminal', now)
+
+    # --------------------------------------------------------------- inputs
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _load_waypoints(self) -> None:
+        path = Path(os.path.expanduser(self.waypoint_file))
+        try:
+            text = path.read_text(encoding='utf-8')
+        except OSError as error:
+            raise ValueError(f'waypoint_file {path}: {error.strerror}') from None
+        try:
+            points, speed, dwell = parse_waypoints(text)
+        except WaypointError as error:
+            raise ValueError(f'waypoint_file {path}: {error}') from None
+        self.machine.set_waypoints(points, speed, dwell)
+
+    def _request(self, code: int, source: str, now: float) -> None:
+        if code == st.WAYPOINTS and self.waypoint_file:
+            try:
+                self._load_waypoints()
+            except ValueError as error:
+                self.machine.message = f'refused 5 waypoints ({source}): {error}'
+                self._say(self.machine.message)
+                return
+        _, message = self.machine.request(code, source, now)
+        self._say(message)
+
+    def fsm_command_callback(self, msg: FsmCommand) -> None:
+        """A state request from a topic (99: stepped at once, so KILL goes out now)."""
+        self._request(int(msg.state), msg.source or '/gs/fsm/command', self._now())
+        if msg.state == st.KILL:
+            self.step_callback()
+
+    def external_callback(self, msg: TrajectorySetpoint) -> None:
+        """An external setpoint (state 20); refusals reported, repeated ones every 2 s."""
+        now = self._now()
+        ok, message = self.machine.on_external_setpoint(now, setpoint_from_msg(msg))
+        if not ok:
+            last, when = self._refusal
+            if message != last or time.monotonic() - when >= REFUSAL_REPEAT_S:
+                self._say(message)
+                self._refusal = (message, time.monotonic())
+
+    def phone_callback(self, msg: PhoneCommand) -> None:
+        """A phone command: buttons, or velocity in {C} for state 17."""
+        now = self._now()
+        self._phone_clients[msg.client_id] = now
+        command = PhoneInput(int(msg.mode), _vector(msg.velocity), float(msg.yaw),
+                             float(msg.yaw_rate), bool(msg.yaw_lock), msg.client_id,
+                             int(msg.seq))
+        _, message = self.machine.on_phone(now, command)
+        if message:
+            self._say(message)
+
+    def estimator_callback(self, msg: EstimatorState) -> None:
+        """Velocity (NED), attitude, yaw and health of the estimate (used at most at 50 Hz)."""
+        now = self._now()
+        ok = bool(msg.initialized) and msg.status in ESTIMATOR_OK
+        if ok == self._estimator_ok and now - self._estimator_used < ESTIMATOR_PERIOD_S:
+            return
+        self._estimator_used = now
+        q = quaternion_to_np(msg.attitude)
+        if ok != self._estimator_ok:
+            self._estimator_ok = ok
+            self._say('vehicle: estimator healthy' if ok else
+                      f'vehicle: estimator not healthy (initialized {bool(msg.initialized)}, '
+                      f'status {msg.status}): take-off refused')
+        if float(q @ q) > 0.5:
+            self.machine.on_vehicle(now, velocity_ned=vector3_to_np(msg.velocity_world),
+                                    yaw=yaw_from_quaternion(q), attitude=tuple(q),
+                                    estimator_ok=ok)
+        else:
+            self.machine.on_vehicle(now, estimator_ok=False)
+
+    def pose_callback(self, msg: PoseStamped) -> None:
+        """Mocap pose (map ENU / base_link FLU) -> NED position and yaw."""
+        p = msg.pose.position
+        position = enu_to_ned((p.x, p.y, p.z))
+        try:
+            q = q_enu_flu_to_q_ned_frd(quaternion_to_np(msg.pose.orientation))
+            yaw: float | None = yaw_from_quaternion(q)
+        except ValueError:
+            yaw = None
+        now = self._now()
+        self.machine.on_vehicle(now, position_ned=position, yaw=yaw)
+        self._pose_t = now
+        if self._pose_stale:
+            self._pose_stale = False
+            self._say('vehicle: mocap pose received')
+
+    def status_callback(self, msg: ControllerStatus) -> None:
+        """Armed and landed from the controller."""
+        if not self._status_seen:
+            self._status_seen = True
+            self._say(f'vehicle: controller status received (armed {bool(msg.armed)}, '
+                      f'landed {bool(msg.landed)})')
+        self.machine.on_vehicle(self._now(), armed=bool(msg.armed), landed=bool(msg.landed))
+
+    # -------------------------------------------------------------- outputs
+
+    def step_callback(self) -> None:
+        """The FSM step: terminal input, phone presence, setpoint, commands, state."""
+        now = self._now()
+        self._drain_terminal(now)
+        if self._pose_t is not None and not self._pose_stale and \
+                now - self._pose_t > self._pose_timeout:
+            self._pose_stale = True
+            self._say(f'vehicle: no mocap pose for {self._pose_timeout:g} s')
+        for client, seen in list(self._phone_clients.items()):
+            if now - seen > self.phone_disconnect_timeout:
+                del self._phone_clients[client]
+                _, message = self.machine.on_phone_disconnected(now, client)
+                if message:
+                    self._say(message)
+        out = self.machine.step(now)
+        self._last_output, self._last_step_now = out, now
+        self._snapshot = (out.state, out.name, self.machine.vehicle_airborne())
+        stamp = self.get_clock().now().to_msg()
+        for command in out.commands:
+            self.command_pub.publish(VehicleCommand(command=COMMAND_CODES[command],
+                                                    source=NODE_NAME))
+            self.get_logger().debug(f'sent {command}')
+        if out.setpoint is not None:
+            self.setpoint_pub.publish(self._setpoint_msg(out.setpoint, stamp))
+        for notice in out.notices:
+            self._say(notice)
+        if out.changed:
+            self._publish_state(out)
+        if self._quit_after_landing and out.state == st.IDLE and \
+                not self.machine.vehicle_airborne():
+            self._say('landed: quitting')
+            self._quitting = True
+        if self._quitting:
+            self._publish_state(out)
+            raise SystemExit(0)
+
+    def state_callback(self) -> None:
+        """The 1 Hz repeat of /gs/fsm/state."""
+        if self._last_output is not None:
+            self._publish_state(self._last_output)
+
+    @staticmethod
+    def _setpoint_msg(sp: Setpoint, stamp) -> TrajectorySetpoint:
+        msg = TrajectorySetpoint(mode=sp.mode, frame=sp.frame, yaw_mode=sp.yaw_mode,
+                                 yaw=float(sp.yaw), yaw_rate=float(sp.yaw_rate))
+        msg.header.stamp = stamp
+        msg.header.frame_id = 'ned'
+        msg.position.x, msg.position.y, msg.position.z = sp.position
+        msg.velocity = Vector3(x=sp.velocity[0], y=sp.velocity[1], z=sp.velocity[2])
+        msg.acceleration = Vector3(x=sp.acceleration[0], y=sp.acceleration[1],
+                                   z=sp.acceleration[2])
+        return msg
+
+    def _publish_state(self, out: FsmOutput) -> None:
+        msg = FsmState(state=out.state, name=out.name, accepted_from=out.accepted_from,
+                       previous_state=out.previous_state,
+                       time_in_state=float(out.time_in_state + self._now()
+                                           - self._last_step_now),
+                       message=out.message)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.state_pub.publish(msg)
+
+
+def _usage() -> str:
+    lines = [(__doc__ or '').strip(), '', 'Parameters:']
+    for spec in PARAMETERS:
+        lines.append(f'  {spec.name} (default {default_value(spec)}, range '
+                     f'{spec.low:g}..{spec.high:g}): {spec.description}')
+    lines += ['  waypoint_file (default ""): YAML waypoints of state 5',
+              '  setpoint_rate (default 50.0, 5..200): [Hz]',
+              '  state_rate (default 1.0, 0.1..50): [Hz]',
+              '  phone_disconnect_timeout (default 2.0, 0.1..60): [s]',
+              '  terminal (default true): read commands from stdin',
+              '', 'States:', st.table_text()]
+    return '\n'.join(lines)
+
+
+def main(args=None) -> None:
+    """Run the node until SIGINT or ``q``; ``--help`` prints the usage; exit 2 on bad params."""
+    argv = list(sys.argv[1:] if args is None else args)
+    ros_index = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    own = argv[:ros_index]
+    if any(a in ('-h', '--help') for a in own):
+        print(_usage())
+        return
+    if own:
+        print(f'{NODE_NAME}: unknown argument {own[0]!r} (see --help; parameters go after '
+              '--ros-args)', file=sys.stderr)
+        raise SystemExit(2)
+    try:
+        run_node(GroundStationFsmNode, NODE_NAME, args, config_errors=(ValueError,))
+    except SystemExit as done:
+        if done.code not in (0, None):
+            raise
+
+
+if __name__ == '__main__':
+    main()
