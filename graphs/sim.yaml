@@ -1,4 +1,4 @@
-# The simulation graph: the simulated vehicle and the flight stack that exists today.
+# The simulation graph: the simulated vehicle, the flight stack and the ground station.
 #   python scripts/launch.py graphs/sim.yaml                 # until Ctrl-C
 #   python scripts/launch.py graphs/sim.yaml --duration 30   # stops itself, exit 0 if clean
 #   python scripts/launch.py graphs/sim.yaml --dry-run       # the command lines
@@ -8,7 +8,7 @@
 # both sides) sits there, next to the Vicon it relays.
 # Every node uses absolute topic names (/uav/..., /gs/...): namespaces name the nodes
 # (/uav/av_estimator), they do not move topics.
-description: simulated vehicle + estimator + controller (the ground-station FSM comes next)
+description: simulated vehicle, estimator, controller and ground station
 
 defaults:
   restart: never          # in simulation a crash is a bug to see, not to hide
@@ -49,12 +49,22 @@ nodes:
     group: uav
     param_files: [$(find-pkg-share vaa_controller)/config/mc_att_vel_controller.yaml]
 
-  # The ground-station state machine owns the terminal (one integer per line);
-  # enabled once the node exists. Stopping the graph stops it first.
-  # - name: ground_station_fsm
-  #   package: ground_station_fsm
-  #   executable: ground_station_fsm
-  #   namespace: /gs
-  #   group: gs
-  #   console: true
-  #   stop_timeout: 30.0    # time to land before the rest of the graph is stopped
+  # The ground-station state machine owns the terminal (one integer per line).
+  # Stopping the graph stops it first, so it can land the vehicle.
+  - name: ground_station_fsm
+    package: ground_station_fsm
+    executable: ground_station_fsm
+    namespace: /gs
+    group: gs
+    console: true
+    stop_timeout: 30.0    # time to land before the rest of the graph is stopped
+    param_files: [$(find-pkg-share ground_station_fsm)/config/ground_station_fsm.yaml]
+    # the ground station hears the vehicle through the radio (10 Hz telemetry)
+    remap: {/uav/estimator/state: /gs/estimator/state}
+
+  # One throttled line of FSM state, position, speed and attitude error.
+  - name: status_line
+    package: vaa_tools
+    executable: status_line
+    namespace: /gs
+    group: gs

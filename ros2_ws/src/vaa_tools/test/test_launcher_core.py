@@ -364,15 +364,18 @@ def test_an_exit_is_described_by_code_or_signal():
 # -- the project's graph and the command line ---------------------------------------------
 
 
-def test_the_simulation_graph_holds_the_five_nodes_in_their_groups():
+def test_the_simulation_graph_holds_the_seven_nodes_in_their_groups():
     graph = load_graph(REPO / 'graphs' / 'sim.yaml')
     assert [(n.name, n.package, n.executable, n.group, n.namespace) for n in graph.nodes] == [
         ('sim', 'vaa_sim', 'sim', 'uav', '/uav'),
         ('radio_link', 'vaa_sim', 'radio_link', 'gs', '/gs'),
         ('mc_quat_pos_control', 'vaa_estimator', 'mc_quat_pos_control', 'uav', '/uav'),
         ('av_estimator', 'vaa_estimator', 'av_estimator', 'uav', '/uav'),
-        ('mc_att_vel_controller', 'vaa_controller', 'mc_att_vel_controller', 'uav', '/uav')]
-    assert all(n.restart.policy == 'never' and not n.console for n in graph.nodes)
+        ('mc_att_vel_controller', 'vaa_controller', 'mc_att_vel_controller', 'uav', '/uav'),
+        ('ground_station_fsm', 'ground_station_fsm', 'ground_station_fsm', 'gs', '/gs'),
+        ('status_line', 'vaa_tools', 'status_line', 'gs', '/gs')]
+    assert all(n.restart.policy == 'never' for n in graph.nodes)
+    assert [n.name for n in graph.nodes if n.console] == ['ground_station_fsm']
 
 
 @pytest.mark.skipif('vaa_sim' not in os.environ.get('AMENT_PREFIX_PATH', ''),
@@ -381,8 +384,9 @@ def test_the_simulation_graph_resolves_in_the_built_workspace(tmp_path):
     plan = build_plan(load_graph(REPO / 'graphs' / 'sim.yaml'), os.environ, tmp_path)
     assert all(Path(p.argv[0]).is_file() for p in plan)
     assert sorted(f.name for f in tmp_path.iterdir()) == [
-        'av_estimator.00.params.yaml', 'mc_att_vel_controller.00.params.yaml',
-        'mc_quat_pos_control.00.params.yaml', 'radio_link.00.params.yaml', 'sim.00.params.yaml']
+        'av_estimator.00.params.yaml', 'ground_station_fsm.00.params.yaml',
+        'mc_att_vel_controller.00.params.yaml', 'mc_quat_pos_control.00.params.yaml',
+        'radio_link.00.params.yaml', 'sim.00.params.yaml']
 
 
 def test_list_prints_the_selected_nodes(capsys, tmp_path):
@@ -421,3 +425,12 @@ def test_record_into_an_existing_directory_is_refused(capsys, tmp_path):
     path = graph_of(tmp_path, talker()).path
     assert launcher.main([str(path), '--record', str(tmp_path)]) == 2
     assert 'already exists' in capsys.readouterr().err
+
+
+def test_skip_leaves_out_the_named_node_and_refuses_an_unknown_one(capsys, tmp_path):
+    path = graph_of(tmp_path, talker(), talker(name='fsm', group='gs', console=True)).path
+    assert launcher.main([str(path), '--list', '--skip', 'fsm']) == 0
+    out = capsys.readouterr().out
+    assert 'talker' in out and 'fsm' not in out
+    assert launcher.main([str(path), '--list', '--skip', 'nobody']) == 2
+    assert 'no node named nobody' in capsys.readouterr().err

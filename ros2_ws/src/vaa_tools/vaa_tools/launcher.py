@@ -858,8 +858,8 @@ def plan_recorder(graph: Graph, directory: str | Path, env: Mapping[str, str]) -
 
 def build_plan(graph: Graph, env: Mapping[str, str], params_dir: Path, *,
                only: str | None = None, namespace: str | None = None,
-               params: str | Path | None = None, record: str | Path | None = None
-               ) -> list[Process]:
+               params: str | Path | None = None, record: str | Path | None = None,
+               skip: Sequence[str] = ()) -> list[Process]:
     """Every process to start, in order: the recorder (with ``record``), then the nodes.
 
     Raises:
@@ -869,7 +869,7 @@ def build_plan(graph: Graph, env: Mapping[str, str], params_dir: Path, *,
     originals = {n.name: n.namespace for n in graph.nodes}
     plan = [plan_node(spec, graph, env, params_dir, overrides,
                       originals[spec.name] if namespace else None)
-            for spec in select_nodes(graph, only, namespace)]
+            for spec in select_nodes(graph, only, namespace) if spec.name not in skip]
     if record is not None:
         plan.insert(0, plan_recorder(graph, record, env))
     return plan
@@ -1314,6 +1314,8 @@ def build_parser() -> argparse.ArgumentParser:
                              'cleanly)')
     parser.add_argument('--script', metavar='FILE',
                         help="feed the console node's stdin from FILE instead of the terminal")
+    parser.add_argument('--skip', metavar='NODE', action='append', default=[],
+                        help='do not start this node (repeatable)')
     parser.add_argument('--dry-run', action='store_true',
                         help='print the command lines and exit (parameter files are written '
                              'to a temporary folder, kept)')
@@ -1359,13 +1361,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         graph = load_graph(args.graph)
         nodes = select_nodes(graph, args.only, args.namespace)
+        unknown = sorted(set(args.skip) - {n.name for n in graph.nodes})
+        if unknown:
+            raise GraphError(f"--skip: no node named {', '.join(unknown)} in {graph.path}")
+        nodes = [n for n in nodes if n.name not in args.skip]
+        if not nodes:
+            raise GraphError('--skip: nothing left to start')
         _check_options(args, nodes)
         if args.list:
             print('\n'.join(_list_lines(graph, nodes)))
             return EXIT_OK
         params_dir = Path(tempfile.mkdtemp(prefix='vaa-launch-'))
         plan = build_plan(graph, os.environ, params_dir, only=args.only,
-                          namespace=args.namespace, params=args.params, record=args.record)
+                          namespace=args.namespace, params=args.params, record=args.record,
+                          skip=args.skip)
     except GraphError as error:
         if params_dir is not None:
             shutil.rmtree(params_dir, ignore_errors=True)
