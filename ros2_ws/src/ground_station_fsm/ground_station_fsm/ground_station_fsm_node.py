@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 import os
 import queue
+import signal
 import sys
 import threading
 import time
@@ -174,6 +175,10 @@ class GroundStationFsmNode(Node):
         self._refusal = ('', -math.inf)
         self._quit_after_landing = False
         self._quitting = False
+        self._ready = False               # take-off would be accepted (for `wait ready`)
+        self._script_failed = False       # a scripted `wait` timed out: exit code 1
+        self._interrupts = 0
+        signal.signal(signal.SIGINT, self._on_sigint)
         self._tty = use_terminal and sys.stdin is not None and sys.stdin.isatty()
         # terminal thread -> executor: ('request', code) | ('quit', '') | ('land_quit', '')
         # | ('say', text), handled in order at the next step
@@ -241,6 +246,8 @@ class GroundStationFsmNode(Node):
             command = term.parse_line(line)
             if isinstance(command, term.Sleep):
                 time.sleep(command.seconds)
+            elif isinstance(command, term.Wait):
+                self._wait(command)
             elif isinstance(command, term.Error):
                 self._lines.put(('say', f'input error: {command.message}'))
             elif isinstance(command, term.Help):
@@ -257,6 +264,20 @@ class GroundStationFsmNode(Node):
             elif isinstance(command, term.Request):
                 self._lines.put(('request', command.code))
 
+    def _wait(self, command: term.Wait) -> None:
+        """Block the terminal thread until the state (or take-off readiness) is reached."""
+        what = 'take-off readiness' if command.state is None else f'state {command.state}'
+        deadline = time.monotonic() + command.timeout
+        marker = threading.Event()            # the lines before this one are handled first
+        self._lines.put(('mark', marker))
+        marker.wait(timeout=min(5.0, command.timeout))
+        while time.monotonic() < deadline:
+            if (self._ready if command.state is None else self._snapshot[0] == command.state):
+                return
+            time.sleep(0.05)
+        self._script_failed = self._script_failed or not self._tty
+        self._lines.put(('say', f'wait for {what} timed out after {command.timeout:g} s'))
+
     def _ask(self, question: str) -> str:
         try:
             return self._input(question)
@@ -270,7 +291,9 @@ class GroundStationFsmNode(Node):
             except queue.Empty:
                 return
             kind, value = item
-            if kind == 'say':
+            if kind == 'mark' and isinstance(value, threading.Event):
+                value.set()
+            elif kind == 'say':
                 self._say(str(value))
             elif kind == 'closed':
                 self._say(f'stdin closed: staying in state {self.machine.state} '
@@ -405,6 +428,7 @@ class GroundStationFsmNode(Node):
         out = self.machine.step(now)
         self._last_output, self._last_step_now = out, now
         self._snapshot = (out.state, out.name, self.machine.vehicle_airborne())
+        self._ready = self.machine.takeoff_ready(now)
         stamp = self.get_clock().now().to_msg()
         for command in out.commands:
             self.command_pub.publish(VehicleCommand(command=COMMAND_CODES[command],
@@ -420,9 +444,22 @@ class GroundStationFsmNode(Node):
                 not self.machine.vehicle_airborne():
             self._say('landed: quitting')
             self._quitting = True
+        if self._interrupts and not self._quit_after_landing:
+            if self.machine.vehicle_airborne():
+                self._quit_after_landing = True
+                self._request(st.LAND, 'Ctrl-C', now)
+                self._say('Ctrl-C: landing first, then quitting (Ctrl-C again: quit now)')
+            else:
+                self._quitting = True
         if self._quitting:
             self._publish_state(out)
-            raise SystemExit(0)
+            raise SystemExit(1 if self._script_failed else 0)
+
+    def _on_sigint(self, signum, frame) -> None:
+        """First SIGINT: land if airborne, then quit (see step); the second quits at once."""
+        self._interrupts += 1
+        if self._interrupts > 1 or self._last_output is None:
+            raise KeyboardInterrupt
 
     def state_callback(self) -> None:
         """The 1 Hz repeat of /gs/fsm/state."""

@@ -529,6 +529,11 @@ class GroundStationFsm:
         self.message = message
         return False, message
 
+    def takeoff_ready(self, now: float) -> bool:
+        """Whether 1 (take off) would be accepted now (pose, estimator, idle on the ground)."""
+        return (not self.vehicle_airborne() and self._pose_fresh(now)
+                and self._estimator_fresh(now) and self._state in (st.IDLE,))
+
     def _pose_fresh(self, now: float) -> bool:
         return self.v.position is not None and now - self.v.position_t <= self.p.pose_timeout
 

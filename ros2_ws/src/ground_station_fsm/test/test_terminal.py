@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from ground_station_fsm import states as st
+from ground_station_fsm import terminal as term
 from ground_station_fsm.machine import PARAMETERS
 from ground_station_fsm.terminal import (
     Error,
@@ -112,3 +113,22 @@ def test_the_config_file_lists_every_parameter_with_its_default():
     for spec in PARAMETERS:
         assert values[spec.name] == default_value(spec), spec.name
         assert type(values[spec.name]) is type(default_value(spec)), spec.name
+
+
+@pytest.mark.parametrize('line, command', [
+    ('wait ready', term.Wait(None, 60.0)),
+    ('wait 2', term.Wait(2, 60.0)),
+    ('WAIT 7 30  # the figure-eight', term.Wait(7, 30.0)),
+    ('wait ready 0.5', term.Wait(None, 0.5)),
+])
+def test_wait_lines_name_the_state_or_readiness_and_a_timeout(line, command):
+    assert term.parse_line(line) == command
+
+
+@pytest.mark.parametrize('line, words', [
+    ('wait', 'wait takes'), ('wait 100', 'state 0-99'), ('wait 2 soon', 'not a number'),
+    ('wait 2 0', '0 to'), ('wait 2 3 4', 'wait takes'),
+])
+def test_a_bad_wait_is_an_error_saying_why(line, words):
+    command = term.parse_line(line)
+    assert isinstance(command, term.Error) and words in command.message

@@ -115,3 +115,11 @@ def test_a_recovered_estimator_only_lands_the_vehicle_until_it_is_disarmed():
     assert s.command(5.0, DISARM, True, landed=True) and s.command(6.0, ARM, True, True)
     s.setpoint(6.0, VEL)
     assert s.decide(6.0, True, False, HERE).failsafe == FAILSAFE_NONE
+
+
+def test_arming_before_any_setpoint_holds_on_the_spot_instead_of_declaring_them_lost():
+    s = Supervisor()
+    assert s.command(3.0, ARM, estimator_ok=True, landed=True)
+    d = s.decide(3.01, True, True, HERE)
+    assert d.mode == MODE_HOLD and d.setpoint.position == HERE
+    assert s.decide(8.5, True, False, HERE).failsafe == FAILSAFE_SETPOINT_LOST

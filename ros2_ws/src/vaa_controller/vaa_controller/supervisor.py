@@ -180,6 +180,9 @@ class Supervisor:
             self.armed, self.killed, self._landing = True, False, False
             self._ground_since = None
             self._estimator_lost = False
+            if self._setpoint is None or t - self._setpoint_t > self.p.hold_timeout:
+                # no current setpoint: hold where it stands while they come (then the timeouts)
+                self._setpoint, self._setpoint_t, self._hold = None, t, None
             self.message = 'armed'
             return True
         if command == DISARM:

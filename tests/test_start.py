@@ -1,0 +1,119 @@
+"""The main job end to end: `scripts/start.sh --headless --scenario figure8 --record DIR`.
+
+Seven real node processes plus the bag recorder, started by scripts/launch.py;
+the ground-station FSM reads flights/figure8.txt (take off, hover, one
+figure-eight, land, quit). The recorded bag is then read back with the
+independent `rosbags` library (every message decoded) and scored against the
+simulator's truth: the FSM states, the controller's modes, the live
+figure-eight tracking and the estimator's attitude error.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+REPO = Path(__file__).resolve().parents[1]
+FIGURE8 = 7
+
+
+@pytest.fixture(scope='module')
+def flight(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
+    import os
+    import random
+
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
+    env['PYTHONUNBUFFERED'] = '1'
+    bag = tmp_path_factory.mktemp('start') / 'flight'
+    result = subprocess.run(
+        ['bash', str(REPO / 'scripts' / 'start.sh'), '--headless', '--scenario', 'figure8',
+         '--duration', '90', '--record', str(bag)],
+        env=env, capture_output=True, text=True, timeout=240, check=False)
+    return result, bag
+
+
+def _messages(bag: Path) -> dict[str, list[tuple[int, object]]]:
+    out: dict[str, list[tuple[int, object]]] = {}
+    with AnyReader([bag]) as reader:
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+@pytest.fixture(scope='module')
+def recorded(flight) -> dict[str, list[tuple[int, object]]]:
+    return _messages(flight[1])
+
+
+def test_the_headless_figure8_flight_exits_0_after_a_clean_landing(flight):
+    result, bag = flight
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert 'landed: quitting' in result.stdout
+    assert (bag / 'metadata.yaml').is_file()
+
+
+def test_every_message_of_the_bag_decodes_with_rosbags_and_the_graph_topics_are_there(recorded):
+    for topic in ('/uav/imu', '/uav/mag', '/gs/mocap/pose', '/uav/mocap/pose',
+                  '/uav/estimator/state', '/uav/actuators', '/uav/control/status',
+                  '/gs/setpoint', '/uav/setpoint', '/gs/fsm/state', '/sim/truth'):
+        assert recorded.get(topic), f'{topic} missing from the bag'
+    imu = [t for t, _ in recorded['/uav/imu']]
+    rate = (len(imu) - 1) / ((imu[-1] - imu[0]) * 1e-9)
+    assert 190.0 < rate < 210.0
+
+
+def test_the_fsm_went_through_takeoff_hover_figure8_hover_land_idle(recorded):
+    states = []
+    for _, msg in recorded['/gs/fsm/state']:
+        if not states or states[-1] != msg.state:
+            states.append(int(msg.state))
+    assert states == [0, 1, 2, 7, 2, 3, 0]
+
+
+def test_the_vehicle_ended_landed_and_disarmed(recorded):
+    last = recorded['/uav/control/status'][-1][1]
+    assert not last.armed
+    truth = recorded['/sim/truth']
+    assert max(-m.position.z for _, m in truth) > 0.8          # it flew at about 1 m
+    assert abs(truth[-1][1].position.z) < 0.02                 # and is back on the ground
+
+
+def test_the_live_figure8_is_tracked_within_15_cm(recorded):
+    fsm = recorded['/gs/fsm/state']
+    in_f8 = [t for t, m in fsm if m.state == FIGURE8]
+    start, end = min(in_f8), max(in_f8)
+    sp = [(t, m) for t, m in recorded['/uav/setpoint'] if start <= t <= end]
+    truth = recorded['/sim/truth']
+    t_truth = np.array([t for t, _ in truth], dtype=float)
+    p_truth = np.array([(m.position.x, m.position.y, m.position.z) for _, m in truth])
+    errors = []
+    for t, m in sp:
+        i = min(int(np.searchsorted(t_truth, t)), len(t_truth) - 1)
+        errors.append(np.array((m.position.x, m.position.y, m.position.z)) - p_truth[i])
+    errors = np.array(errors)
+    assert len(errors) > 200                                    # about 12 s at 20-50 Hz
+    span = np.ptp([m.position.x for _, m in sp])
+    assert span > 2.0                                           # the 2.4 m figure was flown
+    rms = math.sqrt(float(np.mean(np.sum(errors ** 2, axis=1))))
+    assert rms < 0.15
+
+
+def test_the_live_attitude_estimate_is_within_a_degree_of_truth(recorded):
+    est = recorded['/uav/estimator/state']
+    truth = recorded['/sim/truth']
+    t_truth = np.array([t for t, _ in truth], dtype=float)
+    errs = []
+    for t, m in est[400:]:                                       # after 2 s
+        if not m.initialized:
+            continue
+        i = min(int(np.searchsorted(t_truth, t)), len(t_truth) - 1)
+        q, r = m.attitude, truth[i][1].attitude
+        dot = abs(q.w * r.w + q.x * r.x + q.y * r.y + q.z * r.z)
+        errs.append(math.degrees(2.0 * math.acos(min(1.0, dot))))
+    assert math.sqrt(float(np.mean(np.square(errs)))) < 1.0
