@@ -117,3 +117,31 @@ def test_the_live_attitude_estimate_is_within_a_degree_of_truth(recorded):
         dot = abs(q.w * r.w + q.x * r.x + q.y * r.y + q.z * r.z)
         errs.append(math.degrees(2.0 * math.acos(min(1.0, dot))))
     assert math.sqrt(float(np.mean(np.square(errs)))) < 1.0
+
+
+def test_ros2_bag_play_of_the_flight_feeds_a_running_estimator(flight, ros_env):
+    import sys
+
+    from processes import start_node, stop
+
+    _, bag = flight
+    nodes = [start_node('vaa_estimator.mc_quat_pos_control_node', ros_env),
+             start_node('vaa_estimator.av_estimator_node', ros_env)]
+    try:
+        play = subprocess.Popen(['ros2', 'bag', 'play', str(bag), '--topics', '/uav/imu',
+                                 '/uav/mag', '/uav/mocap/pose'], env=ros_env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        echo = subprocess.run(
+            [sys.executable, '-m', 'vaa_tools.cli_ros2', 'topic', 'echo',
+             '/uav/estimator/state', '--field', 'status', '--timeout', '30', '--once',
+             '--qos-reliability', 'reliable'],
+            env=ros_env, capture_output=True, text=True, timeout=60, check=False)
+        out, err = play.communicate(timeout=90)
+        assert play.returncode == 0, err
+        assert echo.returncode == 0, echo.stderr
+        assert int(echo.stdout.split('---')[0].strip()) in (1, 2)   # aligning or running
+    finally:
+        for node in nodes:
+            stop(node)
+        for node in nodes:
+            assert node.returncode == 0, node.stderr.read() if node.stderr else ''

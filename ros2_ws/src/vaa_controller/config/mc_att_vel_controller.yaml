@@ -34,7 +34,7 @@ mc_att_vel_controller:
     manual_thrust_full: 29.42  # N, collective thrust at full throttle; range [0.1, 1000.0]
     rc_timeout: 0.5  # s, RC older than this is lost; range [0.05, 10.0]
     arm_throttle_max: -0.8  # -, throttle stick must be below this to arm; range [-1.0, 1.0]
-    estimator_timeout: 0.3  # s, estimate older than this is invalid; range [0.01, 5.0]
+    estimator_timeout: 0.5  # s, estimate older than this is invalid; range [0.01, 5.0]
     setpoint_hold_timeout: 0.5  # s, no setpoint -> hold position; range [0.05, 10.0]
     setpoint_land_timeout: 5.0  # s, no setpoint -> land; range [0.1, 60.0]
     land_speed: 0.5  # m/s, descent speed of failsafe landings; range [0.05, 3.0]

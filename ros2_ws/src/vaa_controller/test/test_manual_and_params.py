@@ -189,7 +189,7 @@ def test_every_numeric_parameter_has_a_range_and_the_defaults_build():
     assert names - set(RANGES) == {'velocity_law'}
     flight, supervisor, timeout = ControllerParams().build()
     assert flight.velocity.kp == (4.0, 4.0, 5.0) and supervisor.hold_timeout == 0.5
-    assert timeout == 0.3
+    assert timeout == 0.5
 
 
 @pytest.mark.parametrize('change, word', [

@@ -62,7 +62,7 @@ class ControllerParams:
     rc_timeout: float = 0.5
     arm_throttle_max: float = -0.8
     # failsafes
-    estimator_timeout: float = 0.3
+    estimator_timeout: float = 0.5
     setpoint_hold_timeout: float = 0.5
     setpoint_land_timeout: float = 5.0
     land_speed: float = 0.5
