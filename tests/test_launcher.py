@@ -270,7 +270,7 @@ def test_talker_and_listener_wired_over_dds_through_the_launcher(ros_env, tmp_pa
     assert len(json.loads(received[-1].split(']', 1)[1])) == 3
 
 
-def test_the_simulation_graph_starts_all_five_nodes_and_exits_0_after_its_duration(ros_env):
+def test_the_simulation_graph_starts_all_seven_nodes_and_exits_0_after_its_duration(ros_env):
     result = launch(REPO / 'graphs' / 'sim.yaml', ros_env, '--duration', '8', timeout=90)
     assert result.returncode == 0, result.stderr[-3000:]
     lines = result.stderr.splitlines()
@@ -281,7 +281,7 @@ def test_the_simulation_graph_starts_all_five_nodes_and_exits_0_after_its_durati
         prefix = f'[{name}]'.ljust(len('[mc_att_vel_controller]') + 1)
         assert any(line.startswith(prefix + '[INFO]') and f'[{logger}]' in line
                    for line in lines), f'no log line of {name}'
-    assert 'all 5 processes ended cleanly (exit code 0)' in lines[-1]
+    assert 'all 7 processes ended cleanly (exit code 0)' in lines[-1]
 
 
 def test_only_namespace_and_params_reach_the_real_node(ros_env, tmp_path):
@@ -290,8 +290,9 @@ def test_only_namespace_and_params_reach_the_real_node(ros_env, tmp_path):
     result = launch(REPO / 'graphs' / 'sim.yaml', ros_env, '--only', 'gs', '--namespace',
                     'uav2', '--params', str(override), '--duration', '3')
     assert result.returncode == 0, result.stderr
-    started = [line for line in result.stderr.splitlines() if ': started' in line]
-    assert len(started) == 1 and 'radio_link: started' in started[0]
+    started = {line.split(']', 1)[1].split(':')[0].strip()
+               for line in result.stderr.splitlines() if ': started' in line}
+    assert started == {'radio_link', 'ground_station_fsm', 'status_line'}     # group gs only
     assert any('[uav2.gs.radio_link]' in line and 'latency 50.0 +- 2.0 ms' in line
                for line in result.stderr.splitlines())
 
