@@ -151,6 +151,7 @@ def test_external_position_setpoints_fly_the_vehicle_there(env, graph):
 
 
 def test_external_velocity_setpoints_move_it_until_the_geofence_and_it_holds_after(env, graph):
+    """The hold is seen in the FSM's output (FsmState.message keeps only the latest notice)."""
     x0 = position(env)[0]                                    # about 1.0 m, from the last test
     pub = publisher(env, 10, VELOCITY_SP)
     try:
@@ -171,7 +172,9 @@ def test_external_velocity_setpoints_move_it_until_the_geofence_and_it_holds_aft
     b = position(env)
     assert max(abs(p - q) for p, q in zip(a, b, strict=True)) < 0.1    # holding
     assert fsm_state(env) == 20
-    assert 'hold' in echo_field(env, '/gs/fsm/state', 'message', raw=True)
+    _, log = graph
+    assert 'external setpoints stopped for 0.5 s: holding position' in log.read_text(
+        encoding='utf-8').rsplit('external setpoints resumed', 1)[-1]
 
 
 def test_99_stops_the_motors(env, graph):
@@ -194,3 +197,30 @@ def test_ctrl_c_stops_the_whole_graph(env, graph):
     text = log.read_text(encoding='utf-8')
     assert code in (0, 130), text[-3000:]
     assert 'stopped after' in text
+
+
+def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
+    env = dict(env)                      # a domain of its own, apart from the module's graph
+    env['ROS_DOMAIN_ID'] = str((int(env['ROS_DOMAIN_ID']) - 100 + 50) % 100 + 100)
+    script = tmp_path / 'fly.txt'
+    script.write_text('wait ready\n1\nwait 2\nsleep 600\n', encoding='utf-8')
+    log = tmp_path / 'start.log'
+    with log.open('w', encoding='utf-8') as out:
+        proc = subprocess.Popen(['bash', str(REPO / 'scripts' / 'start.sh'), '--script',
+                                 str(script), '--no-status'], env=env, stdout=out,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+        try:
+            wait_for(lambda: fsm_state(env) == 2, 90, 'the FSM to hover (2) after take-off')
+            assert position(env)[2] < -0.8                        # airborne at about 1 m
+            os.killpg(proc.pid, signal.SIGINT)                    # Ctrl-C in a terminal
+            code = proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    text = log.read_text(encoding='utf-8')
+    assert code in (0, 130), text[-3000:]
+    assert 'Ctrl-C: landing first' in text
+    assert text.index('Ctrl-C: landing first') < text.index('landed: quitting')
+    assert 'disarmed' in text[text.index('Ctrl-C: landing first'):]

@@ -176,6 +176,7 @@ class GroundStationFsmNode(Node):
         self._quit_after_landing = False
         self._quitting = False
         self._ready = False               # take-off would be accepted (for `wait ready`)
+        self._steps = 0                   # completed steps (for `wait`: after the lines before)
         self._script_failed = False       # a scripted `wait` timed out: exit code 1
         self._interrupts = 0
         signal.signal(signal.SIGINT, self._on_sigint)
@@ -268,9 +269,12 @@ class GroundStationFsmNode(Node):
         """Block the terminal thread until the state (or take-off readiness) is reached."""
         what = 'take-off readiness' if command.state is None else f'state {command.state}'
         deadline = time.monotonic() + command.timeout
-        marker = threading.Event()            # the lines before this one are handled first
-        self._lines.put(('mark', marker))
+        marker = threading.Event()            # the lines before this one are handled first,
+        self._lines.put(('mark', marker))     # and a step has run after them (the snapshot)
         marker.wait(timeout=min(5.0, command.timeout))
+        steps = self._steps
+        while self._steps == steps and time.monotonic() < deadline:
+            time.sleep(0.01)
         while time.monotonic() < deadline:
             if (self._ready if command.state is None else self._snapshot[0] == command.state):
                 return
@@ -429,6 +433,7 @@ class GroundStationFsmNode(Node):
         self._last_output, self._last_step_now = out, now
         self._snapshot = (out.state, out.name, self.machine.vehicle_airborne())
         self._ready = self.machine.takeoff_ready(now)
+        self._steps += 1                    # the snapshot now reflects every handled line
         stamp = self.get_clock().now().to_msg()
         for command in out.commands:
             self.command_pub.publish(VehicleCommand(command=COMMAND_CODES[command],
