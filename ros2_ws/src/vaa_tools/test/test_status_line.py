@@ -4,7 +4,13 @@ import math
 
 import pytest
 
-from vaa_tools.status_line import Snapshot, Throttle, format_line, quaternion_angle_deg
+from vaa_tools.status_line import (
+    Snapshot,
+    Throttle,
+    change_key,
+    format_line,
+    quaternion_angle_deg,
+)
 
 
 def test_an_empty_graph_shows_dashes():
@@ -37,3 +43,13 @@ def test_lines_are_throttled_and_repeated_only_on_the_heartbeat():
     assert th.due(2.5, 'b')
     assert not th.due(6.0, 'b')            # unchanged
     assert th.due(12.6, 'b')               # heartbeat
+
+
+def test_small_wobbles_are_not_a_change_but_a_state_change_or_a_move_is():
+    still = Snapshot(0, 'idle', False, 0, 0, (0.0, 0.0, 0.0), (0.0, 0.01, 0.0), 0.12)
+    wobble = Snapshot(0, 'idle', False, 0, 0, (0.01, -0.02, 0.0), (0.0, 0.02, 0.0), 0.16)
+    assert change_key(still) == change_key(wobble)
+    assert change_key(still) != change_key(Snapshot(1, 'takeoff', True, 2, 0, (0.0, 0.0, 0.0),
+                                                    (0.0, 0.01, 0.0), 0.12))
+    assert change_key(still) != change_key(Snapshot(0, 'idle', False, 0, 0, (0.0, 0.0, -0.3),
+                                                    (0.0, 0.01, 0.0), 0.12))

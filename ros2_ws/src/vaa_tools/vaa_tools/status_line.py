@@ -1,7 +1,9 @@
 """The one-line live status of a running graph (pure formatting; the node is status_line_node).
 
-One line, at most every ``period`` s and only when something changed (or
-every ``heartbeat`` s), so a terminal shows the flight without flooding:
+One line, at most every ``period`` s and only when something changed at a
+coarse resolution (``change_key``: 0.1 m, 0.1 m/s, 0.5 deg, or any state,
+mode or failsafe change), else every ``heartbeat`` s, so a terminal shows
+the flight without flooding:
 
     [status] fsm 2 hover | armed AUTO_POSITION | pos N 0.00 E 0.00 alt 1.00 m |
     speed 0.02 m/s | att err 0.12 deg
@@ -62,6 +64,17 @@ def format_line(s: Snapshot) -> str:
     return '[status] ' + ' | '.join(parts)
 
 
+def change_key(s: Snapshot) -> tuple:
+    """What counts as a change worth a line: states exactly, numbers coarsely."""
+    def q(v, step):
+        return None if v is None else tuple(round(c / step) for c in v)
+
+    speed = None if s.velocity_ned is None else math.sqrt(sum(v * v for v in s.velocity_ned))
+    return (s.fsm_state, s.armed, s.control_mode, s.failsafe, q(s.position_ned, 0.1),
+            None if speed is None else round(speed / 0.1),
+            None if s.attitude_error_deg is None else round(s.attitude_error_deg / 0.5))
+
+
 class Throttle:
     """Decides when to print: on change at most every ``period`` s, else every ``heartbeat``."""
 
@@ -69,13 +82,13 @@ class Throttle:
         """Times in seconds."""
         self.period, self.heartbeat = period, heartbeat
         self._last_t = -math.inf
-        self._last_key: str | None = None
+        self._last_key: object = None
 
-    def due(self, t: float, line: str) -> bool:
-        """Whether to print ``line`` at time ``t``; numbers are compared at display precision."""
+    def due(self, t: float, key: object) -> bool:
+        """Whether to print at time ``t`` a line whose ``change_key`` is ``key``."""
         if t - self._last_t < self.period:
             return False
-        if line == self._last_key and t - self._last_t < self.heartbeat:
+        if key == self._last_key and t - self._last_t < self.heartbeat:
             return False
-        self._last_t, self._last_key = t, line
+        self._last_t, self._last_key = t, key
         return True

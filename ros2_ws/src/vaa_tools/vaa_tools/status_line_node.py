@@ -18,7 +18,13 @@ from vaa_common.frames import enu_to_ned
 from vaa_common.qos import CONTROL, LATCHED
 from vaa_common.ros_node import run_node
 from vaa_msgs.msg import ControllerStatus, EstimatorState, FsmState, SimTruth
-from vaa_tools.status_line import Snapshot, Throttle, format_line, quaternion_angle_deg
+from vaa_tools.status_line import (
+    Snapshot,
+    Throttle,
+    change_key,
+    format_line,
+    quaternion_angle_deg,
+)
 
 
 def _q(msg) -> tuple[float, float, float, float]:
@@ -78,9 +84,8 @@ class StatusLineNode(Node):
 
     def tick(self) -> None:
         """Print when due."""
-        line = format_line(self.snap)
-        if self.throttle.due(self.get_clock().now().nanoseconds * 1e-9, line):
-            print(line, file=sys.stdout, flush=True)
+        if self.throttle.due(self.get_clock().now().nanoseconds * 1e-9, change_key(self.snap)):
+            print(format_line(self.snap), file=sys.stdout, flush=True)
 
 
 def main(args=None) -> None:
