@@ -33,12 +33,8 @@ import math
 
 import numpy as np
 
+from vaa_common.frames import quat_canonical, quat_multiply
 from vaa_controller.velocity_controller import GRAVITY, rotation
-
-
-def _normalize(q: np.ndarray) -> np.ndarray:
-    q = q / np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
 
 
 class AttitudeOnlyLanding:
@@ -70,7 +66,7 @@ class AttitudeOnlyLanding:
 
     def seed(self, q_ned_frd, v_ned, gyro_bias_frd, accel_bias_frd) -> None:
         """Take the latest good estimate; ends an engaged landing's integral."""
-        self.q = _normalize(np.array(q_ned_frd, float))
+        self.q = quat_canonical(q_ned_frd)
         self.v_z = float(v_ned[2])
         self.gyro_bias = np.array(gyro_bias_frd, float)
         self.accel_bias = np.array(accel_bias_frd, float)
@@ -93,12 +89,7 @@ class AttitudeOnlyLanding:
             axis = w / np.linalg.norm(w)
             s = math.sin(angle / 2)
             dq = np.array([math.cos(angle / 2), *(axis * s)])
-            a, b = self.q, dq
-            self.q = _normalize(np.array([
-                a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-                a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-                a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-                a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]]))
+            self.q = quat_canonical(quat_multiply(self.q, dq))
         f = np.asarray(accel_frd, float) - self.accel_bias
         self.v_z += dt * (float(rotation(self.q)[2, :] @ f) + GRAVITY)
         if self._engaged and float(np.linalg.norm(f)) > self.impact:
