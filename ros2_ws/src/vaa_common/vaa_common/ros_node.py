@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+
+SHUTDOWN_GRACE = 0.5  # [s]
+
+
+def _still_running() -> bool:
+    """Whether the context is still ok after the grace time (False: we are shutting down)."""
+    if not rclpy.ok():
+        return False
+    time.sleep(SHUTDOWN_GRACE)
+    return rclpy.ok()
 
 
 def run_node(factory: Callable[[], Node], name: str, args=None,
@@ -20,7 +31,10 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     context down while the node is being built or inside a callback, and
     rclpy then raises whatever the interrupted call raises ("context is
     invalid", a conversion error...): once the context is no longer ok, such
-    an exception is a clean stop (exit 0), not a crash.
+    an exception is a clean stop (exit 0), not a crash. rclpy shuts the
+    context down from its own signal thread, a moment after the signal, so
+    an exception while the context still looks ok is re-checked after
+    ``SHUTDOWN_GRACE`` s before it counts as a crash.
     """
     rclpy.init(args=args)
     try:
@@ -30,7 +44,7 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
         rclpy.try_shutdown()
         raise SystemExit(2) from None
     except BaseException as error:
-        interrupted = isinstance(error, KeyboardInterrupt) or not rclpy.ok()
+        interrupted = isinstance(error, KeyboardInterrupt) or not _still_running()
         rclpy.try_shutdown()
         if interrupted:
             return
@@ -40,7 +54,7 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():
+        if _still_running():
             raise
     finally:
         try:

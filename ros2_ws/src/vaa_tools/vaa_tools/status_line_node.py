@@ -1,7 +1,10 @@
 """The ``status_line`` node: a one-line live status of the graph on stdout (status_line.py).
 
 Subscribes /gs/fsm/state, /uav/control/status, /uav/estimator/state,
-/uav/estimator/odom and (simulation only) /sim/truth. Parameters: ``period``
+/uav/estimator/odom and (simulation only) /sim/truth. The three 200 Hz
+streams are taken raw (serialized bytes, no Python decoding per message) and
+only the latest of each is decoded at the 5 Hz check: the node must not take
+CPU from the flight stack it watches. Parameters: ``period``
 [s] (0.2-60, default 2) between lines when something changed, ``heartbeat``
 [s] (1-600, default 10) between identical lines.
 """
@@ -13,6 +16,7 @@ import sys
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from vaa_common.frames import enu_to_ned
 from vaa_common.qos import CONTROL, LATCHED
@@ -52,10 +56,16 @@ class StatusLineNode(Node):
         self.create_subscription(FsmState, '/gs/fsm/state', self.on_fsm, LATCHED)
         self.create_subscription(ControllerStatus, '/uav/control/status', self.on_status,
                                  CONTROL)
-        self.create_subscription(EstimatorState, '/uav/estimator/state', self.on_state, CONTROL)
-        self.create_subscription(Odometry, '/uav/estimator/odom', self.on_odom, CONTROL)
-        self.create_subscription(SimTruth, '/sim/truth', self.on_truth, CONTROL)
+        self._raw: dict[str, bytes] = {}
+        for topic, cls in (('/uav/estimator/state', EstimatorState),
+                           ('/uav/estimator/odom', Odometry), ('/sim/truth', SimTruth)):
+            self.create_subscription(cls, topic, self._keeper(topic), CONTROL, raw=True)
         self.create_timer(0.2, self.tick)
+
+    def _keeper(self, topic: str):
+        def keep(data: bytes) -> None:
+            self._raw[topic] = data
+        return keep
 
     def on_fsm(self, msg: FsmState) -> None:
         """FSM state code and name."""
@@ -83,7 +93,14 @@ class StatusLineNode(Node):
             self.snap.attitude_error_deg = quaternion_angle_deg(self._q_est, _q(msg.attitude))
 
     def tick(self) -> None:
-        """Print when due."""
+        """Decode the latest of the raw streams, then print when due."""
+        raw = self._raw
+        if '/uav/estimator/state' in raw:
+            self.on_state(deserialize_message(raw['/uav/estimator/state'], EstimatorState))
+        if '/uav/estimator/odom' in raw:
+            self.on_odom(deserialize_message(raw['/uav/estimator/odom'], Odometry))
+        if '/sim/truth' in raw:
+            self.on_truth(deserialize_message(raw['/sim/truth'], SimTruth))
         if self.throttle.due(self.get_clock().now().nanoseconds * 1e-9, change_key(self.snap)):
             print(format_line(self.snap), file=sys.stdout, flush=True)
 
