@@ -27,9 +27,9 @@ class AttitudeControlParams:
     """Gains and the vehicle inertia (as the controller believes it)."""
 
     inertia: tuple[float, float, float] = (0.029125, 0.029125, 0.055225)   # [kg m^2]
-    k_q: float = 8.0                 # [1/s] roll/pitch attitude -> rate
+    k_q: float = 7.0                 # [1/s] roll/pitch attitude -> rate
     k_q_yaw: float = 3.0             # [1/s] yaw attitude -> rate
-    k_rate: tuple[float, float, float] = (25.0, 25.0, 10.0)   # [1/s] rate loop
+    k_rate: tuple[float, float, float] = (18.0, 18.0, 10.0)   # [1/s] rate loop
     k_i_yaw_rate: float = 5.0        # [1/s^2] yaw-rate integral
     yaw_integral_max: float = 1.0    # [rad/s] bound of the yaw-rate integral
     rate_max: tuple[float, float, float] = (4.0, 4.0, 2.0)    # [rad/s]

@@ -47,9 +47,9 @@ class ControllerParams:
     thrust_min: float = 0.5
     thrust_max: float = 41.0
     # attitude loop (Bangura et al. 2014 style) and yaw-rate PI
-    k_attitude: float = 8.0
+    k_attitude: float = 7.0
     k_attitude_yaw: float = 3.0
-    k_rate_xy: float = 25.0
+    k_rate_xy: float = 18.0
     k_rate_z: float = 10.0
     k_i_yaw_rate: float = 5.0
     rate_max_xy: float = 4.0
