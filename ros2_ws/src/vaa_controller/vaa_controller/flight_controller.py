@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from vaa_controller.attitude_controller import AttitudeController, AttitudeControlParams
+from vaa_controller.fallback import AttitudeOnlyLanding
 from vaa_controller.manual import ManualCommand, quaternion_from_euler
 from vaa_controller.mixer import Mixer, MixerGeometry
 from vaa_controller.pid_velocity_controller import PidVelocityController, PidVelocityParams
@@ -222,3 +223,10 @@ class FlightController:
         motors, mix_flags = self.mixer.mix(cmd.thrust, torque)
         return ControlOutput(motors, tuple(q_d), float(cmd.thrust), v_d_ned, error,
                              np.asarray(delta).copy(), flags | mix_flags)
+
+    def update_attitude_only(self, dt: float, fallback: AttitudeOnlyLanding) -> np.ndarray:
+        """Motor thrusts [N] of the attitude-only landing (fallback.py) on its dead reckoning."""
+        q_d, thrust = fallback.command(dt)
+        torque, _ = self.attitude.update(dt, tuple(fallback.q), tuple(fallback.omega), q_d)
+        motors, _ = self.mixer.mix(thrust, torque)
+        return motors

@@ -220,10 +220,7 @@ class McAttVelControllerNode(Node):
             if not self.fallback.seeded:               # never had an estimate: cannot fly
                 self._publish_motors(stamp, [0.0] * 4, False)
                 return
-            q_d, thrust = self.fallback.command(dt)
-            torque, _ = self.controller.attitude.update(dt, tuple(self.fallback.q),
-                                                        tuple(self.fallback.omega), q_d)
-            motors, _ = self.controller.mixer.mix(thrust, torque)
+            motors = self.controller.update_attitude_only(dt, self.fallback)
             self._publish_motors(stamp, [float(v) for v in motors], True)
             return
         if decision.manual is not None:

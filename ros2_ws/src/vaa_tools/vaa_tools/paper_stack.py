@@ -107,9 +107,7 @@ class EstimatorControllerStack:
             return [0.0] * 4, False
         fb = self.fallback
         fb.propagate(dt, gyro, accel)
-        q_d, thrust = fb.command(dt)
-        torque, _ = self.controller.attitude.update(dt, tuple(fb.q), tuple(fb.omega), q_d)
-        motors, _ = self.controller.mixer.mix(thrust, torque)
+        motors = self.controller.update_attitude_only(dt, fb)
         hover = self.controller.p.velocity.mass * 9.80665
         if fb.landed(hover):
             self.fallback_ground_since = self.fallback_ground_since or t
