@@ -215,22 +215,40 @@ def test_the_console_node_reads_the_script_and_writes_unprefixed_and_its_exit_en
     assert '[fsm]    a line on stderr' in result.stderr.splitlines()   # its logs are prefixed
 
 
-def test_record_starts_the_recorder_first_and_stops_it_after_every_node(ros_env, tmp_path):
+def test_record_starts_the_nodes_once_the_recorder_is_ready_and_stops_it_after_every_node(
+        ros_env, tmp_path):
     pidfile, result_file = tmp_path / 'pids', tmp_path / 'recorder.json'
     bag = tmp_path / 'bag'
     graph = write_graph(tmp_path, node('one', '--pidfile', str(pidfile)),
                         node('two', '--pidfile', str(pidfile), '--ignore-sigint',
                              stop_timeout=0.5),
                         recorder={'command': child('--check-stopped', str(pidfile), '--result',
-                                                   str(result_file))})
+                                                   str(result_file), '--say', 'Recording...',
+                                                   '--say-after', '1.5')})
     result = launch(graph, ros_env, '--record', str(bag), '--duration', '2')
     assert result.returncode == 1, result.stderr          # 'two' needed SIGTERM
-    started = [line.split(']', 1)[1].split(':')[0].strip() for line in result.stderr.splitlines()
-               if ': started' in line]
-    assert started == ['recorder', 'one', 'two']
+    events = [line.split(']', 1)[1].strip() for line in result.stderr.splitlines()
+              if line.startswith('[launch]')]
+    order = [e.split(':')[0] + (' ready' if 'ready after' in e else '') for e in events
+             if ': started' in e or ': ready after' in e]
+    assert order == ['recorder', 'recorder ready', 'one', 'two']
+    waited = float(next(e for e in events if 'ready after' in e).split()[-2])
+    assert waited >= 1.5
     recorded = json.loads(result_file.read_text())
     assert len(recorded['pids']) == 2 and recorded['alive'] == []
     assert recorded['extra'] == [str(bag)]                     # DIR is the last argument
+
+
+def test_a_recorder_that_never_says_it_is_ready_fails_the_launch_before_any_node_starts(
+        ros_env, tmp_path):
+    pidfile = tmp_path / 'pids'
+    graph = write_graph(tmp_path, node('one', '--pidfile', str(pidfile)),
+                        recorder={'command': child(), 'ready_timeout': 1.0})
+    result = launch(graph, ros_env, '--record', str(tmp_path / 'bag'))
+    assert result.returncode == 1, result.stderr
+    assert "recorder: did not print 'Recording...' within 1 s; not starting the rest" \
+        in result.stderr
+    assert not pidfile.exists()                                # 'one' never started
 
 
 def test_bad_graph_file_is_one_line_on_stderr_naming_the_node_and_field_and_exit_2(ros_env,

@@ -73,7 +73,13 @@ def test_the_fsm_went_through_takeoff_hover_figure8_hover_land_idle(recorded):
     for _, msg in recorded['/gs/fsm/state']:
         if not states or states[-1] != msg.state:
             states.append(int(msg.state))
-    assert states == [0, 1, 2, 7, 2, 3, 0]
+    # The first 0 is in the bag only if the recorder discovered /gs/fsm/state before
+    # the script's `1` (the FSM publishes 0 once at start, latched depth 1): the launcher
+    # waits for the recorder, but DDS discovery of the FSM still takes a moment, and
+    # with the graph already up the FSM may be ready and taking off within it.
+    if states[:1] == [0]:
+        states = states[1:]
+    assert states == [1, 2, 7, 2, 3, 0]
 
 
 def test_the_vehicle_ended_landed_and_disarmed(recorded):

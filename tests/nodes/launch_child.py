@@ -52,6 +52,8 @@ def main() -> int:
     parser.add_argument('--check-stopped', metavar='PIDFILE',
                         help='on SIGINT, write to --result which pids of PIDFILE still run')
     parser.add_argument('--result', help='JSON result file of --check-stopped')
+    parser.add_argument('--say', metavar='TEXT', help='print TEXT on stderr after --say-after')
+    parser.add_argument('--say-after', type=float, default=0.0, metavar='S')
     args = parser.parse_args(argv)
     if args.wait_for:
         deadline = time.monotonic() + 30.0
@@ -69,6 +71,9 @@ def main() -> int:
     for i in range(1, args.lines + 1):
         print(f'line {i}', flush=True)
     print('a line on stderr', file=sys.stderr, flush=True)
+    if args.say:
+        time.sleep(args.say_after)
+        print(args.say, file=sys.stderr, flush=True)
     if args.counter:
         path = Path(args.counter)
         runs = int(path.read_text()) + 1 if path.exists() else 1

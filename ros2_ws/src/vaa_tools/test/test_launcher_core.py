@@ -332,6 +332,16 @@ def test_record_puts_the_recorder_first_with_the_directory_as_its_last_argument(
                                                     30.0)
 
 
+def test_the_nodes_wait_for_the_recorders_ready_line_unless_it_is_set_empty(tmp_path, prefix):
+    plan = build_plan(graph_of(tmp_path, talker()), prefix, tmp_path, record='b')
+    assert (plan[0].ready_line, plan[0].ready_timeout) == ('Recording...', 30.0)
+    assert plan[1].ready_line == ''                              # nodes: nobody waits on them
+    graph = graph_of(tmp_path, talker(), recorder={'ready_line': '', 'ready_timeout': 5})
+    assert build_plan(graph, prefix, tmp_path, record='b')[0].ready_line == ''
+    graph = graph_of(tmp_path, talker(), recorder={'ready_line': 'up', 'ready_timeout': 5})
+    assert (build_plan(graph, prefix, tmp_path, record='b')[0].ready_timeout) == 5.0
+
+
 def test_a_command_node_runs_its_command_with_ros_args_unless_told_not_to(tmp_path, prefix):
     graph = graph_of(tmp_path,
                      {'name': 'a', 'command': ['python3', '$(env HOME)/a.py'], 'group': 'gs'},

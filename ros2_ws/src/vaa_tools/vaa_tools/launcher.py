@@ -69,7 +69,7 @@ ROS_ARGS_KEYS = ('namespace', 'param_files', 'parameters', 'remap', 'log_level')
 DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS if k not in ('name', 'console'))
 GRAPH_KEYS = ('description', 'defaults', 'nodes', 'recorder')
 RESTART_KEYS = ('policy', 'max_restarts', 'backoff', 'backoff_max')
-RECORDER_KEYS = ('command', 'stop_timeout', 'kill_timeout')
+RECORDER_KEYS = ('command', 'stop_timeout', 'kill_timeout', 'ready_line', 'ready_timeout')
 
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 _SUBSTITUTION = re.compile(r'\$\(([^()]*)\)')
@@ -195,11 +195,18 @@ class RecorderSpec:
             project's ``python -m vaa_tools.cli_bag record -a -o``.
         stop_timeout: seconds the recorder gets after SIGINT to finish its bag.
         kill_timeout: seconds after SIGTERM before SIGKILL.
+        ready_line: the nodes start only once a line of the recorder's output
+            contains this text (``ros2 bag record`` and ours log
+            ``Recording...``), so the bag holds the graph from its first
+            moments; empty = do not wait.
+        ready_timeout: seconds to wait for ``ready_line``; then the launch fails.
     """
 
     command: tuple[str, ...] = ()
     stop_timeout: float = 15.0
     kill_timeout: float = 5.0
+    ready_line: str = 'Recording...'
+    ready_timeout: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -457,9 +464,14 @@ def parse_graph(data: Any, path: Path) -> Graph:
         kwargs: dict[str, Any] = {}
         if 'command' in rec:
             kwargs['command'] = _strings(rec['command'], top, 'recorder.command')
-        for key in ('stop_timeout', 'kill_timeout'):
+        for key in ('stop_timeout', 'kill_timeout', 'ready_timeout'):
             if key in rec:
                 kwargs[key] = _seconds(rec[key], top, f'recorder.{key}', minimum=0.1)
+        if 'ready_line' in rec:
+            line = rec['ready_line']
+            if line is not None and not isinstance(line, str):
+                raise top.error('recorder.ready_line', f'must be a string, not {line!r}')
+            kwargs['ready_line'] = line or ''
         recorder = RecorderSpec(**kwargs)
     return Graph(path=path, nodes=tuple(nodes), description=description, recorder=recorder)
 
@@ -722,6 +734,9 @@ class Process:
         restart: the restart policy.
         stop_timeout: seconds after SIGINT before SIGTERM.
         kill_timeout: seconds after SIGTERM before SIGKILL.
+        ready_line: the processes after this one start only once a line of
+            its output contains this text ('' = at once).
+        ready_timeout: seconds to wait for ``ready_line`` before the launch fails.
     """
 
     name: str
@@ -734,6 +749,8 @@ class Process:
     restart: RestartPolicy = RestartPolicy()
     stop_timeout: float = 5.0
     kill_timeout: float = 3.0
+    ready_line: str = ''
+    ready_timeout: float = 0.0
 
     def shell_line(self) -> str:
         """The command line as a shell would take it (``K=V cmd args``)."""
@@ -853,7 +870,9 @@ def plan_recorder(graph: Graph, directory: str | Path, env: Mapping[str, str]) -
         sys.executable, '-m', 'vaa_tools.cli_bag', 'record', '-a', '-o']
     return Process(name='recorder', argv=[*command, str(directory)], recorder=True,
                    stop_timeout=graph.recorder.stop_timeout,
-                   kill_timeout=graph.recorder.kill_timeout)
+                   kill_timeout=graph.recorder.kill_timeout,
+                   ready_line=graph.recorder.ready_line,
+                   ready_timeout=graph.recorder.ready_timeout)
 
 
 def build_plan(graph: Graph, env: Mapping[str, str], params_dir: Path, *,
@@ -973,6 +992,7 @@ class Child:
         self.failed = ''                # why this child makes the launcher exit 1
         self.tail: deque[str] = deque(maxlen=TAIL_LINES)
         self.readers: list[threading.Thread] = []
+        self.ready = threading.Event()   # its output showed proc.ready_line
 
 
 class Runner:
@@ -1034,12 +1054,12 @@ class Runner:
         child.returncode = None
         child.tail = deque(maxlen=TAIL_LINES)
         child.readers = []
+        child.ready = threading.Event()
         streams = [(child.popen.stderr, True)]
         if child.popen.stdout is not None:
             streams.insert(0, (child.popen.stdout, False))
         for stream, is_err in streams:
-            thread = threading.Thread(target=self._pump, args=(proc.name, stream, is_err,
-                                                               child.tail),
+            thread = threading.Thread(target=self._pump, args=(child, stream, is_err),
                                       name=f'launch-{proc.name}', daemon=True)
             thread.start()
             child.readers.append(thread)
@@ -1047,12 +1067,15 @@ class Runner:
         self.output.launch(f'{proc.name}: started{run}, pid {child.popen.pid}')
         return True
 
-    def _pump(self, name: str, stream: IO[bytes], is_err: bool, tail: deque[str]) -> None:
+    def _pump(self, child: Child, stream: IO[bytes], is_err: bool) -> None:
+        tail, ready_line = child.tail, child.proc.ready_line
         try:
             for raw in iter(stream.readline, b''):
                 text = raw.decode('utf-8', 'replace').rstrip('\r\n')
                 tail.append(text)
-                self.output.node_line(name, text, is_err)
+                self.output.node_line(child.proc.name, text, is_err)
+                if ready_line and ready_line in text:
+                    child.ready.set()
         except (OSError, ValueError):
             pass
         finally:
@@ -1141,6 +1164,28 @@ class Runner:
                 if not self._start(child):
                     reason = reason or f'{child.proc.name} could not be restarted'
         return reason
+
+    def _await_ready(self, child: Child) -> str | None:
+        """Wait until ``child`` printed its ready line; return why the launch must stop."""
+        proc = child.proc
+        deadline = time.monotonic() + proc.ready_timeout
+        while not child.ready.is_set():
+            info = self._wait(0.05)
+            if info is not None and info.si_signo in _STOP_SIGNALS:
+                self.stop_signal = info.si_signo
+                self.from_terminal = info.si_code == _SI_KERNEL
+                return f'{signal.Signals(info.si_signo).name} received'
+            reason = self._reap()
+            if reason is not None:
+                return reason
+            if time.monotonic() >= deadline:
+                child.failed = (f'did not print {proc.ready_line!r} within '
+                                f'{proc.ready_timeout:g} s')
+                self.output.launch(f'{proc.name}: {child.failed}; not starting the rest')
+                return f'{proc.name} was not ready'
+        self.output.launch(f'{proc.name}: ready after '
+                           f'{time.monotonic() - child.started_at:.1f} s')
+        return None
 
     def _wait(self, timeout: float) -> signal.struct_siginfo | None:
         return signal.sigtimedwait(_WAIT_SIGNALS, max(timeout, 0.001))
@@ -1244,6 +1289,10 @@ class Runner:
             if not self._start(child):
                 reason = f'{child.proc.name} could not be started'
                 break
+            if child.proc.ready_line:
+                reason = self._await_ready(child)
+                if reason is not None:
+                    break
         end_at = time.monotonic() + duration if duration and reason is None else None
         while reason is None:
             now = time.monotonic()
