@@ -170,6 +170,18 @@ def test_a_node_that_recovers_after_restarts_lets_the_graph_finish_with_exit_0(r
     assert result.stderr.count('flaky died: exit code 1') == 2
 
 
+def test_nodes_stop_on_sigint_even_when_the_launcher_inherited_sigint_ignored(ros_env, tmp_path):
+    # what `bash -c 'launch.py ... &'` does to a background job: SIGINT ignored, inherited
+    graph = write_graph(tmp_path, node('one'))
+    result = subprocess.run([sys.executable, str(LAUNCH), str(graph), '--duration', '2'],
+                            env=ros_env, capture_output=True, text=True, timeout=60,
+                            check=False,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert result.returncode == 0, result.stderr
+    assert 'needed SIGTERM' not in result.stderr
+    assert '[one]    stopping on SIGINT' in result.stdout.splitlines()
+
+
 def test_duration_stops_the_graph_cleanly_and_exits_0(ros_env, tmp_path):
     graph = write_graph(tmp_path, node('one', '--lines', '2'), node('two_longer_name'))
     start = time.monotonic()

@@ -967,6 +967,11 @@ def _child_setup(parent: int, own_group: bool, prctl: Callable[..., int] | None
         if own_group:
             os.setpgid(0, 0)
         signal.pthread_sigmask(signal.SIG_SETMASK, ())      # the launcher blocks some
+        # A launcher started in the background by a non-interactive shell inherits
+        # SIGINT ignored, and so would every node (Python then installs no
+        # KeyboardInterrupt): the stop sequence relies on SIGINT, so restore it.
+        for sig in _STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_DFL)
         if prctl is not None:
             prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
             if os.getppid() != parent:       # the launcher died before prctl took effect
