@@ -63,6 +63,7 @@ from ground_station_fsm.machine import (
     GroundStationFsm,
     PhoneInput,
     default_value,
+    estimator_ready_for_takeoff,
     params_from_values,
 )
 from ground_station_fsm.trajectories import (
@@ -88,7 +89,6 @@ from vaa_msgs.msg import (
 NODE_NAME = 'ground_station_fsm'
 COMMAND_CODES = {'arm': VehicleCommand.ARM, 'disarm': VehicleCommand.DISARM,
                  'kill': VehicleCommand.KILL}
-ESTIMATOR_OK = (EstimatorState.STATUS_OK, EstimatorState.STATUS_DEGRADED)
 REFUSAL_REPEAT_S = 2.0     # the same refused external setpoint is reported this often
 ESTIMATOR_PERIOD_S = 0.02  # estimator states (200 Hz) are used at most at 50 Hz
 
@@ -372,16 +372,17 @@ class GroundStationFsmNode(Node):
     def estimator_callback(self, msg: EstimatorState) -> None:
         """Velocity (NED), attitude, yaw and health of the estimate (used at most at 50 Hz)."""
         now = self._now()
-        ok = bool(msg.initialized) and msg.status in ESTIMATOR_OK
+        ok = estimator_ready_for_takeoff(msg.initialized, msg.status)
         if ok == self._estimator_ok and now - self._estimator_used < ESTIMATOR_PERIOD_S:
             return
         self._estimator_used = now
         q = quaternion_to_np(msg.attitude)
         if ok != self._estimator_ok:
             self._estimator_ok = ok
-            self._say('vehicle: estimator healthy' if ok else
-                      f'vehicle: estimator not healthy (initialized {bool(msg.initialized)}, '
-                      f'status {msg.status}): take-off refused')
+            self._say('vehicle: estimator healthy (aided by Vicon/GPS velocity)' if ok else
+                      f'vehicle: estimator not ready (initialized {bool(msg.initialized)}, '
+                      f'status {msg.status}; take-off needs {EstimatorState.STATUS_OK}, '
+                      'OK = aided by Vicon/GPS velocity): take-off refused')
         if float(q @ q) > 0.5:
             self.machine.on_vehicle(now, velocity_ned=vector3_to_np(msg.velocity_world),
                                     yaw=yaw_from_quaternion(q), attitude=tuple(q),

@@ -90,6 +90,18 @@ from ground_station_fsm.trajectories import (
 PHONE_NONE, PHONE_VELOCITY, PHONE_POSITION, PHONE_HOVER, PHONE_LAND = 0, 1, 2, 3, 4
 COMMANDS = ('arm', 'disarm', 'kill')
 KILL_REPEAT_PERIOD = 0.2   # [s]
+#: vaa_msgs/EstimatorState status values (the message is not imported by this pure module)
+ESTIMATOR_STATUS_OK, ESTIMATOR_STATUS_DEGRADED = 2, 3
+
+
+def estimator_ready_for_takeoff(initialized: bool, status: int) -> bool:
+    """Take-off needs the estimate aided by Vicon/GPS velocity (status OK).
+
+    DEGRADED (Filter 1 alone, no velocity aiding) is flyable once airborne but
+    not a start: the automatic modes hold position on the aided estimate, and
+    the controller refuses ARM without it.
+    """
+    return bool(initialized) and int(status) == ESTIMATOR_STATUS_OK
 
 
 @dataclasses.dataclass(frozen=True)
@@ -380,7 +392,7 @@ class GroundStationFsm:
         ``position_ned`` [m] (mocap), ``velocity_ned`` [m/s], ``yaw`` [rad],
         ``attitude`` FRD->NED ``(w, x, y, z)`` (for FRAME_BODY setpoints),
         ``armed``/``landed`` (ControllerStatus), ``estimator_ok``
-        (initialised and healthy).
+        (initialised, healthy and aided by Vicon/GPS velocity: status OK).
         """
         v = self.v
         if position_ned is not None:
@@ -508,7 +520,8 @@ class GroundStationFsm:
         if code == st.TAKEOFF:
             if not self._estimator_fresh(now):
                 return self._refuse(f'refused {label} ({source}): the estimator is not '
-                                    'initialised and healthy (ARM would be refused)')
+                                    'initialised, healthy and aided by Vicon/GPS velocity '
+                                    '(ARM would be refused)')
             self._enter(code, source, now, f'accepted {label} ({source}): {row.description}')
             return True, self.message
         if code == st.EXTERNAL and not self._external_fresh(now):

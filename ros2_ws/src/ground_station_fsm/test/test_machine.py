@@ -11,6 +11,8 @@ import pytest
 
 from ground_station_fsm import states as st
 from ground_station_fsm.machine import (
+    ESTIMATOR_STATUS_DEGRADED,
+    ESTIMATOR_STATUS_OK,
     PARAMETERS,
     PHONE_HOVER,
     PHONE_LAND,
@@ -21,6 +23,7 @@ from ground_station_fsm.machine import (
     GroundStationFsm,
     PhoneInput,
     default_value,
+    estimator_ready_for_takeoff,
     params_from_values,
     validate_setpoint,
 )
@@ -285,6 +288,19 @@ def test_idle_publishes_no_setpoint():
 
 
 # --------------------------------------------------------------- take-off
+
+def test_take_off_needs_an_initialised_estimate_aided_by_vicon_or_gps_velocity():
+    assert estimator_ready_for_takeoff(True, ESTIMATOR_STATUS_OK)
+    assert not estimator_ready_for_takeoff(True, ESTIMATOR_STATUS_DEGRADED)   # Filter 1 alone
+    assert not estimator_ready_for_takeoff(False, ESTIMATOR_STATUS_OK)
+    assert not any(estimator_ready_for_takeoff(True, s) for s in (0, 1, 4))
+
+
+def test_the_status_values_are_those_of_the_estimator_state_message():
+    from vaa_msgs.msg import EstimatorState
+    assert (ESTIMATOR_STATUS_OK, ESTIMATOR_STATUS_DEGRADED) == (
+        EstimatorState.STATUS_OK, EstimatorState.STATUS_DEGRADED)
+
 
 def test_take_off_is_refused_without_a_fresh_pose_or_a_healthy_estimator():
     sim = Sim()

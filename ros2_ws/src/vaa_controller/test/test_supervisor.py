@@ -38,6 +38,20 @@ def test_arming_needs_a_healthy_estimator_and_a_low_throttle():
     assert s.command(0.0, ARM, estimator_ok=True, landed=True, throttle=-1.0) and s.armed
 
 
+def test_arming_for_the_automatic_modes_needs_velocity_aiding_but_manual_sticks_do_not():
+    s = Supervisor()
+    assert not s.command(0.0, ARM, estimator_ok=True, landed=True, aided=False)
+    assert 'velocity aiding' in s.message and not s.armed
+    auto_rc = [0.0, 0.0, -1.0, 0.0, 1.0, 0.0]                # channel 5 high: automatic
+    s.rc(0.0, auto_rc, True)
+    assert not s.command(0.0, ARM, estimator_ok=True, landed=True,
+                         throttle=s.rc_throttle(0.0), aided=False)
+    manual_rc = [0.0, 0.0, -1.0, 0.0, -1.0, 0.0]             # channel 5 low: manual
+    s.rc(0.1, manual_rc, True)
+    assert s.command(0.1, ARM, estimator_ok=True, landed=True,
+                     throttle=s.rc_throttle(0.1), aided=False) and s.armed
+
+
 def test_disarm_is_refused_in_the_air_and_kill_always_stops_the_motors():
     s = armed_supervisor()
     assert not s.command(1.0, DISARM, True, landed=False) and s.armed

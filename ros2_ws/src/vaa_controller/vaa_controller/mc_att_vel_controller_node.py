@@ -175,8 +175,9 @@ class McAttVelControllerNode(Node):
     def command_callback(self, msg: VehicleCommand) -> None:
         """ARM / DISARM / KILL."""
         now = self._now()
+        aided = self._state is not None and self._state.status == EstimatorState.STATUS_OK
         ok = self.supervisor.command(now, msg.command, self._estimator_ok(now), self._landed(),
-                                     self.supervisor.rc_throttle(now))
+                                     self.supervisor.rc_throttle(now), aided=aided)
         (self.get_logger().info if ok else self.get_logger().warning)(self.supervisor.message)
         if msg.command == VehicleCommand.KILL:
             self._publish_motors(msg.header.stamp, [0.0] * 4, False)

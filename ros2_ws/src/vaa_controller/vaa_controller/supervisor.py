@@ -21,8 +21,11 @@ re-initialises or resets its aiding; switching between the automatic modes
 velocity loop and its integrator holds the model error (mass, drag) that
 the next mode needs too.
 
-ARM is accepted only while disarmed with a healthy estimator (and, when an
-RC is present, the throttle stick low); DISARM only on the ground; KILL
+ARM is accepted only while disarmed with a healthy estimator that has
+inertial velocity aiding (Vicon/GPS; status OK, not DEGRADED: the
+automatic modes need it; with RC channel 5 low, manual flight on attitude
+sticks, DEGRADED is enough) and, when an RC is present, the throttle stick
+low; DISARM only on the ground; KILL
 always. LAND disarms after ``touchdown_time`` on the ground. A setpoint is
 refused as a whole when its mode is 0 (not set) or unknown, and when a
 component its mode uses is NaN/Inf or beyond its plausibility limit
@@ -161,8 +164,13 @@ class Supervisor:
         return dataclasses.replace(d, reset_integrators=reset) if reset else d
 
     def command(self, t: float, command: int, estimator_ok: bool, landed: bool,
-                throttle: float | None = None) -> bool:
-        """Apply a VehicleCommand; False (with ``message``) when refused."""
+                throttle: float | None = None, aided: bool = True) -> bool:
+        """Apply a VehicleCommand; False (with ``message``) when refused.
+
+        ``estimator_ok``: initialised, running and fresh; ``aided``: with inertial
+        velocity aiding (EstimatorState status OK), needed to arm for the automatic
+        modes.
+        """
         if command == KILL:
             self.armed, self.killed, self._landing = False, True, False
             self.message = 'KILL: motors off'
@@ -173,6 +181,11 @@ class Supervisor:
                 return True
             if not estimator_ok:
                 self.message = 'ARM refused: the estimator is not initialised and healthy'
+                return False
+            if not aided and not (self._rc_manual and throttle is not None):
+                self.message = ('ARM refused: the estimator has no Vicon/GPS velocity aiding '
+                                '(DEGRADED); arm in manual mode (RC channel 5 low) to fly '
+                                'without it')
                 return False
             if throttle is not None and throttle > self.p.arm_throttle_max:
                 self.message = 'ARM refused: throttle stick not low'

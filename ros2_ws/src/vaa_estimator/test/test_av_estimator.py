@@ -114,6 +114,39 @@ def test_the_mocap_yaw_alignment_pulls_the_heading_to_the_mocap_attitude():
     assert angle_deg(out.q_ned_frd, (1, 0, 0, 0)) < 1.0
 
 
+def mag_start_then_mocap(currents):
+    """Align on a magnetometer with an uncalibrated hard iron, then mocap arrives (still)."""
+    est = AvEstimator()
+    hard_iron = (2.0e-6, -1.5e-6, 0.0)                  # [T] FRD, not known to the estimator
+    m = tuple(FIELD[i] + hard_iron[i] for i in range(3))
+    for k in range(200):                                  # 1 s, no mocap yet
+        t = k * DT
+        est.esc(t, currents)
+        est.mag(t, m)
+        out = est.imu(t, (0.0, 0.0, 0.0), LEVEL_F)
+    assert out.initialized and out.status == STATUS_DEGRADED
+    before = angle_deg(out.q_ned_frd, (1, 0, 0, 0))
+    t = 200 * DT
+    est.esc(t, currents)
+    est.velocity(VelocityInput(t, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), t))
+    after = angle_deg(est.imu(t, (0.0, 0.0, 0.0), LEVEL_F).q_ned_frd, (1, 0, 0, 0))
+    return est, before, after
+
+
+def test_the_first_mocap_attitude_on_the_ground_realigns_a_magnetometer_heading_at_once():
+    est, before, after = mag_start_then_mocap(currents=(0.0, 0.0, 0.0, 0.0))   # motors off
+    assert before > 4.0                                  # the hard iron's heading error
+    assert after < 0.05
+    assert est.yaw_realignments == 1
+    assert math.degrees(abs(est.last_yaw_realignment)) == pytest.approx(before, abs=0.05)
+
+
+def test_in_flight_the_first_mocap_attitude_is_converged_to_not_jumped_to():
+    est, before, after = mag_start_then_mocap(currents=(6.0, 6.0, 6.0, 6.0))   # flying
+    assert est.yaw_realignments == 0
+    assert after == pytest.approx(before, abs=0.1)
+
+
 def test_nan_inf_and_out_of_range_samples_are_counted_and_never_propagated():
     est = AvEstimator()
     still(est, 1.0)

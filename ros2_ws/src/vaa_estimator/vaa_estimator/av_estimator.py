@@ -25,6 +25,14 @@ Yaw: the magnetometer (current compensated) and the mocap attitude (eq. 21)
 each rotate the estimate about the world vertical only, by a gain times the
 heading error, so roll and pitch are left to the velocity aiding (7c).
 
+Heading at start-up: from the mocap attitude when one has arrived, else from
+the magnetometer (whose uncalibrated hard iron can be several degrees off).
+When the first mocap attitude arrives after a magnetometer start while the
+vehicle is still on the ground, both filters are turned about the vertical
+onto the mocap heading at once, with the learned field reference (as EKF2
+resets its yaw when external vision yaw starts), instead of converging at
+``k_vicon_yaw`` during the take-off.
+
 Aiding lost (no velocity for ``aiding_timeout``): Filter 1's coupling is off
 and V1_z relaxes to 0 (no barometer); Filter 2 follows Filter 1 (Sec. 6.3).
 Mocap/GPS measurements are compared with the estimate at their own stamp
@@ -135,6 +143,8 @@ class AvEstimator:
         self.rejected_velocity = 0
         self.rejected_mag = 0
         self.aiding_resets = 0
+        self.yaw_realignments = 0
+        self.last_yaw_realignment = 0.0     # [rad] mocap minus estimated heading, applied
 
     # ------------------------------------------------------------------ state
     def _reset_state(self) -> None:
@@ -171,6 +181,7 @@ class AvEstimator:
         self._steps = 0
         self._past_cache: tuple[Vec, float] | None = None
         self._mocap_yaw: float | None = None
+        self._heading_from_mocap = False     # the heading has been set from a mocap attitude
         self._ground_z: float | None = None      # [m] NED height of the ground, from start-up
         self.on_ground = False
         self._history: deque[tuple[float, Vec, float]] = deque(maxlen=_HISTORY)  # (t, v2, yaw1)
@@ -218,7 +229,29 @@ class AvEstimator:
         self._past_cache = None            # (v2, yaw1) at the measurement's stamps, on first use
         self._mocap_yaw = (None if meas.q_ned_frd is None
                            else so3.yaw_of(so3.from_quaternion(meas.q_ned_frd)))
+        if (self.initialized and not self._heading_from_mocap and self._mocap_yaw is not None
+                and self.on_ground):
+            self._realign_heading(meas)
         return True
+
+    def _realign_heading(self, meas: VelocityInput) -> None:
+        """Turn both filters about the vertical onto the mocap heading (on the ground)."""
+        assert self._mocap_yaw is not None
+        err = _wrap(self._mocap_yaw - so3.yaw_of(self.r1))
+        turn = so3.exp_rotation((0.0, 0.0, err))        # about the NED vertical
+        self.r1 = so3.matmul(turn, self.r1)
+        self.r2 = so3.matmul(turn, self.r2)
+        self.v2 = so3.mul_vec(turn, self.v2)
+        self.wind = so3.mul_vec(turn, self.wind)
+        if self.mag_ref is not None:
+            self.mag_ref = so3.mul_vec(turn, self.mag_ref)
+        if self._ground_z is None and meas.position_ned is not None:
+            self._ground_z = float(meas.position_ned[2])
+        self._history.clear()
+        self._past_cache = None
+        self._heading_from_mocap = True
+        self.yaw_realignments += 1
+        self.last_yaw_realignment = err
 
     def _compensate(self, t: float, m: Vec) -> Vec:
         """Remove hard iron and the motor-current field K i_esc (T, FRD)."""
@@ -273,6 +306,7 @@ class AvEstimator:
             yaw = _wrap(p.mag_declination - math.atan2(mw[1], mw[0]))
         r = so3.from_yaw_and_down(yaw, down_body)
         mocap_q = self._vel.q_ned_frd if self._vel is not None else None
+        self._heading_from_mocap = mocap_q is not None
         if ready:
             # Still: the mean gyro is its bias. With a mocap attitude the tilt is known too,
             # so the mean specific force minus -g R^T e3 is the accelerometer bias (which

@@ -13,6 +13,7 @@ vaa_estimator.params.RANGES). Bad samples are counted by the core, never fatal.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -88,9 +89,15 @@ class AvEstimatorNode(Node):
 
     def velocity_callback(self, msg: VelocityMeasurement) -> None:
         """Store the inertial velocity measurement."""
+        realigned = self.core.yaw_realignments
         if not self.core.velocity(ros_state.velocity_input(msg)):
             self.get_logger().warning('rejected an implausible velocity measurement',
                                       throttle_duration_sec=2.0)
+        elif self.core.yaw_realignments != realigned:
+            self.get_logger().info(
+                'av_estimator: heading set from the first mocap attitude (on the ground): '
+                f'turned {math.degrees(self.core.last_yaw_realignment):+.1f} deg from the '
+                'magnetometer start-up heading')
 
 
 def main(args=None) -> None:
