@@ -7,8 +7,39 @@
 # belongs there. `gs` is the ground station; radio_link (the emulated radio that joins
 # both sides) sits there, next to the Vicon it relays.
 # Every node uses absolute topic names (/uav/..., /gs/...): namespaces name the nodes
-# (/uav/av_estimator), they do not move topics.
+# (/uav/av_estimator). `--namespace uav2` starts a second, separate graph: it prefixes
+# the node namespaces and remaps every topic listed under `topics:` to /uav2/...
 description: simulated vehicle, estimator, controller and ground station
+
+# Every topic the nodes publish or subscribe (tests/test_start.py checks the recorded
+# flight against this list). /rosout, /parameter_events and /clock stay shared.
+topics:
+  - /gs/command
+  - /gs/estimator/state
+  - /gs/fsm/command
+  - /gs/fsm/state
+  - /gs/link/status
+  - /gs/mocap/pose
+  - /gs/phone/command
+  - /gs/setpoint
+  - /gs/setpoint/external
+  - /sim/rc/set
+  - /sim/truth
+  - /sim/truth/odom
+  - /uav/actuators
+  - /uav/command
+  - /uav/control/attitude_setpoint
+  - /uav/control/status
+  - /uav/esc
+  - /uav/estimator/odom
+  - /uav/estimator/state
+  - /uav/gps/velocity
+  - /uav/imu
+  - /uav/mag
+  - /uav/mocap/pose
+  - /uav/rc
+  - /uav/setpoint
+  - /uav/velocity/measured
 
 defaults:
   restart: never          # in simulation a crash is a bug to see, not to hide

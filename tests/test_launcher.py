@@ -327,6 +327,39 @@ def test_only_namespace_and_params_reach_the_real_node(ros_env, tmp_path):
                for line in result.stderr.splitlines())
 
 
+def test_namespace_moves_every_graph_topic_so_a_second_graph_runs_apart(ros_env, tmp_path):
+    proc = start_launcher(REPO / 'graphs' / 'sim.yaml', ros_env, tmp_path, '--namespace', 'uav2',
+                          '--skip', 'ground_station_fsm', '--skip', 'status_line',
+                          '--duration', '40')
+    try:
+        def estimate() -> subprocess.CompletedProcess:
+            return subprocess.run(['ros2', 'topic', 'echo', '--once', '--field', 'initialized',
+                                   '/uav2/uav/estimator/state'], env=ros_env,
+                                  capture_output=True, text=True, timeout=30, check=False)
+        deadline = time.monotonic() + 30.0
+        out = estimate()
+        while out.stdout.split()[:1] != ['True'] and time.monotonic() < deadline:
+            out = estimate()
+        assert out.stdout.split()[:1] == ['True'], out.stderr   # it hears its own sim
+        graph = yaml.safe_load((REPO / 'graphs' / 'sim.yaml').read_text())
+        published = {'/uav/imu', '/uav/estimator/state', '/gs/estimator/state', '/sim/truth'}
+        assert published <= set(graph['topics'])
+
+        def topic_list() -> list[str]:
+            return subprocess.run(['ros2', 'topic', 'list'], env=ros_env, capture_output=True,
+                                  text=True, timeout=30, check=True).stdout.split()
+        listed = topic_list()
+        while not {'/uav2' + t for t in published} <= set(listed) and \
+                time.monotonic() < deadline + 20.0:
+            listed = topic_list()                              # discovery takes its time
+        for topic in published:
+            assert '/uav2' + topic in listed
+        assert not [t for t in listed if t.startswith(('/uav/', '/gs/', '/sim/'))], listed
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert finish(proc, 60) == 130, (tmp_path / 'launch.err').read_text()[-3000:]
+
+
 def project_recorder_exists() -> bool:
     """Whether ``python -m vaa_tools.cli_bag`` can run (it is being written in parallel)."""
     spec = importlib.util.find_spec('vaa_tools.cli_bag')

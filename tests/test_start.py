@@ -68,6 +68,13 @@ def test_every_message_of_the_bag_decodes_with_rosbags_and_the_graph_topics_are_
     assert 190.0 < rate < 210.0
 
 
+def test_every_recorded_topic_is_in_the_graph_topic_list_that_namespace_remaps(recorded):
+    import yaml
+    listed = set(yaml.safe_load((REPO / 'graphs' / 'sim.yaml').read_text())['topics'])
+    shared = {'/rosout', '/parameter_events', '/clock'}
+    assert set(recorded) - shared <= listed, set(recorded) - shared - listed
+
+
 def test_the_fsm_went_through_takeoff_hover_figure8_hover_land_idle(recorded):
     states = []
     for _, msg in recorded['/gs/fsm/state']:

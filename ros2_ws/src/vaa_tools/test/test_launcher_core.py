@@ -22,6 +22,7 @@ from vaa_tools.launcher import (
     find_executable,
     find_package_share,
     load_graph,
+    namespace_remaps,
     parameter_value,
     parse_graph,
     plan_node,
@@ -330,6 +331,25 @@ def test_record_puts_the_recorder_first_with_the_directory_as_its_last_argument(
     plan = build_plan(graph, prefix, tmp_path, record='b')
     assert (plan[0].argv, plan[0].stop_timeout) == (['ros2', 'bag', 'record', '-a', '-o', 'b'],
                                                     30.0)
+
+
+def test_namespace_remaps_prefix_the_nodes_own_targets_first_then_every_graph_topic():
+    rules = namespace_remaps({'/uav/estimator/state': '/gs/estimator/state', 'rel': 'other'},
+                             ['/uav/imu', '/uav/estimator/state'], 'uav2')
+    assert rules == [('/uav/estimator/state', '/uav2/gs/estimator/state'), ('rel', 'other'),
+                     ('/uav/imu', '/uav2/uav/imu')]
+
+
+def test_with_namespace_every_graph_topic_is_remapped_on_the_command_line(tmp_path, prefix):
+    graph = graph_of(tmp_path, talker(), topics=['/uav/imu'])
+    plan = build_plan(graph, prefix, tmp_path, namespace='uav2')
+    assert '/uav/imu:=/uav2/uav/imu' in plan[0].argv
+    assert not any(':=/uav2' in a for a in build_plan(graph, prefix, tmp_path)[0].argv)
+
+
+def test_a_topic_that_is_not_an_absolute_name_is_refused_naming_it(tmp_path):
+    with pytest.raises(GraphError, match="topics: 'uav/imu' is not an absolute topic name"):
+        graph_of(tmp_path, talker(), topics=['uav/imu'])
 
 
 def test_the_nodes_wait_for_the_recorders_ready_line_unless_it_is_set_empty(tmp_path, prefix):

@@ -67,11 +67,12 @@ NODE_KEYS = ('name', 'package', 'executable', 'command', 'args', 'namespace', 'g
              'log_level', 'stop_timeout', 'kill_timeout')
 ROS_ARGS_KEYS = ('namespace', 'param_files', 'parameters', 'remap', 'log_level')
 DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS if k not in ('name', 'console'))
-GRAPH_KEYS = ('description', 'defaults', 'nodes', 'recorder')
+GRAPH_KEYS = ('description', 'defaults', 'nodes', 'recorder', 'topics')
 RESTART_KEYS = ('policy', 'max_restarts', 'backoff', 'backoff_max')
 RECORDER_KEYS = ('command', 'stop_timeout', 'kill_timeout', 'ready_line', 'ready_timeout')
 
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+_TOPIC = re.compile(r'(/[A-Za-z_][A-Za-z0-9_]*)+')
 _SUBSTITUTION = re.compile(r'\$\(([^()]*)\)')
 _SAFE_PLAIN = re.compile(r'[A-Za-z_/][A-Za-z0-9_./-]*')
 _NOT_PLAIN = frozenset({'true', 'false', 'yes', 'no', 'on', 'off', 'y', 'n', 'null', 'nan',
@@ -217,6 +218,8 @@ class Graph:
     nodes: tuple[NodeSpec, ...]
     description: str = ''
     recorder: RecorderSpec = RecorderSpec()
+    #: the absolute topic names the nodes use; ``--namespace NS`` remaps each to /NS/...
+    topics: tuple[str, ...] = ()
 
     @property
     def base_dir(self) -> Path:
@@ -473,7 +476,12 @@ def parse_graph(data: Any, path: Path) -> Graph:
                 raise top.error('recorder.ready_line', f'must be a string, not {line!r}')
             kwargs['ready_line'] = line or ''
         recorder = RecorderSpec(**kwargs)
-    return Graph(path=path, nodes=tuple(nodes), description=description, recorder=recorder)
+    topics = _strings(data['topics'], top, 'topics') if data.get('topics') is not None else ()
+    for topic in topics:
+        if not _TOPIC.fullmatch(topic):
+            raise top.error('topics', f'{topic!r} is not an absolute topic name (/a/b_c)')
+    return Graph(path=path, nodes=tuple(nodes), description=description, recorder=recorder,
+                 topics=topics)
 
 
 def load_graph(path: str | Path) -> Graph:
@@ -792,15 +800,32 @@ def _write_sections(sections: list[ParamSection], spec: NodeSpec, label: str, pa
     return paths
 
 
+def namespace_remaps(remap: Mapping[str, str], topics: Sequence[str], prefix: str
+                     ) -> list[tuple[str, str]]:
+    """The remap rules that move a node's absolute topics under ``prefix`` (``--namespace``).
+
+    The node's own rules come first, their absolute targets prefixed
+    (``/uav/estimator/state:=/gs/estimator/state`` becomes ``...:=/uav2/gs/...``);
+    then one rule per graph topic that no own rule already renames (rcl uses the
+    first rule that matches a name).
+    """
+    prefix = normalize_namespace(prefix, fld='--namespace').rstrip('/')
+    rules = [(source, prefix + target if target.startswith('/') else target)
+             for source, target in remap.items()]
+    rules += [(topic, prefix + topic) for topic in topics if topic not in remap]
+    return rules
+
+
 def plan_node(spec: NodeSpec, graph: Graph, env: Mapping[str, str], params_dir: Path,
-              overrides: Sequence[ParamSection] = (), original_namespace: str | None = None
-              ) -> Process:
+              overrides: Sequence[ParamSection] = (), original_namespace: str | None = None,
+              topic_prefix: str | None = None) -> Process:
     """Resolve one node into its command line (and write its parameter files to ``params_dir``).
 
     Command line: ``EXE [args] --ros-args -r __node:=NAME -r __ns:=NS
     [--log-level L] --params-file F... -p k:=v... [--params-file OVERRIDE...]
     -r from:=to...``, where the files are the node's sections of its
-    ``param_files`` and of the ``--params`` file, in that order.
+    ``param_files`` and of the ``--params`` file, in that order. With
+    ``topic_prefix`` (``--namespace``) the remaps are :func:`namespace_remaps`.
 
     Raises:
         GraphError: naming the node and the field that cannot be resolved.
@@ -852,7 +877,9 @@ def plan_node(spec: NodeSpec, graph: Graph, env: Mapping[str, str], params_dir: 
             argv += ['-p', f'{name}:={parameter_value(value, where, f"parameters.{name}")}']
         for path in _write_sections(extra, spec, 'override', params_dir, len(own)):
             argv += ['--params-file', str(path)]
-        for source, target in spec.remap.items():
+        rules = (namespace_remaps(spec.remap, graph.topics, topic_prefix) if topic_prefix
+                 else list(spec.remap.items()))
+        for source, target in rules:
             argv += ['-r', f'{source}:={target}']
     node_env = {k: (None if v is None else sub(v, f'env.{k}')) for k, v in spec.env.items()}
     return Process(name=spec.name, argv=argv, env=node_env, group=spec.group,
@@ -887,7 +914,7 @@ def build_plan(graph: Graph, env: Mapping[str, str], params_dir: Path, *,
     overrides = load_overrides(params, graph, namespace) if params else []
     originals = {n.name: n.namespace for n in graph.nodes}
     plan = [plan_node(spec, graph, env, params_dir, overrides,
-                      originals[spec.name] if namespace else None)
+                      originals[spec.name] if namespace else None, namespace or None)
             for spec in select_nodes(graph, only, namespace) if spec.name not in skip]
     if record is not None:
         plan.insert(0, plan_recorder(graph, record, env))
@@ -1356,7 +1383,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--only', choices=GROUPS,
                         help='start only the ground station (gs) or the vehicle (uav) nodes')
     parser.add_argument('--namespace', metavar='NS',
-                        help='prefix every node namespace with NS (uav2: /uav -> /uav2/uav)')
+                        help='a second, separate graph: prefix every node namespace and '
+                             'every topic of the graph\'s topics: list with NS (uav2: '
+                             '/uav -> /uav2/uav, /uav/imu -> /uav2/uav/imu)')
     parser.add_argument('--params', metavar='FILE',
                         help='parameter overrides (node_name: {ros__parameters: ...}, /** for '
                              "all) applied after the nodes' own files and parameters")
