@@ -114,36 +114,59 @@ def test_the_mocap_yaw_alignment_pulls_the_heading_to_the_mocap_attitude():
     assert angle_deg(out.q_ned_frd, (1, 0, 0, 0)) < 1.0
 
 
-def mag_start_then_mocap(currents):
-    """Align on a magnetometer with an uncalibrated hard iron, then mocap arrives (still)."""
+ACCEL_BIAS = (0.08, -0.06, 0.0)         # [m/s^2] FRD: 0.5 deg of tilt if taken for gravity
+
+
+def mag_start_then_mocap(currents, still_after=0.0):
+    """Align on a magnetometer with an uncalibrated hard iron, then mocap arrives (still).
+
+    The IMU has an accelerometer bias, which a start without mocap cannot tell
+    from tilt. Returns the estimator, the heading error before and just after
+    the first mocap sample, and the last output after ``still_after`` more seconds.
+    """
     est = AvEstimator()
     hard_iron = (2.0e-6, -1.5e-6, 0.0)                  # [T] FRD, not known to the estimator
     m = tuple(FIELD[i] + hard_iron[i] for i in range(3))
+    f = tuple(LEVEL_F[i] + ACCEL_BIAS[i] for i in range(3))
+    level = (1.0, 0.0, 0.0, 0.0)
     for k in range(200):                                  # 1 s, no mocap yet
         t = k * DT
         est.esc(t, currents)
         est.mag(t, m)
-        out = est.imu(t, (0.0, 0.0, 0.0), LEVEL_F)
+        out = est.imu(t, (0.0, 0.0, 0.0), f)
     assert out.initialized and out.status == STATUS_DEGRADED
-    before = angle_deg(out.q_ned_frd, (1, 0, 0, 0))
-    t = 200 * DT
-    est.esc(t, currents)
-    est.velocity(VelocityInput(t, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), t))
-    after = angle_deg(est.imu(t, (0.0, 0.0, 0.0), LEVEL_F).q_ned_frd, (1, 0, 0, 0))
-    return est, before, after
+    before = abs(math.degrees(te.quat2euler(out.q_ned_frd, 'sxyz')[2]))     # heading error
+    out = None
+    for k in range(200, 201 + int(round(still_after / DT))):
+        t = k * DT
+        est.esc(t, currents)
+        est.mag(t, m)
+        if k % 5 == 0:
+            est.velocity(VelocityInput(t, (0.0, 0.0, 0.0), level, (0.0, 0.0, 0.0), t))
+        out = est.imu(t, (0.0, 0.0, 0.0), f)
+        if k == 200:
+            after = abs(math.degrees(te.quat2euler(out.q_ned_frd, 'sxyz')[2]))
+    return est, before, after, out
 
 
 def test_the_first_mocap_attitude_on_the_ground_realigns_a_magnetometer_heading_at_once():
-    est, before, after = mag_start_then_mocap(currents=(0.0, 0.0, 0.0, 0.0))   # motors off
-    assert before > 4.0                                  # the hard iron's heading error
+    est, before, after, _ = mag_start_then_mocap(currents=(0.0, 0.0, 0.0, 0.0))   # motors off
+    assert before > 2.0                                  # the hard iron's heading error
     assert after < 0.05
     assert est.yaw_realignments == 1
     assert math.degrees(abs(est.last_yaw_realignment)) == pytest.approx(before, abs=0.05)
 
 
+def test_half_a_second_still_after_that_aligns_on_the_mocap_attitude_and_learns_the_biases():
+    est, _, _, out = mag_start_then_mocap(currents=(0.0, 0.0, 0.0, 0.0), still_after=0.6)
+    assert est.fine_alignments == 1
+    assert angle_deg(out.q_ned_frd, (1.0, 0.0, 0.0, 0.0)) < 0.02
+    np.testing.assert_allclose(out.accel_bias, ACCEL_BIAS, atol=0.005)
+
+
 def test_in_flight_the_first_mocap_attitude_is_converged_to_not_jumped_to():
-    est, before, after = mag_start_then_mocap(currents=(6.0, 6.0, 6.0, 6.0))   # flying
-    assert est.yaw_realignments == 0
+    est, before, after, _ = mag_start_then_mocap(currents=(6.0, 6.0, 6.0, 6.0), still_after=0.6)
+    assert est.yaw_realignments == 0 and est.fine_alignments == 0
     assert after == pytest.approx(before, abs=0.1)
 
 

@@ -31,7 +31,10 @@ When the first mocap attitude arrives after a magnetometer start while the
 vehicle is still on the ground, both filters are turned about the vertical
 onto the mocap heading at once, with the learned field reference (as EKF2
 resets its yaw when external vision yaw starts), instead of converging at
-``k_vicon_yaw`` during the take-off.
+``k_vicon_yaw`` during the take-off. Then, after ``init_duration`` still on
+the ground, a fine alignment takes the mocap attitude and the mean gyro and
+specific force (the gyro and accelerometer biases), as the start-up does
+when mocap is there from the beginning. Leaving the ground abandons it.
 
 Aiding lost (no velocity for ``aiding_timeout``): Filter 1's coupling is off
 and V1_z relaxes to 0 (no barometer); Filter 2 follows Filter 1 (Sec. 6.3).
@@ -145,6 +148,7 @@ class AvEstimator:
         self.aiding_resets = 0
         self.yaw_realignments = 0
         self.last_yaw_realignment = 0.0     # [rad] mocap minus estimated heading, applied
+        self.fine_alignments = 0            # completed on-ground alignments on the mocap
 
     # ------------------------------------------------------------------ state
     def _reset_state(self) -> None:
@@ -182,6 +186,7 @@ class AvEstimator:
         self._past_cache: tuple[Vec, float] | None = None
         self._mocap_yaw: float | None = None
         self._heading_from_mocap = False     # the heading has been set from a mocap attitude
+        self._fine_pending = False           # collecting a still window for the fine alignment
         self._ground_z: float | None = None      # [m] NED height of the ground, from start-up
         self.on_ground = False
         self._history: deque[tuple[float, Vec, float]] = deque(maxlen=_HISTORY)  # (t, v2, yaw1)
@@ -204,7 +209,7 @@ class AvEstimator:
             return False
         m = self._compensate(t, (float(field_frd[0]), float(field_frd[1]), float(field_frd[2])))
         self._mag = (t, m)
-        if not self.initialized:
+        if not self.initialized or self._fine_pending:
             for i in range(3):
                 self._mag_sum[i] += m[i]
             self._n_mag += 1
@@ -252,6 +257,56 @@ class AvEstimator:
         self._heading_from_mocap = True
         self.yaw_realignments += 1
         self.last_yaw_realignment = err
+        self._fine_pending = True
+        self._restart_window()
+
+    def _restart_window(self) -> None:
+        """Empty the still-window sums (start-up and fine alignment)."""
+        self._still_since = None
+        self._acc_sum = [0.0, 0.0, 0.0]
+        self._gyro_sum = [0.0, 0.0, 0.0]
+        self._mag_sum = [0.0, 0.0, 0.0]
+        self._n_acc = self._n_mag = 0
+
+    def _fine_align(self, t: float, gyro: Vec, accel: Vec) -> None:
+        """After a heading realignment: a still window on the ground, then the mocap attitude.
+
+        The same estimates as the start-up with mocap (Remark 3 extended): the
+        mean gyro is its bias and the mean specific force minus ``-g R^T e3`` the
+        accelerometer bias, with R the mocap attitude; the field reference is
+        learned again in that attitude.
+        """
+        p = self.p
+        if not self.on_ground:             # taking off: the filters converge in the air
+            self._fine_pending = False
+            return
+        norm_a = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+        norm_w = math.sqrt(gyro[0] ** 2 + gyro[1] ** 2 + gyro[2] ** 2)
+        if norm_w >= p.still_gyro or abs(norm_a - GRAVITY) >= p.still_accel:
+            self._restart_window()
+            return
+        if self._still_since is None:
+            self._still_since = t
+        for i in range(3):
+            self._acc_sum[i] += accel[i]
+            self._gyro_sum[i] += gyro[i]
+        self._n_acc += 1
+        meas = self._vel
+        if (t - self._still_since < p.init_duration or meas is None or meas.q_ned_frd is None
+                or not 0.0 <= t - meas.t <= p.aiding_timeout):
+            return
+        r = so3.from_quaternion(meas.q_ned_frd)
+        acc = tuple(c / self._n_acc for c in self._acc_sum)
+        down = so3.third_row(r)
+        self.b1w = self.b2w = tuple(c / self._n_acc for c in self._gyro_sum)
+        self.b1a = self.b2a = tuple(acc[i] + GRAVITY * down[i] for i in range(3))
+        self.r1 = self.r2 = r
+        if self._n_mag:
+            self.mag_ref = so3.mul_vec(r, tuple(c / self._n_mag for c in self._mag_sum))
+        self._history.clear()
+        self._past_cache = None
+        self._fine_pending = False
+        self.fine_alignments += 1
 
     def _compensate(self, t: float, m: Vec) -> Vec:
         """Remove hard iron and the motor-current field K i_esc (T, FRD)."""
@@ -357,6 +412,8 @@ class AvEstimator:
             self._history.append((t, self.v2, so3.yaw_of(self.r1)))
             return self._output(t)
         self._step(t, dt, gyro, accel)
+        if self._fine_pending:
+            self._fine_align(t, gyro, accel)
         return self._output(t)
 
     def _step(self, t: float, dt: float, gyro: Vec, accel: Vec) -> None:   # noqa: C901

@@ -70,10 +70,17 @@ class AvEstimatorNode(Node):
     def imu_callback(self, msg: Imu) -> None:
         """Advance the filters; publish the state and the odometry for this sample."""
         t, gyro, accel = ros_state.imu_sample(msg)
+        fine = self.core.fine_alignments
         out = self.core.imu(t, gyro, accel)
         if out.initialized and not self._initialized:
             self._initialized = True
             self.get_logger().info('av_estimator: initialised')
+        if self.core.fine_alignments != fine:
+            b = out.accel_bias
+            self.get_logger().info(
+                'av_estimator: aligned on the mocap attitude after '
+                f'{self.core.p.init_duration:g} s still on the ground (accelerometer bias '
+                f'{b[0]:+.3f} {b[1]:+.3f} {b[2]:+.3f} m/s^2)')
         self.state_pub.publish(self.encoder.state(out))
         self.odom_pub.publish(self.encoder.odom(out))
 
