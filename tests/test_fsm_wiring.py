@@ -207,3 +207,71 @@ def test_typing_1_2_7_3_flies_take_off_hover_a_figure_eight_and_a_landing(live):
     statuses = [r for r in graph.records() if 'armed' in r]
     assert any(r['armed'] for r in statuses) and not statuses[-1]['armed']
     assert any('figure8 done' in line for line in graph.fsm.lines)
+
+
+class TtyFsm:
+    """The FSM node on a pseudo-terminal, as `scripts/start.sh` gives it the user's terminal."""
+
+    def __init__(self, env: dict[str, str]):
+        import os
+        import pty
+        master, slave = pty.openpty()
+        args = [sys.executable, '-m', 'ground_station_fsm.ground_station_fsm_node', '--ros-args',
+                '-p', 'touchdown_time:=0.5']
+        self.popen = subprocess.Popen(args, env=env, stdin=slave, stdout=slave,
+                                      stderr=subprocess.DEVNULL, close_fds=True)
+        os.close(slave)
+        self.master = master
+        self.text = ''
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self) -> None:
+        import os
+        while True:
+            try:
+                chunk = os.read(self.master, 4096)
+            except OSError:                  # the node closed the terminal
+                return
+            if not chunk:
+                return
+            self.text += chunk.decode('utf-8', 'replace')
+
+    def type(self, line: str) -> None:
+        import os
+        os.write(self.master, (line + '\n').encode())
+
+    def wait_for(self, text: str, timeout: float, after: int = 0) -> int:
+        """Wait until ``text`` appears at or after offset ``after``; its offset."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            at = self.text.find(text, after)
+            if at >= 0:
+                return at
+            assert self.popen.poll() is None, f'the FSM died: {self.text[-2000:]!r}'
+            time.sleep(0.05)
+        raise AssertionError(f'{text!r} not shown in {timeout} s; the terminal shows '
+                             f'{self.text[-1500:]!r}')
+
+
+def test_on_a_terminal_the_prompt_follows_the_state_and_q_quits(ros_env):
+    import os
+    stub = Proc([sys.executable, str(NODES / 'fsm_vehicle_stub.py')], ros_env)
+    fsm = TtyFsm(ros_env)
+    try:
+        at = fsm.wait_for('[0 idle]> ', 30)
+        at = fsm.wait_for('vehicle: estimator healthy', 30, at)
+        fsm.type('42')
+        at = fsm.wait_for('refused 42', 10, at)
+        fsm.type('1')
+        at = fsm.wait_for('accepted 1 takeoff', 10, at)
+        at = fsm.wait_for('[2 hover]> ', 30, at)        # redrawn when the state changed
+        fsm.type('3')
+        at = fsm.wait_for('landed and disarmed', 30, at)
+        fsm.wait_for('[0 idle]> ', 10, at)
+        fsm.type('q')
+        assert fsm.popen.wait(timeout=15) == 0, fsm.text[-2000:]
+    finally:
+        stop(fsm.popen)
+        stub.stop()
+        os.close(fsm.master)

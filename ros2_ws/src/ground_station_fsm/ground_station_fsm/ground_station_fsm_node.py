@@ -200,14 +200,25 @@ class GroundStationFsmNode(Node):
         return term.prompt(code, name)
 
     def _say(self, text: str) -> None:
-        """One line on stdout (on a TTY, over the prompt, which is then redrawn)."""
+        """One line on stdout (on a TTY, over the prompt, which is redrawn with the state now)."""
         with self._print_lock:
-            waiting = self._waiting_prompt
-            if self._tty and waiting is not None:
-                sys.stdout.write('\r\033[K' + text + '\n' + waiting)
+            if self._tty and self._waiting_prompt is not None:
+                self._waiting_prompt = self._prompt()
+                sys.stdout.write('\r\033[K' + text + '\n' + self._waiting_prompt)
             else:
                 sys.stdout.write(text + '\n')
             sys.stdout.flush()
+
+    def _redraw_prompt(self) -> None:
+        """On a TTY, show the prompt again if the state in it is no longer the state."""
+        with self._print_lock:
+            if not self._tty or self._waiting_prompt is None:
+                return
+            current = self._prompt()
+            if current != self._waiting_prompt:
+                self._waiting_prompt = current
+                sys.stdout.write('\r\033[K' + current)
+                sys.stdout.flush()
 
     def _input(self, text: str) -> str:
         """``input`` with ``text`` remembered for :meth:`_say` (TTY only)."""
@@ -446,6 +457,7 @@ class GroundStationFsmNode(Node):
             self._say(notice)
         if out.changed:
             self._publish_state(out)
+        self._redraw_prompt()
         if self._quit_after_landing and out.state == st.IDLE and \
                 not self.machine.vehicle_airborne():
             self._say('landed: quitting')
