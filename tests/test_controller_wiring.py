@@ -3,7 +3,8 @@
 sim -> radio_link -> mc_quat_pos_control -> av_estimator -> mc_att_vel_controller
 -> sim, all real processes; a pilot process sends setpoints and ARM through
 the ground-station topics and then goes silent: the vehicle must hold, then
-land and disarm (issue 5's setpoint failsafe).
+land and disarm (issue 5's setpoint failsafe). A pilot on the simulator's RC
+transmitter flies the manual modes, and losing the transmitter lands it.
 """
 
 from __future__ import annotations
@@ -20,8 +21,9 @@ from processes import start_node as node
 from processes import stop
 
 NODES = Path(__file__).parent / 'nodes'
-MODE_HOLD, MODE_LAND = 4, 3
-FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST, FAILSAFE_ESTIMATOR_INVALID = 1, 2, 3
+MODE_MANUAL, MODE_LAND, MODE_HOLD, MODE_MANUAL_VELOCITY = 0, 3, 4, 5
+FAILSAFE_NONE, FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST = 0, 1, 2
+FAILSAFE_ESTIMATOR_INVALID, FAILSAFE_RC_LOST = 3, 4
 
 
 @pytest.fixture
@@ -92,3 +94,23 @@ def test_when_the_estimator_dies_in_flight_it_lands_upright_on_the_imu_and_disar
     assert seen['alt'] < 0.05                             # on the ground
     assert seen['armed'] is False                         # and disarmed
     assert seen['max_tilt_deg'] < 15.0                    # upright all the way
+
+
+def test_a_pilot_flies_the_rc_sticks_and_a_lost_transmitter_lands_and_disarms(ros_env, graph):
+    result = subprocess.run([sys.executable, str(NODES / 'rc_pilot.py')], env=ros_env,
+                            capture_output=True, text=True, timeout=120, check=False)
+    for proc in graph:
+        assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
+    assert result.returncode == 0, result.stderr
+    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    statuses = [tuple(s) for s in seen['status']]
+    # MANUAL before arming, armed and on the attitude sticks, then the velocity sticks,
+    # then the failsafe landing, then MANUAL again once disarmed
+    assert statuses[0] == statuses[-1] == (MODE_MANUAL, FAILSAFE_NONE)
+    assert statuses.index((MODE_MANUAL_VELOCITY, FAILSAFE_NONE)) < statuses.index(
+        (MODE_LAND, FAILSAFE_RC_LOST))
+    assert 0.7 < seen['alt_attitude'] < 1.3            # the pilot's throttle held about 1 m
+    assert seen['max_manual_tilt_deg'] < 5.0            # centred attitude sticks: level
+    assert seen['v_north_forward'] == pytest.approx(0.5 * 2.0, abs=0.3)   # stick x 2 m/s
+    assert seen['alt_when_lost'] > 0.5
+    assert seen['armed'] is False and seen['alt'] < 0.05    # landed on its own, disarmed
