@@ -114,3 +114,27 @@ def test_a_pilot_flies_the_rc_sticks_and_a_lost_transmitter_lands_and_disarms(ro
     assert seen['v_north_forward'] == pytest.approx(0.5 * 2.0, abs=0.3)   # stick x 2 m/s
     assert seen['alt_when_lost'] > 0.5
     assert seen['armed'] is False and seen['alt'] < 0.05    # landed on its own, disarmed
+
+
+def test_the_pid_baseline_velocity_law_flies_the_live_graph_too(ros_env):
+    procs = [node('vaa_sim.sim_node', ros_env, 'scenario:=hover', 'seed:=4'),
+             node('vaa_sim.radio_link_node', ros_env),
+             node('vaa_estimator.mc_quat_pos_control_node', ros_env),
+             node('vaa_estimator.av_estimator_node', ros_env),
+             node('vaa_controller.mc_att_vel_controller_node', ros_env, 'velocity_law:=pid')]
+    try:
+        result = subprocess.run([sys.executable, str(NODES / 'controller_pilot.py'),
+                                 '--fly', '7', '--listen', '12'], env=ros_env,
+                                capture_output=True, text=True, timeout=90, check=False)
+        for proc in procs:
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
+        assert result.returncode == 0, result.stderr
+        seen = json.loads(result.stdout.strip().splitlines()[-1])
+        assert 0.8 < seen['alt_when_silent'] < 1.2           # position hold at 1 m
+        assert seen['max_tilt_deg'] < 10.0
+        assert seen['armed'] is False and seen['alt'] < 0.05  # the failsafes still land it
+    finally:
+        for proc in procs:
+            stop(proc)
+    log = procs[-1].stderr.read() if procs[-1].stderr else ''
+    assert 'velocity law pid' in log
