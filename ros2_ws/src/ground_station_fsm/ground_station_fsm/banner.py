@@ -30,7 +30,8 @@ def text(scenario: str, script: str | None = None, record: str | None = None,
         lines.append(f'The ground station reads its commands from {script}.')
     else:
         lines += ['Type a state code and Enter at the prompt (one per line); `help` shows the '
-                  'table,', '`q` lands and quits. Try: 1 (take off), 7 (figure-eight), 3 (land).']
+                  'table,', '`q` lands and quits. Try: 1 (take off), 7 (figure-eight), 3 (land),',
+                  "once the FSM says 'vehicle: estimator healthy' (a second or two)."]
     lines.append('')
     cells = [f'{s.code:>2} {s.name}' for s in TABLE]
     col = max(len(c) for c in cells) + 2
