@@ -122,8 +122,10 @@ def test_the_live_attitude_estimate_is_within_a_degree_of_truth(recorded):
     truth = recorded['/sim/truth']
     t_truth = np.array([t for t, _ in truth], dtype=float)
     errs = []
-    for t, m in est[400:]:                                       # after 2 s
-        if not m.initialized:
+    for t, m in est:
+        # from 2 s after the first truth sample (the recorder may have discovered the
+        # estimator before the simulator), and only where truth brackets the estimate
+        if not m.initialized or not t_truth[0] + 2e9 <= t <= t_truth[-1]:
             continue
         i = min(int(np.searchsorted(t_truth, t)), len(t_truth) - 1)
         q, r = m.attitude, truth[i][1].attitude
