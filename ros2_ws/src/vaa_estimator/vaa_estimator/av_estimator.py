@@ -268,6 +268,41 @@ class AvEstimator:
         self._mag_sum = [0.0, 0.0, 0.0]
         self._n_acc = self._n_mag = 0
 
+    def _still_window(self, t: float, gyro: Vec, accel: Vec) -> bool:
+        """Add a raw IMU sample to the still window (restarted by motion); True once full.
+
+        Still: |gyro| below ``still_gyro`` and | |f| - g | below ``still_accel``;
+        full: still for ``init_duration`` (Remark 3). The magnetometer sums are
+        added by :meth:`mag` meanwhile.
+        """
+        p = self.p
+        norm_a = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+        norm_w = math.sqrt(gyro[0] ** 2 + gyro[1] ** 2 + gyro[2] ** 2)
+        if norm_w >= p.still_gyro or abs(norm_a - GRAVITY) >= p.still_accel:
+            self._restart_window()
+            return False
+        if self._still_since is None:
+            self._still_since = t
+        for i in range(3):
+            self._acc_sum[i] += accel[i]
+            self._gyro_sum[i] += gyro[i]
+        self._n_acc += 1
+        return t - self._still_since >= p.init_duration
+
+    def _biases_from_window(self, r_known: Mat | None) -> None:
+        """Biases from a full still window (Remark 3 extended).
+
+        The mean gyro is its bias. With a known attitude (mocap) the tilt is
+        known too, so the mean specific force minus ``-g R^T e3`` is the
+        accelerometer bias, which the filters alone cannot separate from tilt
+        and wind at constant heading.
+        """
+        self.b1w = self.b2w = tuple(c / self._n_acc for c in self._gyro_sum)
+        if r_known is not None:
+            acc = tuple(c / self._n_acc for c in self._acc_sum)
+            down = so3.third_row(r_known)
+            self.b1a = self.b2a = tuple(acc[i] + GRAVITY * down[i] for i in range(3))
+
     def _fine_align(self, t: float, gyro: Vec, accel: Vec) -> None:
         """After a heading realignment: a still window on the ground, then the mocap attitude.
 
@@ -276,30 +311,15 @@ class AvEstimator:
         accelerometer bias, with R the mocap attitude; the field reference is
         learned again in that attitude.
         """
-        p = self.p
         if not self.on_ground:             # taking off: the filters converge in the air
             self._fine_pending = False
             return
-        norm_a = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
-        norm_w = math.sqrt(gyro[0] ** 2 + gyro[1] ** 2 + gyro[2] ** 2)
-        if norm_w >= p.still_gyro or abs(norm_a - GRAVITY) >= p.still_accel:
-            self._restart_window()
-            return
-        if self._still_since is None:
-            self._still_since = t
-        for i in range(3):
-            self._acc_sum[i] += accel[i]
-            self._gyro_sum[i] += gyro[i]
-        self._n_acc += 1
         meas = self._vel
-        if (t - self._still_since < p.init_duration or meas is None or meas.q_ned_frd is None
-                or not 0.0 <= t - meas.t <= p.aiding_timeout):
+        if (not self._still_window(t, gyro, accel) or meas is None or meas.q_ned_frd is None
+                or not 0.0 <= t - meas.t <= self.p.aiding_timeout):
             return
         r = so3.from_quaternion(meas.q_ned_frd)
-        acc = tuple(c / self._n_acc for c in self._acc_sum)
-        down = so3.third_row(r)
-        self.b1w = self.b2w = tuple(c / self._n_acc for c in self._gyro_sum)
-        self.b1a = self.b2a = tuple(acc[i] + GRAVITY * down[i] for i in range(3))
+        self._biases_from_window(r)
         self.r1 = self.r2 = r
         if self._n_mag:
             self.mag_ref = so3.mul_vec(r, tuple(c / self._n_mag for c in self._mag_sum))
@@ -324,23 +344,7 @@ class AvEstimator:
         p = self.p
         if self._t_first is None:
             self._t_first = t
-        norm_a = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
-        norm_w = math.sqrt(gyro[0] ** 2 + gyro[1] ** 2 + gyro[2] ** 2)
-        still = norm_w < p.still_gyro and abs(norm_a - GRAVITY) < p.still_accel
-        if not still:                      # restart the averaging window
-            self._still_since = None
-            self._acc_sum = [0.0, 0.0, 0.0]
-            self._gyro_sum = [0.0, 0.0, 0.0]
-            self._mag_sum = [0.0, 0.0, 0.0]
-            self._n_acc = self._n_mag = 0
-        else:
-            if self._still_since is None:
-                self._still_since = t
-            for i in range(3):
-                self._acc_sum[i] += accel[i]
-                self._gyro_sum[i] += gyro[i]
-            self._n_acc += 1
-        ready = self._still_since is not None and t - self._still_since >= p.init_duration
+        ready = self._still_window(t, gyro, accel)
         timed_out = t - self._t_first >= p.init_timeout
         if not (ready or timed_out):
             return False
@@ -363,14 +367,9 @@ class AvEstimator:
         mocap_q = self._vel.q_ned_frd if self._vel is not None else None
         self._heading_from_mocap = mocap_q is not None
         if ready:
-            # Still: the mean gyro is its bias. With a mocap attitude the tilt is known too,
-            # so the mean specific force minus -g R^T e3 is the accelerometer bias (which
-            # the filters alone cannot separate from tilt and wind at constant heading).
-            self.b1w = self.b2w = tuple(c / self._n_acc for c in self._gyro_sum)
             if mocap_q is not None:
                 r = so3.from_quaternion(mocap_q)
-                down = so3.third_row(r)
-                self.b1a = self.b2a = tuple(acc[i] + GRAVITY * down[i] for i in range(3))
+            self._biases_from_window(r if mocap_q is not None else None)
         self.r1 = self.r2 = r
         if mag is not None:
             self.mag_ref = so3.mul_vec(r, mag)
