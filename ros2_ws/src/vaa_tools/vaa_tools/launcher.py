@@ -198,8 +198,9 @@ class RecorderSpec:
         kill_timeout: seconds after SIGTERM before SIGKILL.
         ready_line: the nodes start only once a line of the recorder's output
             contains this text (``ros2 bag record`` and ours log
-            ``Recording...``), so the bag holds the graph from its first
-            moments; empty = do not wait.
+            ``Recording...``), so it listens before the first node starts
+            (each topic is still recorded from its discovery on); empty = do
+            not wait.
         ready_timeout: seconds to wait for ``ready_line``; then the launch fails.
     """
 
