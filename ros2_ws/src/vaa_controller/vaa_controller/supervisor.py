@@ -182,7 +182,7 @@ class Supervisor:
             if not estimator_ok:
                 self.message = 'ARM refused: the estimator is not initialised and healthy'
                 return False
-            if not aided and not (self._rc_manual and throttle is not None):
+            if not aided and not (self._rc_manual and self.rc_throttle(t) is not None):
                 self.message = ('ARM refused: the estimator has no Vicon/GPS velocity aiding '
                                 '(DEGRADED); arm in manual mode (RC channel 5 low) to fly '
                                 'without it')
