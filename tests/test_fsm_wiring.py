@@ -259,8 +259,10 @@ def test_on_a_terminal_the_prompt_follows_the_state_and_q_quits(ros_env):
     stub = Proc([sys.executable, str(NODES / 'fsm_vehicle_stub.py')], ros_env)
     fsm = TtyFsm(ros_env)
     try:
-        at = fsm.wait_for('[0 idle]> ', 30)
-        at = fsm.wait_for('vehicle: estimator healthy', 30, at)
+        # the vehicle's inputs may be announced before or after the first prompt; the
+        # prompt is redrawn under each announcement
+        at = fsm.wait_for('vehicle: estimator healthy', 30)
+        at = fsm.wait_for('[0 idle]> ', 10, at)
         fsm.type('42')
         at = fsm.wait_for('refused 42', 10, at)
         fsm.type('1')
