@@ -110,6 +110,46 @@ def test_sigterm_to_the_launcher_stops_the_graph_cleanly_and_exits_143(ros_env, 
     assert 'stopping on SIGINT' in (tmp_path / 'launch.out').read_text()
 
 
+def test_nodes_are_stopped_one_at_a_time_last_started_first(ros_env, tmp_path):
+    log = tmp_path / 'stops'
+    graph = write_graph(tmp_path, *(node(tag, '--stop-log', str(log), '--tag', tag,
+                                         '--stop-delay', '0.3') for tag in ('a', 'b', 'c')))
+    result = launch(graph, ros_env, '--duration', '1')
+    assert result.returncode == 0, result.stderr
+    events = [line.split() for line in log.read_text().splitlines()]
+    assert [(tag, what) for tag, what, _ in events] == [
+        ('c', 'sigint'), ('c', 'exit'), ('b', 'sigint'), ('b', 'exit'),
+        ('a', 'sigint'), ('a', 'exit')]
+    times = [float(t) for _, _, t in events]
+    assert times == sorted(times)        # each SIGINT only after the previous node exited
+
+
+def test_a_second_sigint_sends_sigterm_to_the_nodes_still_waiting_their_turn(ros_env,
+                                                                            tmp_path):
+    log = tmp_path / 'stops'
+    graph = write_graph(tmp_path, node('waiting', '--stop-log', str(log), '--tag', 'waiting'),
+                        node('stubborn', '--ignore-sigint', stop_timeout=20.0))
+    proc = start_launcher(graph, ros_env, tmp_path)
+
+    def started() -> bool:
+        lines = (tmp_path / 'launch.out').read_text().splitlines()
+        return all(any(line.startswith(f'[{name}]') and 'ros-args' in line for line in lines)
+                   for name in ('waiting', 'stubborn'))
+    wait_for(started, 20, 'both children')
+    proc.send_signal(signal.SIGINT)
+    wait_for(lambda: 'stopping the graph' in (tmp_path / 'launch.err').read_text(), 10,
+             'the stop')
+    time.sleep(0.5)                                   # stubborn ignored its SIGINT
+    proc.send_signal(signal.SIGINT)
+    assert finish(proc, timeout=15) == 1
+    err = (tmp_path / 'launch.err').read_text()
+    assert 'SIGINT again: escalating' in err
+    assert 'stubborn stopped only after SIGTERM' in err
+    assert 'waiting: sending SIGTERM at once (escalated)' in err
+    assert 'waiting stopped only after SIGTERM' in err
+    assert not log.exists()                           # waiting never got a SIGINT
+
+
 def test_a_child_that_ignores_sigint_and_sigterm_is_escalated_to_sigkill(ros_env, tmp_path):
     pidfile = tmp_path / 'pids'
     graph = write_graph(tmp_path, node('stubborn', '--pidfile', str(pidfile), '--ignore-sigint',

@@ -54,6 +54,11 @@ def main() -> int:
     parser.add_argument('--result', help='JSON result file of --check-stopped')
     parser.add_argument('--say', metavar='TEXT', help='print TEXT on stderr after --say-after')
     parser.add_argument('--say-after', type=float, default=0.0, metavar='S')
+    parser.add_argument('--stop-log', metavar='FILE',
+                        help='on SIGINT append "TAG sigint T" to FILE, take --stop-delay s, '
+                             'then append "TAG exit T" (T: CLOCK_MONOTONIC, shared by processes)')
+    parser.add_argument('--tag', default='child', help='name used in --stop-log')
+    parser.add_argument('--stop-delay', type=float, default=0.0, metavar='S')
     args = parser.parse_args(argv)
     if args.wait_for:
         deadline = time.monotonic() + 30.0
@@ -98,6 +103,12 @@ def main() -> int:
             pids = [int(p) for p in Path(args.check_stopped).read_text().split()]
             Path(args.result).write_text(json.dumps({
                 'pids': pids, 'alive': [p for p in pids if alive(p)], 'extra': args.extra}))
+        if args.stop_log:
+            with open(args.stop_log, 'a') as f:
+                f.write(f'{args.tag} sigint {time.monotonic():.6f}\n')
+            time.sleep(args.stop_delay)
+            with open(args.stop_log, 'a') as f:
+                f.write(f'{args.tag} exit {time.monotonic():.6f}\n')
         print('stopping on SIGINT', flush=True)
         return 0
     print(f'exiting with code {args.exit_code}', flush=True)

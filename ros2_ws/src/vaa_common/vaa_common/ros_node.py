@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import faulthandler
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -11,6 +13,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 SHUTDOWN_GRACE = 0.5  # [s]
+TEARDOWN_TIMEOUT = 4.0  # [s] for destroying the node and shutting rclpy down
 
 
 def _still_running() -> bool:
@@ -19,6 +22,24 @@ def _still_running() -> bool:
         return False
     time.sleep(SHUTDOWN_GRACE)
     return rclpy.ok()
+
+
+@contextmanager
+def teardown_watchdog(timeout: float | None = None) -> Iterator[None]:
+    """Exit with code 1, printing every thread's stack, if the block takes over ``timeout`` s.
+
+    For destroying nodes and shutting rclpy down: Fast DDS 2.14 can deadlock
+    there while holding the GIL (docs/LAUNCH.md, "Why one at a time"), so no
+    Python code runs, signal handlers included; ``faulthandler``'s watchdog
+    is a C thread and still does. ``timeout`` defaults to
+    ``TEARDOWN_TIMEOUT``, read when the block starts.
+    """
+    faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT if timeout is None else timeout,
+                                      exit=True)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
 
 
 def run_node(factory: Callable[[], Node], name: str, args=None,
@@ -35,6 +56,8 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     context down from its own signal thread, a moment after the signal, so
     an exception while the context still looks ok is re-checked after
     ``SHUTDOWN_GRACE`` s before it counts as a crash.
+
+    Destroying the node and shutting down run under :func:`teardown_watchdog`.
     """
     rclpy.init(args=args)
     try:
@@ -57,9 +80,11 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
         if _still_running():
             raise
     finally:
-        try:
-            node.destroy_node()
-        except Exception:
-            if rclpy.ok():
-                raise
-        rclpy.try_shutdown()
+        with teardown_watchdog():
+            try:
+                node.destroy_node()
+            except Exception:
+                if rclpy.ok():
+                    raise
+            finally:
+                rclpy.try_shutdown()

@@ -117,7 +117,20 @@ class SimNode(Node):
             self.get_logger().warning(f'ignoring RC input: {exc}')
 
     def loop(self) -> None:
-        """Physics thread: step the simulation to keep up with wall time."""
+        """Physics thread: step the simulation to keep up with wall time.
+
+        SIGINT shuts the context down from rclpy's signal thread while this
+        thread may be publishing; the publish then raises ("context is
+        invalid"), which ends the thread quietly instead of printing a
+        traceback. The same error with the context still ok is a real fault.
+        """
+        try:
+            self._loop()
+        except Exception:
+            if self._running and rclpy.ok():
+                raise
+
+    def _loop(self) -> None:
         sim, enc = self.sim, self.encoder
         # Simulation time 0 is now, on both clocks: stamps = node clock at start + sim time.
         self.epoch_ns = self.get_clock().now().nanoseconds

@@ -6,8 +6,8 @@ is its own process, started like ``ros2 run`` with ``--ros-args``; their
 output is multiplexed with a per-node prefix; a node that dies is reported
 with its exit code and last lines and restarted if its policy says so,
 otherwise the whole graph is stopped. Stopping sends SIGINT (what Ctrl-C
-sends), then SIGTERM, then SIGKILL after timeouts, and leaves no process
-behind: each child runs in its own process group and gets
+sends), then SIGTERM, then SIGKILL after timeouts, one node at a time, and
+leaves no process behind: each child runs in its own process group and gets
 ``PR_SET_PDEATHSIG`` so it dies even if the launcher is killed with SIGKILL.
 
 Pure in the project's sense (no rclpy, no message packages): stdlib and
@@ -1041,6 +1041,7 @@ class Runner:
         self.prctl = _load_prctl()
         self.stop_signal: int | None = None
         self.from_terminal = False
+        self.escalated = False          # a second stop signal: no more grace
         self.started = time.monotonic()
 
     # -- starting --------------------------------------------------------------------------
@@ -1229,12 +1230,17 @@ class Runner:
         """SIGINT ``children`` (their process groups), then SIGTERM, then SIGKILL, until gone."""
         now = time.monotonic()
         for child in children:
-            if not child.own_group and self.from_terminal and self.stop_signal in (
+            if self.escalated:                   # a second stop signal: no SIGINT grace
+                self.output.launch(f'{child.proc.name}: sending SIGTERM at once (escalated)')
+                self._signal(child, signal.SIGTERM)
+                child.deadline = now + child.proc.kill_timeout
+            elif not child.own_group and self.from_terminal and self.stop_signal in (
                     signal.SIGINT, signal.SIGHUP):
                 child.sent = self.stop_signal    # the terminal sent it to our group already
+                child.deadline = now + child.proc.stop_timeout
             else:
                 self._signal(child, signal.SIGINT)
-            child.deadline = now + child.proc.stop_timeout
+                child.deadline = now + child.proc.stop_timeout
         while True:
             running = [c for c in children if c.state == 'running']
             if not running:
@@ -1243,6 +1249,7 @@ class Runner:
             info = self._wait(min(0.5, min(c.deadline for c in running) - now))
             if info is not None and info.si_signo in _STOP_SIGNALS:
                 self.output.launch(f'{signal.Signals(info.si_signo).name} again: escalating')
+                self.escalated = True
                 for child in running:
                     child.deadline = 0.0
             for child in running:
@@ -1286,7 +1293,16 @@ class Runner:
             self._report(child, f'stopped with {describe_exit(rc)}')
 
     def _shutdown(self) -> None:
-        """Stop the console node first, then the other nodes together, the recorder last."""
+        """Stop the console node first, then the other nodes, the recorder last.
+
+        The nodes are stopped one at a time, the last started first, each
+        after the previous one has exited. Stopped together they tear their
+        DDS participants down at the same moment, and Fast DDS 2.14 (the
+        Jazzy wheels' RMW) can deadlock in ``DomainParticipant::set_listener``
+        while destroying a participant that is processing another one's
+        departure: the process then ignores SIGINT and SIGTERM and needs
+        SIGKILL. That happened to about one graph stop in fifty.
+        """
         for child in self.children:
             if child.state == 'backoff':
                 child.state = 'done'
@@ -1296,9 +1312,16 @@ class Runner:
         nodes = [c for c in self.children if not c.proc.console and not c.proc.recorder
                  and c.state == 'running']
         recorder = [c for c in self.children if c.proc.recorder and c.state == 'running']
-        for stage in (console, nodes, recorder):
-            if stage:
-                self._stop(stage)
+        if console:
+            self._stop(console)
+        waiting = list(reversed(nodes))
+        while waiting:
+            if self.escalated:                  # in a hurry: the rest together
+                self._stop(waiting)
+                break
+            self._stop([waiting.pop(0)])
+        if recorder:
+            self._stop(recorder)
 
     # -- the whole run ---------------------------------------------------------------------
 

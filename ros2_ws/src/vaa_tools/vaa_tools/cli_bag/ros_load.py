@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from vaa_common.qos import CONTROL, LATCHED, SENSOR
+from vaa_common.ros_node import teardown_watchdog
 from vaa_tools.cli_bag.load_profiles import PROFILES
 from vaa_tools.cli_bag.ros_record import message_class
 
@@ -88,8 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     time.sleep(0.5)
     print(json.dumps({'published': {s.topic: n for s, n in zip(streams, counts, strict=True)},
                       'seconds': seconds, 'max_late_ms': max_late * 1e3}), flush=True)
-    node.destroy_node()
-    rclpy.try_shutdown()
+    with teardown_watchdog():
+        node.destroy_node()
+        rclpy.try_shutdown()
     return 0
 
 

@@ -35,6 +35,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from vaa_common.bag import BagMessage, iter_messages, summarize
+from vaa_common.ros_node import teardown_watchdog
 from vaa_tools.cli_bag.ros_record import message_class
 from vaa_tools.cli_bag.selection import (
     TopicSelector,
@@ -258,7 +259,9 @@ def run(args: argparse.Namespace) -> int:
         if not stop.is_set():
             player.finish()
         print(player.report(elapsed), flush=True)
-        node.destroy_node()
+        with teardown_watchdog():
+            node.destroy_node()
+            rclpy.try_shutdown()
     finally:
         rclpy.try_shutdown()
         for sig, handler in previous.items():

@@ -56,6 +56,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from vaa_common.bag import INFINITE_NS, BagError, BagWriter, QosProfile, message_definition
 from vaa_common.bag.writer import DEFAULT_CHUNK_SIZE
+from vaa_common.ros_node import teardown_watchdog
 from vaa_tools.cli_bag.selection import (
     SequenceTracker,
     TopicCounts,
@@ -505,7 +506,9 @@ def run(args: argparse.Namespace) -> int:
         recorder.report_progress(period)
         print('\n'.join(recorder.summary()), flush=True)
         error = recorder.error
-        node.destroy_node()
+        with teardown_watchdog():             # the bag is closed by now
+            node.destroy_node()
+            rclpy.try_shutdown()
     finally:
         rclpy.try_shutdown()
         for sig, handler in previous.items():

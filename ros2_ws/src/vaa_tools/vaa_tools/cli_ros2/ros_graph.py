@@ -28,6 +28,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from vaa_common.ros_node import teardown_watchdog
 from vaa_tools.cli_ros2.common import CliError, absolute_name, join_name
 
 T = TypeVar('T')
@@ -98,11 +99,12 @@ class CliNode:
             CliError: instead of rclpy's multi-line report of an invalid topic or node name.
         """
         interrupted = exc_type is not None and not rclpy.ok()
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-        finally:
-            rclpy.try_shutdown()
+        with teardown_watchdog():
+            try:
+                self.executor.shutdown(timeout_sec=1.0)
+                self.node.destroy_node()
+            finally:
+                rclpy.try_shutdown()
         if interrupted and not issubclass(exc_type, KeyboardInterrupt):
             raise KeyboardInterrupt
         if isinstance(exc, NameValidationException):
