@@ -1301,7 +1301,8 @@ class Runner:
         Jazzy wheels' RMW) can deadlock in ``DomainParticipant::set_listener``
         while destroying a participant that is processing another one's
         departure: the process then ignores SIGINT and SIGTERM and needs
-        SIGKILL. That happened to about one graph stop in fifty.
+        SIGKILL. That happened to 5 of 378 stops of the ground-station graph
+        (docs/LAUNCH.md has the measurement).
         """
         for child in self.children:
             if child.state == 'backoff':
