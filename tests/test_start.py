@@ -117,20 +117,35 @@ def test_the_live_figure8_is_tracked_within_15_cm(recorded):
     assert rms < 0.15
 
 
-def test_the_live_attitude_estimate_is_within_a_degree_of_truth(recorded):
+STATUS_OK = 2        # vaa_msgs/EstimatorState: aided by the Vicon/GPS velocity
+
+
+def _first_ok_ns(recorded) -> int:
+    return next(t for t, m in recorded['/uav/estimator/state'] if m.status == STATUS_OK)
+
+
+def test_the_live_attitude_estimate_is_within_a_degree_of_truth_once_it_reports_ok(recorded):
+    """Scored from the first STATUS_OK on, where truth brackets the estimate.
+
+    Before that the estimator may run on the magnetometer alone (DEGRADED), if
+    it aligned before the first mocap sample reached it; the simulator's
+    uncalibrated hard iron then puts its heading about 5 deg off until that
+    sample turns it (docs/ESTIMATOR.md). That is the magnetometer's accuracy,
+    flagged as such, not the aided estimate's.
+    """
     est = recorded['/uav/estimator/state']
     truth = recorded['/sim/truth']
     t_truth = np.array([t for t, _ in truth], dtype=float)
+    first_ok = _first_ok_ns(recorded)
     errs = []
     for t, m in est:
-        # from 2 s after the first truth sample (the recorder may have discovered the
-        # estimator before the simulator), and only where truth brackets the estimate
-        if not m.initialized or not t_truth[0] + 2e9 <= t <= t_truth[-1]:
+        if t < first_ok or not t_truth[0] <= t <= t_truth[-1]:
             continue
         i = min(int(np.searchsorted(t_truth, t)), len(t_truth) - 1)
         q, r = m.attitude, truth[i][1].attitude
         dot = abs(q.w * r.w + q.x * r.x + q.y * r.y + q.z * r.z)
         errs.append(math.degrees(2.0 * math.acos(min(1.0, dot))))
+    assert len(errs) > 1000
     assert math.sqrt(float(np.mean(np.square(errs)))) < 1.0
 
 

@@ -73,3 +73,30 @@ def test_the_touchdown_impact_cuts_the_thrust_at_once():
     landing.propagate(0.005, (0, 0, 0), (0.0, 0.0, -GRAVITY - 100.0))   # 0.5 m/s stopped
     assert landing.touched_down and landing.landed(M * GRAVITY)
     assert landing.command(0.005)[1] == 0.5
+
+
+def roll_deg(q) -> float:
+    w, x, y, z = q
+    return math.degrees(math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)))
+
+
+def test_a_late_estimate_is_brought_up_to_date_with_the_imu_samples_stamped_after_it():
+    landing = AttitudeOnlyLanding(M, 0.5, 0.5, 41.0)
+    for k in range(1, 61):                        # 0.3 s rolling at 0.5 rad/s, no seed yet
+        landing.propagate(0.005, (0.5, 0.0, 0.0), (0.0, 0.0, -GRAVITY), t=0.005 * k)
+    landing.seed((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), t=0.0)
+    assert roll_deg(landing.q) == pytest.approx(math.degrees(0.5 * 0.3), abs=1e-6)
+
+
+def test_samples_up_to_the_estimate_stamp_are_not_applied_twice():
+    landing = AttitudeOnlyLanding(M, 0.5, 0.5, 41.0)
+    level = (1.0, 0.0, 0.0, 0.0)
+    landing.seed(level, (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), t=0.0)
+    for k in range(1, 61):
+        landing.propagate(0.005, (0.5, 0.0, 0.0), (0.0, 0.0, -GRAVITY), t=0.005 * k)
+        if k % 3 == 0:                            # an estimate 2 samples late: 0.5 rad/s * t
+            t_est = 0.005 * (k - 2)
+            angle = 0.5 * t_est
+            landing.seed((math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0),
+                         (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), t=t_est)
+    assert roll_deg(landing.q) == pytest.approx(math.degrees(0.5 * 0.3), abs=1e-6)

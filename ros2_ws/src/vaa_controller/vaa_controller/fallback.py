@@ -25,16 +25,27 @@ estimated up to the failure) and the vertical velocity by ``|b_a error| t``
 the lab's 1.5 m takes, not for flying on. So that a drifting estimate cannot
 hover the vehicle forever, the descent speed asked for grows by ``ramp``
 (m/s per s) after ``ramp_after`` s.
+
+The dead reckoning runs on every IMU sample, also while the estimator is
+fine, so that it is current when it takes over: the estimator is declared
+dead only ``estimator_timeout`` after its last estimate, and the vehicle
+moves meanwhile. Each estimate re-seeds it at the estimate's stamp, and the
+IMU samples stamped after it (kept for ``REPLAY_SAMPLES``) are applied
+again, since an estimate reaches the controller a few samples late.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
 from vaa_common.frames import quat_canonical, quat_multiply
 from vaa_controller.velocity_controller import GRAVITY, rotation
+
+#: IMU samples kept to bring a late estimate up to date (2 s at 200 Hz).
+REPLAY_SAMPLES = 400
 
 
 class AttitudeOnlyLanding:
@@ -63,9 +74,16 @@ class AttitudeOnlyLanding:
         self.thrust = mass * GRAVITY
         self._integral = 0.0
         self._engaged = False
+        self._samples: deque[tuple[float, float, np.ndarray, np.ndarray]] = deque(
+            maxlen=REPLAY_SAMPLES)
 
-    def seed(self, q_ned_frd, v_ned, gyro_bias_frd, accel_bias_frd) -> None:
-        """Take the latest good estimate; ends an engaged landing's integral."""
+    def seed(self, q_ned_frd, v_ned, gyro_bias_frd, accel_bias_frd,
+             t: float | None = None) -> None:
+        """Take the latest good estimate; ends an engaged landing's integral.
+
+        With the estimate's stamp ``t`` [s] (the clock of :meth:`propagate`'s
+        ``t``), the IMU samples stamped after it are applied again.
+        """
         self.q = quat_canonical(q_ned_frd)
         self.v_z = float(v_ned[2])
         self.gyro_bias = np.array(gyro_bias_frd, float)
@@ -73,16 +91,30 @@ class AttitudeOnlyLanding:
         self.seeded = True
         self._engaged = False
         self.touched_down = False
+        if t is not None:
+            while self._samples and self._samples[0][0] <= t:
+                self._samples.popleft()
+            for _, dt, gyro, accel in self._samples:
+                self._integrate(dt, gyro, accel)
 
     def landed(self, hover_thrust: float) -> bool:
         """Whether the thrust is so low that the vehicle must be on the ground."""
         return bool(self._engaged and (self.touched_down or self.thrust < 0.7 * hover_thrust))
 
-    def propagate(self, dt: float, gyro_frd, accel_frd) -> None:
-        """Advance the attitude and vertical velocity by one IMU sample of ``dt`` [s]."""
+    def propagate(self, dt: float, gyro_frd, accel_frd, t: float | None = None) -> None:
+        """Advance the attitude and vertical velocity by one IMU sample of ``dt`` [s].
+
+        ``t`` [s] is the sample's stamp; stamped samples are kept for :meth:`seed`.
+        """
+        gyro, accel = np.asarray(gyro_frd, float), np.asarray(accel_frd, float)
+        if t is not None:
+            self._samples.append((t, dt, gyro, accel))
+        self._integrate(dt, gyro, accel)
+
+    def _integrate(self, dt: float, gyro_frd: np.ndarray, accel_frd: np.ndarray) -> None:
         if not self.seeded or dt <= 0:
             return
-        w = np.asarray(gyro_frd, float) - self.gyro_bias
+        w = gyro_frd - self.gyro_bias
         self.omega = w
         angle = float(np.linalg.norm(w)) * dt
         if angle > 0.0:
@@ -90,7 +122,7 @@ class AttitudeOnlyLanding:
             s = math.sin(angle / 2)
             dq = np.array([math.cos(angle / 2), *(axis * s)])
             self.q = quat_canonical(quat_multiply(self.q, dq))
-        f = np.asarray(accel_frd, float) - self.accel_bias
+        f = accel_frd - self.accel_bias
         self.v_z += dt * (float(rotation(self.q)[2, :] @ f) + GRAVITY)
         if self._engaged and float(np.linalg.norm(f)) > self.impact:
             self.touched_down = True

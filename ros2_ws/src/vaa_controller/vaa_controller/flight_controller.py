@@ -227,6 +227,15 @@ class FlightController:
     def update_attitude_only(self, dt: float, fallback: AttitudeOnlyLanding) -> np.ndarray:
         """Motor thrusts [N] of the attitude-only landing (fallback.py) on its dead reckoning."""
         q_d, thrust = fallback.command(dt)
+        return self.hold_attitude(dt, fallback, q_d, thrust)
+
+    def hold_attitude(self, dt: float, fallback: AttitudeOnlyLanding, q_d, thrust: float
+                      ) -> np.ndarray:
+        """Motor thrusts [N] flying ``q_d`` and ``thrust`` [N] on the IMU dead reckoning.
+
+        Bridges a gap in the estimates: the attitude loop stays closed on the
+        raw gyro while the velocity loop waits (mc_att_vel_controller_node).
+        """
         torque, _ = self.attitude.update(dt, tuple(fallback.q), tuple(fallback.omega), q_d)
         motors, _ = self.mixer.mix(thrust, torque)
         return motors

@@ -6,9 +6,12 @@ Supervisor (arming, failsafes, RC manual mode) -> FlightController (position
 loop, reference model, the paper's velocity controller, attitude controller,
 mixer). While the estimate is stale or invalid it runs on /uav/imu instead:
 an attitude-only landing dead-reckoned from the last good estimate
-(fallback.py). Subscribes /uav/estimator/state, /uav/estimator/odom
-(position, map ENU), /uav/imu (FLU), /uav/setpoint, /uav/command, /uav/rc;
-publishes /uav/actuators (per-motor
+(fallback.py). The dead reckoning runs on every IMU sample; when no estimate
+has come for ``BRIDGE_GAP`` s it also flies the last attitude setpoint and
+thrust on it, so the attitude loop never runs open while the estimate is
+late or, for ``estimator_timeout``, after the estimator died. Subscribes
+/uav/estimator/state, /uav/estimator/odom (position, map ENU), /uav/imu
+(FLU), /uav/setpoint, /uav/command, /uav/rc; publishes /uav/actuators (per-motor
 thrust, N, at the estimator rate), /uav/control/attitude_setpoint and
 /uav/control/status (20 Hz). Parameters: vaa_controller.params (units,
 ranges) and config/mc_att_vel_controller.yaml; read once at start.
@@ -44,6 +47,10 @@ from vaa_msgs.msg import (
     TrajectorySetpoint,
     VehicleCommand,
 )
+
+#: [s] of IMU samples without an estimate after which the attitude loop is
+#: flown on the IMU dead reckoning until the next estimate (4 samples at 200 Hz).
+BRIDGE_GAP = 0.02
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
@@ -136,12 +143,20 @@ class McAttVelControllerNode(Node):
         return last.thrust < 0.7 * self.hover and abs(s.velocity_world.z) < 0.15
 
     def imu_callback(self, msg: Imu) -> None:
-        """Dead-reckon on the raw IMU; fly the attitude-only landing while the estimate is bad."""
+        """Dead-reckon on the raw IMU; fly the attitude-only landing while the estimate is bad.
+
+        The dead reckoning runs on every sample, so it is current when it takes over.
+        """
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         dt = 0.0 if self._imu_t is None else min(0.05, max(0.0, t - self._imu_t))
         self._imu_t = t
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        self.fallback.propagate(dt, flu_to_frd((w.x, w.y, w.z)), flu_to_frd((a.x, a.y, a.z)),
+                                t=t)
         now = self._now()
         if self._estimator_ok(now):
+            if t - self._state_t > BRIDGE_GAP:
+                self._bridge(msg.header.stamp, t, dt)
             return                                     # the estimator path flies
         if self.supervisor.armed and not self.supervisor.killed and not self._on_imu:
             s = self._state
@@ -152,9 +167,25 @@ class McAttVelControllerNode(Node):
                    f'{now - self._state_wall:.3f} s since the last one, IMU '
                    f'{(self._imu_t or 0.0) - self._state_t:.3f} s ahead of it'))
         self._on_imu = True
-        w, a = msg.angular_velocity, msg.linear_acceleration
-        self.fallback.propagate(dt, flu_to_frd((w.x, w.y, w.z)), flu_to_frd((a.x, a.y, a.z)))
         self._step(msg.header.stamp, now, False, dt)
+
+    def _bridge(self, stamp, t: float, dt: float) -> None:
+        """Estimates are late: hold the last attitude setpoint and thrust on the IMU.
+
+        Without this the motors would keep their last command, residual
+        torque included, until the estimate counts as stale
+        (``estimator_timeout``, 0.5 s), and a vehicle whose estimator died
+        could tilt by tens of degrees before the attitude-only landing
+        starts. The velocity loop resumes with the next estimate.
+        """
+        d, last = self._decision, self._last
+        if (last is None or d is None or not d.motors_on or d.attitude_only
+                or not self.supervisor.armed or self.supervisor.killed
+                or not self.fallback.seeded):
+            return
+        motors = self.controller.hold_attitude(dt, self.fallback, last.q_d, last.thrust)
+        self._t_prev = t                   # the next estimate step covers only what follows
+        self._publish_motors(stamp, [float(v) for v in motors], True)
 
     def odom_callback(self, msg: Odometry) -> None:
         """Keep the estimated position (map ENU -> NED)."""
@@ -199,7 +230,7 @@ class McAttVelControllerNode(Node):
         if ok:
             self._on_imu = False
             self.fallback.seed(_q(msg.attitude), _v(msg.velocity_world), _v(msg.gyro_bias),
-                               _v(msg.accel_bias))
+                               _v(msg.accel_bias), t=t)
             self._step(msg.header.stamp, now, True, dt)
 
     def _step(self, stamp, now: float, ok: bool, dt: float) -> None:
