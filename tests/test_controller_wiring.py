@@ -26,6 +26,16 @@ FAILSAFE_NONE, FAILSAFE_SETPOINT_TIMEOUT, FAILSAFE_SETPOINT_LOST = 0, 1, 2
 FAILSAFE_ESTIMATOR_INVALID, FAILSAFE_RC_LOST = 3, 4
 
 
+def run_pilot(procs, env, script: str, *args: str, timeout: float = 90.0) -> dict:
+    """Run a pilot from tests/nodes to its end; check it and every node; its JSON summary."""
+    result = subprocess.run([sys.executable, str(NODES / script), *args], env=env,
+                            capture_output=True, text=True, timeout=timeout, check=False)
+    for proc in procs:
+        assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
 @pytest.fixture
 def graph(ros_env):
     procs = [node('vaa_sim.sim_node', ros_env, 'scenario:=hover', 'seed:=4'),
@@ -39,13 +49,7 @@ def graph(ros_env):
 
 
 def test_it_takes_off_then_holds_lands_and_disarms_when_the_setpoints_stop(ros_env, graph):
-    result = subprocess.run([sys.executable, str(NODES / 'controller_pilot.py'),
-                             '--fly', '7', '--listen', '14'], env=ros_env,
-                            capture_output=True, text=True, timeout=90, check=False)
-    for proc in graph:
-        assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
-    assert result.returncode == 0, result.stderr
-    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    seen = run_pilot(graph, ros_env, 'controller_pilot.py', '--fly', '7', '--listen', '14')
     assert seen['alt_when_silent'] > 0.7                      # flew up to about 1 m
     statuses = [tuple(s) for s in seen['status']]
     assert (MODE_HOLD, FAILSAFE_SETPOINT_TIMEOUT) in statuses
@@ -57,11 +61,8 @@ def test_it_takes_off_then_holds_lands_and_disarms_when_the_setpoints_stop(ros_e
 
 
 def test_kill_stops_the_motors_at_once_and_keeps_them_off(ros_env, graph):
-    result = subprocess.run([sys.executable, str(NODES / 'controller_pilot.py'),
-                             '--fly', '6', '--listen', '2', '--kill'], env=ros_env,
-                            capture_output=True, text=True, timeout=90, check=False)
-    assert result.returncode == 0, result.stderr
-    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    seen = run_pilot(graph, ros_env, 'controller_pilot.py', '--fly', '6', '--listen', '2',
+                     '--kill')
     assert seen['alt_when_silent'] > 0.7
     after = seen['after_kill']
     assert after, 'no actuator message after KILL'
@@ -97,12 +98,7 @@ def test_when_the_estimator_dies_in_flight_it_lands_upright_on_the_imu_and_disar
 
 
 def test_a_pilot_flies_the_rc_sticks_and_a_lost_transmitter_lands_and_disarms(ros_env, graph):
-    result = subprocess.run([sys.executable, str(NODES / 'rc_pilot.py')], env=ros_env,
-                            capture_output=True, text=True, timeout=120, check=False)
-    for proc in graph:
-        assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
-    assert result.returncode == 0, result.stderr
-    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    seen = run_pilot(graph, ros_env, 'rc_pilot.py', timeout=120.0)
     statuses = [tuple(s) for s in seen['status']]
     # MANUAL before arming, armed and on the attitude sticks, then the velocity sticks,
     # then the failsafe landing, then MANUAL again once disarmed
@@ -123,13 +119,7 @@ def test_the_pid_baseline_velocity_law_flies_the_live_graph_too(ros_env):
              node('vaa_estimator.av_estimator_node', ros_env),
              node('vaa_controller.mc_att_vel_controller_node', ros_env, 'velocity_law:=pid')]
     try:
-        result = subprocess.run([sys.executable, str(NODES / 'controller_pilot.py'),
-                                 '--fly', '7', '--listen', '12'], env=ros_env,
-                                capture_output=True, text=True, timeout=90, check=False)
-        for proc in procs:
-            assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
-        assert result.returncode == 0, result.stderr
-        seen = json.loads(result.stdout.strip().splitlines()[-1])
+        seen = run_pilot(procs, ros_env, 'controller_pilot.py', '--fly', '7', '--listen', '12')
         assert 0.8 < seen['alt_when_silent'] < 1.2           # position hold at 1 m
         assert seen['max_tilt_deg'] < 10.0
         assert seen['armed'] is False and seen['alt'] < 0.05  # the failsafes still land it

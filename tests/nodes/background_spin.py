@@ -9,6 +9,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from vaa_common.ros_node import teardown_watchdog
+
 
 def spin_in_background(node: Node) -> Callable[[], None]:
     """Start spinning ``node``; return a function that shuts rclpy down and joins the thread."""
@@ -27,6 +29,7 @@ def spin_in_background(node: Node) -> Callable[[], None]:
     def stop() -> None:
         rclpy.try_shutdown()          # makes executor.spin() return
         thread.join(timeout=5.0)
-        node.destroy_node()
+        with teardown_watchdog():
+            node.destroy_node()
 
     return stop

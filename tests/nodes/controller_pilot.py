@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import time
 
 import rclpy
 from background_spin import spin_in_background
+from pilot_common import status_tracker, tilt_deg
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -53,20 +53,15 @@ def main() -> None:
         seen['alt'] = -msg.position.z
         seen['max_alt'] = max(seen['max_alt'], seen['alt'])
         q = msg.attitude
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (q.x * q.x + q.y * q.y)))))
+        tilt = tilt_deg(q)
         if tilt > seen['max_tilt_deg']:
             seen['max_tilt_deg'] = tilt
             seen['max_tilt_at'] = [round(time.monotonic() - t_start, 2), round(seen['alt'], 3)]
 
-    def on_status(msg):
-        key = [int(msg.mode), int(msg.failsafe)]
-        if not seen['status'] or seen['status'][-1] != key:
-            seen['status'].append(key)
-        seen['armed'] = bool(msg.armed)
-
     node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
     node.create_subscription(SimTruth, '/sim/truth', on_truth, CONTROL)
-    node.create_subscription(ControllerStatus, '/uav/control/status', on_status, CONTROL)
+    node.create_subscription(ControllerStatus, '/uav/control/status', status_tracker(seen),
+                             CONTROL)
     seen['after_kill'] = []
     kill_time = [None]
 

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import time
 
 import rclpy
 from background_spin import spin_in_background
+from pilot_common import status_tracker, tilt_deg
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -57,18 +57,12 @@ def main() -> None:
         seen['vz_up'] = -msg.velocity.z
         seen['v_north'] = msg.velocity.x
         q = msg.attitude
-        seen['tilt_deg'] = math.degrees(math.acos(max(-1.0, min(
-            1.0, 1.0 - 2.0 * (q.x * q.x + q.y * q.y)))))
-
-    def on_status(msg: ControllerStatus) -> None:
-        key = [int(msg.mode), int(msg.failsafe)]
-        if not seen['status'] or seen['status'][-1] != key:
-            seen['status'].append(key)
-        seen['armed'] = bool(msg.armed)
+        seen['tilt_deg'] = tilt_deg(q)
 
     node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
     node.create_subscription(SimTruth, '/sim/truth', on_truth, CONTROL)
-    node.create_subscription(ControllerStatus, '/uav/control/status', on_status, CONTROL)
+    node.create_subscription(ControllerStatus, '/uav/control/status', status_tracker(seen),
+                             CONTROL)
     stop_spinning = spin_in_background(node)
 
     def send(roll: float, pitch: float, throttle: float, stick_mode: float,
