@@ -18,6 +18,7 @@ set(msg_files
   "msg/LinkStatus.msg"
   "msg/PhoneCommand.msg"
   "msg/RcInput.msg"
+  "msg/SimStatus.msg"
   "msg/SimTruth.msg"
   "msg/TrajectorySetpoint.msg"
   "msg/VehicleCommand.msg"

@@ -117,9 +117,9 @@ def setpoint_from_msg(msg: TrajectorySetpoint) -> Setpoint:
 class GroundStationFsmNode(Node):
     """Thin wrapper: topics and stdin -> GroundStationFsm -> topics and stdout."""
 
-    def __init__(self) -> None:
+    def __init__(self, **node_options) -> None:
         """Declare the parameters, build the machine, create the topics and the terminal."""
-        super().__init__(NODE_NAME)
+        super().__init__(NODE_NAME, **node_options)
         values = {}
         for spec in PARAMETERS:
             default = default_value(spec)

@@ -73,9 +73,9 @@ def _q(msg: Quaternion) -> tuple[float, float, float, float]:
 class McAttVelControllerNode(Node):
     """Thin wrapper around Supervisor + FlightController."""
 
-    def __init__(self) -> None:
+    def __init__(self, **node_options) -> None:
         """Declare parameters, build the cores, create the topics."""
-        super().__init__('mc_att_vel_controller')
+        super().__init__('mc_att_vel_controller', **node_options)
         values = {}
         for f in dataclasses.fields(ControllerParams):
             values[f.name] = self.declare_parameter(f.name, f.default,

@@ -42,9 +42,9 @@ def _descriptor(name: str, default) -> ParameterDescriptor:
 class AvEstimatorNode(Node):
     """Thin wrapper: parameters -> EstimatorParams, messages -> core, core -> messages."""
 
-    def __init__(self) -> None:
+    def __init__(self, **node_options) -> None:
         """Declare every parameter, build the core, create the topics."""
-        super().__init__('av_estimator')
+        super().__init__('av_estimator', **node_options)
         values = {}
         for f in dataclasses.fields(EstimatorParams):
             default = f.default

@@ -64,9 +64,9 @@ FLOAT_PARAMETERS = (
 class McQuatPosControlNode(Node):
     """Publishes the velocity measurement of the mocap and GPS streams."""
 
-    def __init__(self) -> None:
+    def __init__(self, **node_options) -> None:
         """Declare the parameters, build the core, create the topics."""
-        super().__init__('mc_quat_pos_control')
+        super().__init__('mc_quat_pos_control', **node_options)
         params, use_gps, self.gps_std = self.declare_node_parameters()
         self.mocap = MocapVelocity(params)
         self.max_speed = params.max_speed

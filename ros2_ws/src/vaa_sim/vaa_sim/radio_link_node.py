@@ -74,9 +74,9 @@ FLOAT_PARAMETERS = (
 class RadioLinkNode(Node):
     """Relays the ground-station and vehicle topics through an emulated radio link."""
 
-    def __init__(self) -> None:
+    def __init__(self, **node_options) -> None:
         """Declare the parameters, build the link, create the routes and timers."""
-        super().__init__('radio_link')
+        super().__init__('radio_link', **node_options)
         params, seed = self.declare_link_parameters()
         self.link = RadioLink(params, np.random.default_rng(seed))
         self.caps = {MOCAP_CHANNEL: params.mocap_rate_cap_hz,

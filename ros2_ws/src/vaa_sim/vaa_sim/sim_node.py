@@ -47,9 +47,9 @@ def _float_param(description: str, low: float, high: float) -> ParameterDescript
 class SimNode(Node):
     """Wraps :class:`vaa_sim.simulation.Simulation` (see the module docstring)."""
 
-    def __init__(self) -> None:
+    def __init__(self, **node_options) -> None:
         """Declare parameters, load the scenario, create the topics and start the loop."""
-        super().__init__('sim')
+        super().__init__('sim', **node_options)
         self.declare_parameter('scenario', 'hover', ParameterDescriptor(
             description='scenario name or YAML path: vehicle, wind, sensors and faults '
                         '(its mission is ignored live; the ground station flies)'))

@@ -38,9 +38,9 @@ def _q(msg) -> tuple[float, float, float, float]:
 class StatusLineNode(Node):
     """Collects the latest of each topic; prints through the throttle."""
 
-    def __init__(self) -> None:
+    def __init__(self, **node_options) -> None:
         """Parameters, subscriptions, a 5 Hz check."""
-        super().__init__('status_line')
+        super().__init__('status_line', **node_options)
 
         def rng(text, low, high):
             return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
