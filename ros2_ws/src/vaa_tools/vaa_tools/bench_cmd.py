@@ -4,6 +4,7 @@ vaa bench sim         batch simulator speed as a multiple of real time
 vaa bench estimator   estimator time per step vs Mahony, replay time
 vaa bench controller  velocity-step and figure-eight tracking vs a PID baseline
 vaa bench bag         recorder throughput and loss, play timing error
+vaa bench graph       the live simulation graph: CPU per process, latency, real-time factor
 """
 
 from __future__ import annotations
@@ -43,9 +44,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e.add_argument('--seed', type=int, default=1)
     e.add_argument('--repeat', type=int, default=3, help='timed passes (best is reported)')
     e.set_defaults(func=bench_estimator)
-    from vaa_tools import bag_bench, controller_bench
+    from vaa_tools import bag_bench, controller_bench, graph_bench
     controller_bench.add_parser(targets)
     bag_bench.add_parser(targets)
+    graph_bench.add_parser(targets)
 
 
 def bench_sim(args: argparse.Namespace) -> int:
