@@ -15,6 +15,7 @@ description: simulated vehicle, estimator, controller and ground station
 # flight against this list). /rosout, /parameter_events and /clock stay shared.
 topics:
   - /gs/command
+  - /gs/control/status
   - /gs/estimator/state
   - /gs/fsm/command
   - /gs/fsm/state
@@ -24,7 +25,9 @@ topics:
   - /gs/setpoint
   - /gs/setpoint/external
   - /sim/rc/set
+  - /sim/status
   - /sim/truth
+  - /sim/truth/low_rate
   - /sim/truth/odom
   - /uav/actuators
   - /uav/command
@@ -91,7 +94,7 @@ nodes:
     stop_timeout: 30.0    # time to land before the rest of the graph is stopped
     param_files: [$(find-pkg-share ground_station_fsm)/config/ground_station_fsm.yaml]
     # the ground station hears the vehicle through the radio (10 Hz telemetry)
-    remap: {/uav/estimator/state: /gs/estimator/state}
+    remap: {/uav/estimator/state: /gs/estimator/state, /uav/control/status: /gs/control/status}
 
   # One throttled line of FSM state, position, speed and attitude error.
   - name: status_line

@@ -6,7 +6,8 @@ setpoints, answers ARM/DISARM/KILL, reports every /gs/fsm/state it receives
 and publishes FsmCommand on request, as ``ros2 topic pub`` would); then the
 FSM with the real simulator, radio link, estimator and controller (the stub
 only observing: FSM states, controller status, Vicon position), typing 1, 2,
-7, 3: take-off, hover, one figure-eight, land.
+7, 3: take-off, hover, one figure-eight, land; there the FSM hears the
+estimator state and the controller status through the radio (/gs/...).
 """
 
 from __future__ import annotations
@@ -64,9 +65,11 @@ class Graph:
         stub = [sys.executable, str(NODES / 'fsm_vehicle_stub.py')]
         self.stub = Proc(stub + (['--observe'] if observe else []), env)
         fsm = [sys.executable, '-m', 'ground_station_fsm.ground_station_fsm_node', '--ros-args']
-        # with the real vehicle, the estimate comes over the radio's 10 Hz telemetry
-        self.fsm = Proc(fsm + (['-r', '/uav/estimator/state:=/gs/estimator/state'] if observe
-                               else ['-p', 'touchdown_time:=0.5']), env)
+        # with the real vehicle, the estimate and the controller status come over the
+        # radio's 10 Hz telemetry, as in graphs/sim.yaml
+        radio = ['-r', '/uav/estimator/state:=/gs/estimator/state',
+                 '-r', '/uav/control/status:=/gs/control/status']
+        self.fsm = Proc(fsm + (radio if observe else ['-p', 'touchdown_time:=0.5']), env)
 
     def ready(self) -> None:
         """Discovery done: the stub has the FSM's state, the FSM all three vehicle inputs."""

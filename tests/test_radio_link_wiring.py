@@ -2,9 +2,10 @@
 
 Wall-clock run, three processes on a private DDS domain: radio_link (with its
 shipped config/radio_link.yaml), tests/nodes/radio_talker.py (100 Hz mocap,
-setpoints, commands, estimator states for 6 s) and tests/nodes/radio_listener.py
-(records what comes out). Simulated-time run: radio_link with use_sim_time and
-a link-down window, driven by tests/nodes/radio_sim_clock.py at twice real time.
+setpoints, commands, estimator states, 20 Hz controller status for 6 s) and
+tests/nodes/radio_listener.py (records what comes out). Simulated-time run:
+radio_link with use_sim_time and a link-down window, driven by
+tests/nodes/radio_sim_clock.py at twice real time.
 Each run happens once per module; each test checks one claim.
 """
 
@@ -22,7 +23,7 @@ import numpy as np
 import pytest
 from processes import stop
 
-from vaa_msgs.msg import TrajectorySetpoint, VehicleCommand
+from vaa_msgs.msg import ControllerStatus, TrajectorySetpoint, VehicleCommand
 
 REPO = Path(__file__).resolve().parents[1]
 NODES = Path(__file__).parent / 'nodes'
@@ -172,6 +173,17 @@ def test_estimator_telemetry_reaches_the_ground_capped_at_10_hz(run):
     listener = run['listener']
     rate = rate_in(listener['state_times'], middle(listener['mocap']))
     assert rate == pytest.approx(10.0, rel=0.1)
+
+
+def test_the_controller_status_reaches_the_ground_in_order_capped_at_10_hz(run):
+    listener = run['listener']
+    received = listener['control_status']
+    rate = rate_in([r[0] for r in received], middle(listener['mocap']))
+    assert rate == pytest.approx(10.0, rel=0.1)          # the controller's 20 Hz, halved
+    assert run['talker']['status'] / DURATION_S == pytest.approx(20.0, rel=0.05)
+    seqs = [r[1] for r in received]
+    assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+    assert all(r[2] is True and r[3] == ControllerStatus.MODE_AUTO_POSITION for r in received)
 
 
 def test_the_link_status_reports_the_cap_and_the_latency_once_a_second(run):

@@ -61,7 +61,8 @@ def test_the_headless_figure8_flight_exits_0_after_a_clean_landing(flight):
 def test_every_message_of_the_bag_decodes_with_rosbags_and_the_graph_topics_are_there(recorded):
     for topic in ('/uav/imu', '/uav/mag', '/gs/mocap/pose', '/uav/mocap/pose',
                   '/uav/estimator/state', '/uav/actuators', '/uav/control/status',
-                  '/gs/setpoint', '/uav/setpoint', '/gs/fsm/state', '/sim/truth'):
+                  '/gs/setpoint', '/uav/setpoint', '/gs/fsm/state', '/sim/truth',
+                  '/gs/estimator/state', '/gs/control/status'):   # the radio's telemetry
         assert recorded.get(topic), f'{topic} missing from the bag'
     imu = [t for t, _ in recorded['/uav/imu']]
     rate = (len(imu) - 1) / ((imu[-1] - imu[0]) * 1e-9)

@@ -1,10 +1,11 @@
 """Test node: records what radio_link delivers, prints it as one JSON line (wiring test).
 
-Subscribes to /uav/mocap/pose, /uav/setpoint, /uav/command, /gs/estimator/state
-and /gs/link/status. Records the steady-clock receive time (s), sequence number
-(pose.position.x), header stamp and ROS-clock receive time (ns) of every pose, receive times of the
-estimator states, every link status with its receive time, and the last
-setpoint and command. Exits once
+Subscribes to /uav/mocap/pose, /uav/setpoint, /uav/command, /gs/estimator/state,
+/gs/control/status and /gs/link/status. Records the steady-clock receive time (s),
+sequence number (pose.position.x), header stamp and ROS-clock receive time (ns) of
+every pose, receive times of the estimator states, receive time, sequence number
+(message), armed and mode of every controller status, every link status with its
+receive time, and the last setpoint and command. Exits once
 poses have arrived and then none for --quiet seconds, or after --timeout.
 
 Usage: radio_listener.py [--quiet S] [--timeout S]
@@ -23,7 +24,13 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL, SENSOR
-from vaa_msgs.msg import EstimatorState, LinkStatus, TrajectorySetpoint, VehicleCommand
+from vaa_msgs.msg import (
+    ControllerStatus,
+    EstimatorState,
+    LinkStatus,
+    TrajectorySetpoint,
+    VehicleCommand,
+)
 
 
 class RadioListener(Node):
@@ -33,6 +40,7 @@ class RadioListener(Node):
         super().__init__('radio_listener')
         self.mocap: list[list[float]] = []
         self.state_times: list[float] = []
+        self.control_status: list[list] = []
         self.statuses: list[dict] = []
         self.last: dict[str, dict] = {}
         self.setpoint_count = 0
@@ -42,6 +50,8 @@ class RadioListener(Node):
         self.create_subscription(VehicleCommand, '/uav/command', self.command_callback, CONTROL)
         self.create_subscription(EstimatorState, '/gs/estimator/state',
                                  lambda _: self.state_times.append(time.monotonic()), CONTROL)
+        self.create_subscription(ControllerStatus, '/gs/control/status',
+                                 self.control_status_callback, CONTROL)
         self.create_subscription(LinkStatus, '/gs/link/status', self.status_callback, CONTROL)
 
     def mocap_callback(self, msg: PoseStamped) -> None:
@@ -62,6 +72,10 @@ class RadioListener(Node):
     def command_callback(self, msg: VehicleCommand) -> None:
         """Keep the last command."""
         self.last['command'] = {'command': msg.command, 'source': msg.source}
+
+    def control_status_callback(self, msg: ControllerStatus) -> None:
+        """Record receive time, sequence number, armed and mode of a controller status."""
+        self.control_status.append([time.monotonic(), int(msg.message), msg.armed, msg.mode])
 
     def status_callback(self, msg: LinkStatus) -> None:
         """Record a link status with its receive time."""
@@ -89,6 +103,7 @@ def main() -> int:
     node.destroy_node()
     rclpy.try_shutdown()
     print(json.dumps({'mocap': node.mocap, 'state_times': node.state_times,
+                      'control_status': node.control_status,
                       'statuses': node.statuses, **node.last}), flush=True)
     return 0 if node.mocap else 3
 

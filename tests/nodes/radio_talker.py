@@ -4,7 +4,9 @@ Waits until radio_link and the listener are in the graph, then for --duration
 seconds (steady-clock timers) publishes PoseStamped on /gs/mocap/pose at
 --mocap-rate Hz (pose.position.x = sequence number, stamp = clock now), a
 recognisable TrajectorySetpoint on /gs/setpoint at 20 Hz, a VehicleCommand ARM
-on /gs/command at 2 Hz and an EstimatorState on /uav/estimator/state at 50 Hz.
+on /gs/command at 2 Hz, an EstimatorState on /uav/estimator/state at 50 Hz and
+a ControllerStatus on /uav/control/status at 20 Hz (armed, mode AUTO_POSITION,
+message = its sequence number), as the controller sends it.
 Then prints one JSON line: what it published (mocap stamps per sequence number).
 
 Usage: radio_talker.py [--duration S] [--mocap-rate HZ] [--wait-timeout S]
@@ -24,11 +26,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL, SENSOR
-from vaa_msgs.msg import EstimatorState, TrajectorySetpoint, VehicleCommand
+from vaa_msgs.msg import ControllerStatus, EstimatorState, TrajectorySetpoint, VehicleCommand
 
 
 class RadioTalker(Node):
-    """Publishes the four input streams of radio_link at fixed steady-clock rates."""
+    """Publishes the five input streams of radio_link at fixed steady-clock rates."""
 
     def __init__(self, mocap_rate: float) -> None:
         super().__init__('radio_talker')
@@ -37,15 +39,18 @@ class RadioTalker(Node):
         self.setpoint_pub = self.create_publisher(TrajectorySetpoint, '/gs/setpoint', CONTROL)
         self.command_pub = self.create_publisher(VehicleCommand, '/gs/command', CONTROL)
         self.state_pub = self.create_publisher(EstimatorState, '/uav/estimator/state', CONTROL)
+        self.status_pub = self.create_publisher(ControllerStatus, '/uav/control/status', CONTROL)
         self.stamps: list[list[int]] = []
-        self.counts = {'setpoint': 0, 'command': 0, 'state': 0}
+        self.counts = {'setpoint': 0, 'command': 0, 'state': 0, 'status': 0}
 
     def graph_ready(self) -> bool:
         """radio_link subscribes to our topics and the listener to its outputs."""
         return (self.count_subscribers('/gs/mocap/pose') >= 1
                 and self.count_subscribers('/gs/setpoint') >= 1
                 and self.count_subscribers('/uav/mocap/pose') >= 1
-                and self.count_subscribers('/uav/setpoint') >= 1)
+                and self.count_subscribers('/uav/setpoint') >= 1
+                and self.count_subscribers('/uav/control/status') >= 1
+                and self.count_subscribers('/gs/control/status') >= 1)
 
     def start(self) -> None:
         """Create the publishing timers on the steady clock."""
@@ -54,6 +59,7 @@ class RadioTalker(Node):
         self.create_timer(0.05, self.setpoint_callback, clock=steady)
         self.create_timer(0.5, self.command_callback, clock=steady)
         self.create_timer(0.02, self.state_callback, clock=steady)
+        self.create_timer(0.05, self.status_callback, clock=steady)
 
     def mocap_callback(self) -> None:
         """Publish the next pose; its sequence number rides in position.x."""
@@ -93,6 +99,14 @@ class RadioTalker(Node):
         msg.aiding_resets = self.counts['state']
         self.counts['state'] += 1
         self.state_pub.publish(msg)
+
+    def status_callback(self) -> None:
+        """Publish a controller status (20 Hz, the link caps it at 10 Hz)."""
+        msg = ControllerStatus(mode=ControllerStatus.MODE_AUTO_POSITION, armed=True,
+                               message=str(self.counts['status']))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.counts['status'] += 1
+        self.status_pub.publish(msg)
 
 
 def main() -> int:

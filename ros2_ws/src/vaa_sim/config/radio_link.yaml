@@ -8,5 +8,6 @@ radio_link:
     loss_probability: 0.0      # [-] probability that a message passing the rate cap is lost, 0.0 to 1.0
     mocap_rate_cap: 40.0       # [Hz] /gs/mocap/pose -> /uav/mocap/pose cap, 0.1 to 1000 (paper: 40 Hz)
     telemetry_rate_cap: 10.0   # [Hz] /uav/estimator/state -> /gs/estimator/state cap, 0.1 to 1000
+    status_rate_cap: 10.0      # [Hz] /uav/control/status -> /gs/control/status cap, 0.1 to 1000 (sent at 20 Hz)
     link_down_windows: []      # [s since node start] outages, flat [start0, end0, start1, end1, ...]; floats (12.0, not 12); start < end
     seed: 0                    # [-] seed of the loss and jitter draws, 0 to 2147483647

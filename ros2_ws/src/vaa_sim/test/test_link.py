@@ -7,7 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from vaa_sim.link import MOCAP_CHANNEL, LinkError, LinkParams, RadioLink, windows_from_flat
+from vaa_sim.link import (
+    MOCAP_CHANNEL,
+    STATUS_CHANNEL,
+    TELEMETRY_CHANNEL,
+    LinkError,
+    LinkParams,
+    RadioLink,
+    windows_from_flat,
+)
 
 
 def make_link(seed: int = 0, **kwargs) -> RadioLink:
@@ -72,6 +80,26 @@ def test_the_rate_cap_gives_40_hz_when_the_100_hz_input_arrives_with_jitter():
 def test_the_rate_cap_gives_the_cap_for_any_faster_input(input_hz):
     delivered = run(make_link(), stream(input_hz, 10.0, cap=40.0), poll_dt=1e-3)
     assert len(delivered) / 10.0 == pytest.approx(40.0, rel=0.02)
+
+
+def test_the_status_and_telemetry_channels_each_keep_their_own_10_hz_cap():
+    caps = LinkParams().rate_caps()
+    offers = sorted(stream(200.0, 10.0, TELEMETRY_CHANNEL, caps[TELEMETRY_CHANNEL])
+                    + stream(20.0, 10.0, STATUS_CHANNEL, caps[STATUS_CHANNEL]))
+    link = make_link()
+    delivered = run(link, offers, poll_dt=1e-3)
+    status = [p for _, ch, p in delivered if ch == STATUS_CHANNEL]
+    telemetry = [p for _, ch, p in delivered if ch == TELEMETRY_CHANNEL]
+    assert len(status) / 10.0 == pytest.approx(10.0, abs=0.11)     # 100 or 101 of 200
+    assert len(telemetry) / 10.0 == pytest.approx(10.0, abs=0.11)  # 100 or 101 of 2000
+    assert max(np.diff(status)) <= 0.1 + 1e-9       # the latest status is never 0.1 s stale
+    assert link.counters(STATUS_CHANNEL).dropped_rate_cap == 200 - len(status)
+
+
+def test_the_rate_caps_name_the_capped_channels():
+    caps = LinkParams(mocap_rate_cap_hz=30.0, telemetry_rate_cap_hz=5.0,
+                      status_rate_cap_hz=4.0).rate_caps()
+    assert caps == {MOCAP_CHANNEL: 30.0, TELEMETRY_CHANNEL: 5.0, STATUS_CHANNEL: 4.0}
 
 
 def test_a_stream_slower_than_the_cap_passes_whole():
@@ -222,6 +250,7 @@ def test_reset_forgets_in_flight_messages_and_counters_and_accepts_earlier_times
     ('latency_s', 'fast'), ('jitter_s', -1.0), ('loss_probability', -0.1),
     ('loss_probability', 1.5), ('loss_probability', math.nan), ('mocap_rate_cap_hz', 0.0),
     ('mocap_rate_cap_hz', -40.0), ('telemetry_rate_cap_hz', 0.0), ('mocap_rate_cap_hz', True),
+    ('status_rate_cap_hz', 0.0), ('status_rate_cap_hz', math.nan),
 ])
 def test_bad_parameters_raise_a_link_error_naming_the_field(field, value):
     with pytest.raises(LinkError, match=field):
@@ -258,6 +287,7 @@ def test_parameters_are_frozen_and_windows_normalised_to_float_pairs():
 def test_the_defaults_are_those_of_the_paper_radio():
     params = LinkParams()
     assert params.mocap_rate_cap_hz == 40.0
+    assert params.telemetry_rate_cap_hz == params.status_rate_cap_hz == 10.0
     assert (params.latency_s, params.jitter_s, params.loss_probability) == (0.010, 0.002, 0.0)
     assert params.link_down_windows == ()
 

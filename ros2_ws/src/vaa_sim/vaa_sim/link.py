@@ -4,7 +4,10 @@ In Bangura et al. (ACRA 2015) the ground station forwards the Vicon pose,
 the setpoints and the commands to the PX4 over a 915 MHz 3DR radio whose
 throughput caps the mocap stream at 40 Hz; telemetry flows back over the same
 radio. :class:`RadioLink` reproduces what that link does to a message stream,
-channel by channel (a channel is one topic: ``mocap``, ``setpoint``, ...):
+channel by channel (a channel is one topic: ``mocap``, ``setpoint``, ...). Each
+channel has its own rate-cap schedule, FIFO and counters, so two topics never
+compete for one cap: the vehicle's estimator state (``telemetry``) and its
+controller status (``status``) each get their own (:meth:`LinkParams.rate_caps`).
 
 1. **Link down.** A message offered inside a link-down window, or whose
    delivery would fall inside one, is dropped (``dropped_link_down``).
@@ -51,6 +54,10 @@ import numpy as np
 
 #: Channel whose delivered rate :meth:`RadioLink.mocap_rate` reports.
 MOCAP_CHANNEL = 'mocap'
+#: Vehicle -> ground estimator state.
+TELEMETRY_CHANNEL = 'telemetry'
+#: Vehicle -> ground controller status.
+STATUS_CHANNEL = 'status'
 
 #: Slack (s) on the rate-cap comparison, so that float sums landing a few ulps
 #: after an input sample do not push acceptance to the next sample.
@@ -116,6 +123,9 @@ class LinkParams:
         telemetry_rate_cap_hz: Highest rate of the vehicle -> ground estimator
             state (Hz), > 0; 10 Hz is plenty for a display and leaves the
             radio's throughput to the mocap stream.
+        status_rate_cap_hz: Highest rate of the vehicle -> ground controller
+            status (Hz), > 0; the controller sends 20 Hz, 10 Hz keeps a state
+            change within 0.1 s at the ground and halves its share of the radio.
         link_down_windows: ``(start_s, end_s)`` intervals (s, on the caller's
             time base) during which nothing gets through; ``start_s < end_s``.
 
@@ -128,6 +138,7 @@ class LinkParams:
     loss_probability: float = 0.0
     mocap_rate_cap_hz: float = 40.0
     telemetry_rate_cap_hz: float = 10.0
+    status_rate_cap_hz: float = 10.0
     link_down_windows: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
@@ -138,6 +149,7 @@ class LinkParams:
             ('loss_probability', lambda v: 0 <= v <= 1, 'in [0, 1]'),
             ('mocap_rate_cap_hz', lambda v: v > 0, '> 0'),
             ('telemetry_rate_cap_hz', lambda v: v > 0, '> 0'),
+            ('status_rate_cap_hz', lambda v: v > 0, '> 0'),
         )
         for name, ok, rule in rules:
             value = _finite(name, getattr(self, name))
@@ -159,6 +171,12 @@ class LinkParams:
                     f'link_down_windows[{i}] must have start < end, got ({start}, {end})')
             windows.append((start, end))
         object.__setattr__(self, 'link_down_windows', tuple(windows))
+
+    def rate_caps(self) -> dict[str, float]:
+        """The capped channels and their caps (Hz); a channel not listed has no cap."""
+        return {MOCAP_CHANNEL: self.mocap_rate_cap_hz,
+                TELEMETRY_CHANNEL: self.telemetry_rate_cap_hz,
+                STATUS_CHANNEL: self.status_rate_cap_hz}
 
 
 @dataclass

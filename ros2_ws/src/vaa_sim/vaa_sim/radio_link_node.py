@@ -2,17 +2,21 @@
 
 Routes (absolute names, change them with ``-r from:=to``):
 
-=======================  =======================  ==================  =======  =============
+=======================  =======================  ==================  =======  ==================
 from                     to                       type                QoS      rate cap
-=======================  =======================  ==================  =======  =============
+=======================  =======================  ==================  =======  ==================
 /gs/mocap/pose           /uav/mocap/pose          PoseStamped         SENSOR   mocap_rate_cap
 /gs/setpoint             /uav/setpoint            TrajectorySetpoint  CONTROL  none
 /gs/command              /uav/command             VehicleCommand      CONTROL  none
 /uav/estimator/state     /gs/estimator/state      EstimatorState      CONTROL  telemetry_rate_cap
-=======================  =======================  ==================  =======  =============
+/uav/control/status      /gs/control/status       ControllerStatus    CONTROL  status_rate_cap
+=======================  =======================  ==================  =======  ==================
 
-The last route is the telemetry back to the ground station, capped at 10 Hz
-by default: enough for a display, and it leaves the radio to the mocap stream.
+The last two routes are the telemetry back to the ground station, each capped
+at 10 Hz by default: enough for a display and the ground-station FSM, and it
+leaves the radio to the mocap stream. Each route is its own link channel, with
+its own cap schedule: the 200 Hz estimator state and the 20 Hz controller
+status never compete for one cap.
 ``/gs/link/status`` (vaa_msgs/LinkStatus, CONTROL) reports the counters once
 a second; ``mean_latency`` is NaN while nothing was delivered in the last second.
 
@@ -44,15 +48,31 @@ from rclpy.parameter import Parameter
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_node import run_node
-from vaa_msgs.msg import EstimatorState, LinkStatus, TrajectorySetpoint, VehicleCommand
-from vaa_sim.link import MOCAP_CHANNEL, LinkError, LinkParams, RadioLink, windows_from_flat
+from vaa_msgs.msg import (
+    ControllerStatus,
+    EstimatorState,
+    LinkStatus,
+    TrajectorySetpoint,
+    VehicleCommand,
+)
+from vaa_sim.link import (
+    MOCAP_CHANNEL,
+    STATUS_CHANNEL,
+    TELEMETRY_CHANNEL,
+    LinkError,
+    LinkParams,
+    RadioLink,
+    windows_from_flat,
+)
 
 #: channel, message type, subscribed topic, published topic, QoS.
 ROUTES = (
     (MOCAP_CHANNEL, PoseStamped, '/gs/mocap/pose', '/uav/mocap/pose', SENSOR),
     ('setpoint', TrajectorySetpoint, '/gs/setpoint', '/uav/setpoint', CONTROL),
     ('command', VehicleCommand, '/gs/command', '/uav/command', CONTROL),
-    ('telemetry', EstimatorState, '/uav/estimator/state', '/gs/estimator/state', CONTROL),
+    (TELEMETRY_CHANNEL, EstimatorState, '/uav/estimator/state', '/gs/estimator/state',
+     CONTROL),
+    (STATUS_CHANNEL, ControllerStatus, '/uav/control/status', '/gs/control/status', CONTROL),
 )
 STATUS_PERIOD_S = 1.0
 
@@ -68,6 +88,9 @@ FLOAT_PARAMETERS = (
      'Highest forwarded mocap rate [Hz] (40 Hz: the 3DR radio of the paper).', 0.1, 1000.0),
     ('telemetry_rate_cap', _DEFAULTS.telemetry_rate_cap_hz,
      'Highest forwarded /uav/estimator/state rate to the ground [Hz].', 0.1, 1000.0),
+    ('status_rate_cap', _DEFAULTS.status_rate_cap_hz,
+     'Highest forwarded /uav/control/status rate to the ground [Hz] (it is sent at 20 Hz).',
+     0.1, 1000.0),
 )
 
 
@@ -79,8 +102,7 @@ class RadioLinkNode(Node):
         super().__init__('radio_link', **node_options)
         params, seed = self.declare_link_parameters()
         self.link = RadioLink(params, np.random.default_rng(seed))
-        self.caps = {MOCAP_CHANNEL: params.mocap_rate_cap_hz,
-                     'telemetry': params.telemetry_rate_cap_hz}
+        self.caps = params.rate_caps()
         self.start_ns: int | None = None
         self.last_ns = 0
         self.was_up = True
@@ -97,6 +119,7 @@ class RadioLinkNode(Node):
             f'radio link: latency {params.latency_s * 1e3:.1f} +- {params.jitter_s * 1e3:.1f} ms, '
             f'loss {params.loss_probability:.2f}, mocap cap {params.mocap_rate_cap_hz:g} Hz, '
             f'telemetry cap {params.telemetry_rate_cap_hz:g} Hz, '
+            f'status cap {params.status_rate_cap_hz:g} Hz, '
             f'{len(params.link_down_windows)} link-down window(s), seed {seed}')
 
     def declare_link_parameters(self) -> tuple[LinkParams, int]:
@@ -123,6 +146,7 @@ class RadioLinkNode(Node):
             loss_probability=values['loss_probability'],
             mocap_rate_cap_hz=values['mocap_rate_cap'],
             telemetry_rate_cap_hz=values['telemetry_rate_cap'],
+            status_rate_cap_hz=values['status_rate_cap'],
             link_down_windows=windows_from_flat(windows or []))
         return params, seed
 

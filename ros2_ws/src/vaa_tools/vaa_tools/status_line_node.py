@@ -1,38 +1,73 @@
 """The ``status_line`` node: a one-line live status of the graph on stdout (status_line.py).
 
-Subscribes /gs/fsm/state, /uav/control/status, /uav/estimator/state,
-/uav/estimator/odom and (simulation only) /sim/truth. The three 200 Hz
-streams are taken raw (serialized bytes, no Python decoding per message) and
-only the latest of each is decoded at the 5 Hz check: the node must not take
-CPU from the flight stack it watches. Parameters: ``period``
-[s] (0.2-60, default 2) between lines when something changed, ``heartbeat``
-[s] (1-600, default 10) between identical lines.
+It hears the vehicle as the ground station does, through the radio, and never
+subscribes a 200 Hz stream (it must not take CPU from the flight stack it
+watches):
+
+=======================  ================  =========  =======  =====================
+topic                    type              rate       QoS      use
+=======================  ================  =========  =======  =====================
+/gs/fsm/state            FsmState          on change  LATCHED  state code and name
+/gs/control/status       ControllerStatus  10 Hz      CONTROL  armed, mode, failsafe
+/gs/estimator/state      EstimatorState    10 Hz      CONTROL  speed, attitude
+/gs/mocap/pose           PoseStamped       100 Hz     SENSOR   position (map ENU)
+/sim/truth/low_rate      SimTruth          20 Hz      CONTROL  attitude error
+/sim/status              SimStatus         2 Hz       CONTROL  real time, referee
+=======================  ================  =========  =======  =====================
+
+The last two exist in simulation only. The estimator state has no position,
+so the position is the Vicon's. The pose is taken raw (serialized bytes, no
+Python decoding per message) and only the latest is decoded at the 5 Hz
+check. The estimates and the truth samples are kept (stamp, attitude) for
+about 1.6 s; at each check the newest estimate that two truth samples
+bracket is scored against the truth slerped to its stamp
+(status_line.attitude_error_deg); until one is, the previous error stays. A
+stamp going back (a simulation restarted) empties its buffer.
+Parameters: ``period`` [s] (0.2-60, default 2) between lines when something
+changed, ``heartbeat`` [s] (1-600, default 10) between identical lines.
 """
 
 from __future__ import annotations
 
 import sys
+from collections import deque
 
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from vaa_common.frames import enu_to_ned
-from vaa_common.qos import CONTROL, LATCHED
+from vaa_common.qos import CONTROL, LATCHED, SENSOR
 from vaa_common.ros_node import run_node
-from vaa_msgs.msg import ControllerStatus, EstimatorState, FsmState, SimTruth
+from vaa_msgs.msg import ControllerStatus, EstimatorState, FsmState, SimStatus, SimTruth
 from vaa_tools.status_line import (
     Snapshot,
+    Stamped,
     Throttle,
+    attitude_error_deg,
     change_key,
     format_line,
-    quaternion_angle_deg,
 )
+
+#: estimates (10 Hz) and truth samples (20 Hz) kept: about 1.6 s of each.
+ESTIMATES_KEPT = 16
+TRUTH_KEPT = 32
 
 
 def _q(msg) -> tuple[float, float, float, float]:
     return (msg.w, msg.x, msg.y, msg.z)
+
+
+def _stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _append(buffer: deque[Stamped], sample: Stamped) -> None:
+    """Append in stamp order; a stamp going back starts the buffer over."""
+    if buffer and sample[0] < buffer[-1][0]:
+        buffer.clear()
+    buffer.append(sample)
 
 
 class StatusLineNode(Node):
@@ -52,20 +87,22 @@ class StatusLineNode(Node):
                                                                   1.0, 600.0)).value
         self.throttle = Throttle(period, heartbeat)
         self.snap = Snapshot()
-        self._q_est = None
+        self.estimates: deque[Stamped] = deque(maxlen=ESTIMATES_KEPT)
+        self.truth: deque[Stamped] = deque(maxlen=TRUTH_KEPT)
+        self._pose: bytes | None = None
         self.create_subscription(FsmState, '/gs/fsm/state', self.on_fsm, LATCHED)
-        self.create_subscription(ControllerStatus, '/uav/control/status', self.on_status,
+        self.create_subscription(ControllerStatus, '/gs/control/status', self.on_status,
                                  CONTROL)
-        self._raw: dict[str, bytes] = {}
-        for topic, cls in (('/uav/estimator/state', EstimatorState),
-                           ('/uav/estimator/odom', Odometry), ('/sim/truth', SimTruth)):
-            self.create_subscription(cls, topic, self._keeper(topic), CONTROL, raw=True)
+        self.create_subscription(EstimatorState, '/gs/estimator/state', self.on_state, CONTROL)
+        self.create_subscription(PoseStamped, '/gs/mocap/pose', self.keep_pose, SENSOR,
+                                 raw=True)
+        self.create_subscription(SimTruth, '/sim/truth/low_rate', self.on_truth, CONTROL)
+        self.create_subscription(SimStatus, '/sim/status', self.on_sim_status, CONTROL)
         self.create_timer(0.2, self.tick)
 
-    def _keeper(self, topic: str):
-        def keep(data: bytes) -> None:
-            self._raw[topic] = data
-        return keep
+    def keep_pose(self, data: bytes) -> None:
+        """Keep the latest serialized pose; it is decoded at the check."""
+        self._pose = data
 
     def on_fsm(self, msg: FsmState) -> None:
         """FSM state code and name."""
@@ -77,30 +114,34 @@ class StatusLineNode(Node):
         self.snap.failsafe = int(msg.failsafe)
 
     def on_state(self, msg: EstimatorState) -> None:
-        """Estimated velocity (NED) and attitude."""
+        """Estimated velocity (NED); the attitude is kept with its stamp for scoring."""
         v = msg.velocity_world
         self.snap.velocity_ned = (v.x, v.y, v.z)
-        self._q_est = _q(msg.attitude)
+        _append(self.estimates, (_stamp_s(msg), _q(msg.attitude)))
 
-    def on_odom(self, msg: Odometry) -> None:
-        """Estimated position (map ENU -> NED)."""
-        p = msg.pose.pose.position
+    def on_pose(self, msg: PoseStamped) -> None:
+        """Vicon position (map ENU -> NED)."""
+        p = msg.pose.position
         self.snap.position_ned = tuple(float(c) for c in enu_to_ned((p.x, p.y, p.z)))
 
     def on_truth(self, msg: SimTruth) -> None:
-        """Attitude error of the estimate against the simulator's truth."""
-        if self._q_est is not None:
-            self.snap.attitude_error_deg = quaternion_angle_deg(self._q_est, _q(msg.attitude))
+        """Keep the simulator's true attitude with its stamp (an IMU sample time)."""
+        _append(self.truth, (_stamp_s(msg), _q(msg.attitude)))
+
+    def on_sim_status(self, msg: SimStatus) -> None:
+        """Real-time factor, missed control periods, the referee's verdict."""
+        self.snap.real_time_factor = float(msg.real_time_factor)
+        self.snap.sim_mode = int(msg.mode)
+        self.snap.periods_missed_recent = int(msg.periods_missed_recent)
+        self.snap.unsafe, self.snap.unsafe_message = bool(msg.unsafe), msg.message
 
     def tick(self) -> None:
-        """Decode the latest of the raw streams, then print when due."""
-        raw = self._raw
-        if '/uav/estimator/state' in raw:
-            self.on_state(deserialize_message(raw['/uav/estimator/state'], EstimatorState))
-        if '/uav/estimator/odom' in raw:
-            self.on_odom(deserialize_message(raw['/uav/estimator/odom'], Odometry))
-        if '/sim/truth' in raw:
-            self.on_truth(deserialize_message(raw['/sim/truth'], SimTruth))
+        """Decode the latest pose, score the attitude, then print when due."""
+        if self._pose is not None:
+            self.on_pose(deserialize_message(self._pose, PoseStamped))
+        error = attitude_error_deg(self.estimates, self.truth)
+        if error is not None:
+            self.snap.attitude_error_deg = error
         if self.throttle.due(self.get_clock().now().nanoseconds * 1e-9, change_key(self.snap)):
             print(format_line(self.snap), file=sys.stdout, flush=True)
 
