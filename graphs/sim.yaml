@@ -9,6 +9,8 @@
 # Every node uses absolute topic names (/uav/..., /gs/...): namespaces name the nodes
 # (/uav/av_estimator). `--namespace uav2` starts a second, separate graph: it prefixes
 # the node namespaces and remaps every topic listed under `topics:` to /uav2/...
+# `process: vehicle`: the four vehicle nodes run in one process (one rclpy context, one
+# executor; docs/LAUNCH.md, "Process groups"); --no-process-groups gives each its own.
 description: simulated vehicle, estimator, controller and ground station
 
 # Every topic the nodes publish or subscribe (tests/test_start.py checks the recorded
@@ -53,6 +55,7 @@ nodes:
     executable: sim
     namespace: /uav
     group: uav
+    process: vehicle
     param_files: [$(find-pkg-share vaa_sim)/config/sim.yaml]
 
   - name: radio_link
@@ -67,6 +70,7 @@ nodes:
     executable: mc_quat_pos_control
     namespace: /uav
     group: uav
+    process: vehicle
     param_files: [$(find-pkg-share vaa_estimator)/config/mc_quat_pos_control.yaml]
 
   - name: av_estimator
@@ -74,6 +78,7 @@ nodes:
     executable: av_estimator
     namespace: /uav
     group: uav
+    process: vehicle
     param_files: [$(find-pkg-share vaa_estimator)/config/av_estimator.yaml]
 
   - name: mc_att_vel_controller
@@ -81,6 +86,7 @@ nodes:
     executable: mc_att_vel_controller
     namespace: /uav
     group: uav
+    process: vehicle
     param_files: [$(find-pkg-share vaa_controller)/config/mc_att_vel_controller.yaml]
 
   # The ground-station state machine owns the terminal (one integer per line).

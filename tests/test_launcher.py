@@ -340,18 +340,33 @@ def test_talker_and_listener_wired_over_dds_through_the_launcher(ros_env, tmp_pa
     assert len(json.loads(received[-1].split(']', 1)[1])) == 3
 
 
-def test_the_simulation_graph_starts_all_seven_nodes_and_exits_0_after_its_duration(ros_env):
-    result = launch(REPO / 'graphs' / 'sim.yaml', ros_env, '--duration', '8', timeout=90)
+VEHICLE = ('sim', 'mc_quat_pos_control', 'av_estimator', 'mc_att_vel_controller')
+
+
+@pytest.mark.parametrize(('options', 'processes'), [((), 4), (('--no-process-groups',), 7)])
+def test_the_simulation_graph_starts_all_seven_nodes_and_exits_0_after_its_duration(
+        ros_env, options, processes):
+    # graphs/sim.yaml runs the four vehicle nodes in one process, `vehicle`
+    result = launch(REPO / 'graphs' / 'sim.yaml', ros_env, '--duration', '8', *options,
+                    timeout=90)
     assert result.returncode == 0, result.stderr[-3000:]
     lines = result.stderr.splitlines()
+    grouped = not options
+    width = len('[mc_att_vel_controller]' if not grouped else '[ground_station_fsm]') + 1
     for name, logger in [('sim', 'uav.sim'), ('radio_link', 'gs.radio_link'),
                          ('mc_quat_pos_control', 'uav.mc_quat_pos_control'),
                          ('av_estimator', 'uav.av_estimator'),
                          ('mc_att_vel_controller', 'uav.mc_att_vel_controller')]:
-        prefix = f'[{name}]'.ljust(len('[mc_att_vel_controller]') + 1)
+        shown = 'vehicle' if grouped and name in VEHICLE else name
+        prefix = f'[{shown}]'.ljust(width)
         assert any(line.startswith(prefix + '[INFO]') and f'[{logger}]' in line
                    for line in lines), f'no log line of {name}'
-    assert 'all 7 processes ended cleanly (exit code 0)' in lines[-1]
+    started = [line.split(']', 1)[1].split(':')[0].strip() for line in lines
+               if line.startswith('[launch]') and ': started, pid' in line]
+    assert started == (['vehicle', 'radio_link', 'ground_station_fsm', 'status_line'] if grouped
+                       else ['sim', 'radio_link', *VEHICLE[1:], 'ground_station_fsm',
+                             'status_line'])
+    assert f'all {processes} processes ended cleanly (exit code 0)' in lines[-1]
 
 
 def test_only_namespace_and_params_reach_the_real_node(ros_env, tmp_path):
@@ -418,3 +433,157 @@ def test_record_with_the_project_recorder_writes_a_bag_of_the_graph(ros_env, tmp
     result = launch(graph, ros_env, '--record', str(bag), '--duration', '5')
     assert result.returncode == 0, result.stderr
     assert (bag / 'metadata.yaml').is_file()
+
+
+# -- process groups (vaa_common.container) --------------------------------------------------
+
+
+@pytest.fixture
+def probe_env(ros_env, tmp_path) -> dict[str, str]:
+    """ros_env with tests/nodes/group_probe.py installed as the package ``group_probe``.
+
+    A dist-info declares its console script (what the container looks up) and
+    an ament prefix holds ``lib/group_probe/group_probe`` (what the launcher
+    and ``ros2 run`` look up; it runs the same main).
+    """
+    site = tmp_path / 'site'
+    info = site / 'group_probe-0.1.dist-info'
+    info.mkdir(parents=True)
+    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: group-probe\nVersion: 0.1\n')
+    (info / 'entry_points.txt').write_text('[console_scripts]\ngroup_probe = group_probe:main\n')
+    prefix = tmp_path / 'prefix'
+    index = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    index.mkdir(parents=True)
+    (index / 'group_probe').write_text('')
+    exe = prefix / 'lib' / 'group_probe' / 'group_probe'
+    exe.parent.mkdir(parents=True)
+    exe.write_text(f'#!{sys.executable}\nimport sys\nfrom group_probe import main\n'
+                   f'sys.exit(main())\n')
+    exe.chmod(0o755)
+    env = dict(ros_env)
+    env['PYTHONPATH'] = ':'.join(p for p in (str(NODES), str(site), env.get('PYTHONPATH'))
+                                 if p)
+    env['AMENT_PREFIX_PATH'] = ':'.join(p for p in (str(prefix), env.get('AMENT_PREFIX_PATH'))
+                                        if p)
+    return env
+
+
+def probe(name: str, namespace: str, process: str | None = 'pair', **parameters) -> dict:
+    spec = {'name': name, 'package': 'group_probe', 'executable': 'group_probe',
+            'namespace': namespace, 'group': 'uav', 'parameters': parameters}
+    if process:
+        spec['process'] = process
+    return spec
+
+
+def ready_pids(text: str) -> dict[str, int]:
+    """``probe NAME ready in pid PID`` lines: NAME -> PID."""
+    out = {}
+    for line in text.splitlines():
+        if ']: probe ' in line and ' ready in pid ' in line:
+            words = line.split(']: probe ', 1)[1].split()
+            out[words[0]] = int(words[4].rstrip(','))
+    return out
+
+
+def started_pids(text: str) -> dict[str, int]:
+    """``[launch] NAME: started, pid PID`` lines: NAME -> PID."""
+    out = {}
+    for line in text.splitlines():
+        if line.startswith('[launch]') and ': started, pid ' in line:
+            name, pid = line.split(']', 1)[1].split(': started, pid ')
+            out[name.strip()] = int(pid)
+    return out
+
+
+def test_a_process_group_runs_two_nodes_in_one_process_with_their_own_names_and_parameters(
+        probe_env, tmp_path):
+    graph = write_graph(tmp_path, probe('alpha', '/uav', value=1), probe('beta', '/gs', value=2))
+    proc = start_launcher(graph, probe_env, tmp_path)
+    err = tmp_path / 'launch.err'
+    try:
+        wait_for(lambda: len(ready_pids(err.read_text())) == 2, 30, 'both probes')
+        text = err.read_text()
+        assert list(started_pids(text)) == ['pair']               # one process ...
+        assert set(ready_pids(text).values()) == {started_pids(text)['pair']}   # ... both in it
+        assert '[pair]' in text and '[uav.alpha]' in text and '[gs.beta]' in text
+
+        def ros2(*args: str) -> subprocess.CompletedProcess:
+            return subprocess.run(['ros2', *args, '--spin-time', '20'], env=probe_env,
+                                  capture_output=True, text=True, timeout=60, check=False)
+        nodes = ros2('node', 'list')
+        assert {'/uav/alpha', '/gs/beta'} <= set(nodes.stdout.split()), nodes.stderr
+        assert ros2('param', 'get', '/uav/alpha', 'value').stdout == 'Integer value is: 1\n'
+        assert ros2('param', 'get', '/gs/beta', 'value').stdout == 'Integer value is: 2\n'
+    finally:
+        proc.send_signal(signal.SIGINT)
+        code = finish(proc)
+    text = err.read_text()
+    assert code == 130, text[-3000:]
+    assert 'all 1 process ended cleanly (exit code 130)' in text
+    assert 'Traceback' not in text
+
+
+def test_the_container_exits_0_on_sigint_and_2_on_a_parameter_error(probe_env):
+    def container(*nodes: list[str]) -> subprocess.Popen:
+        argv = [sys.executable, '-m', 'vaa_common.container', '--process', 'pair']
+        for words in nodes:
+            argv += ['--node', *words]
+        return subprocess.Popen(argv, env=probe_env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+    proc = container(['alpha', 'group_probe', 'group_probe', '--ros-args', '-r', '__node:=alpha'],
+                     ['beta', 'group_probe', 'group_probe', '--ros-args', '-r', '__node:=beta',
+                      '-r', '__ns:=/gs'])
+    assert proc.stderr is not None
+    seen: list[str] = []
+    deadline = time.monotonic() + 30
+    while sum(' ready in pid ' in line for line in seen) < 2 and time.monotonic() < deadline:
+        seen.append(proc.stderr.readline())
+    assert sum(' ready in pid ' in line for line in seen) == 2, seen
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=20) == 0
+    assert 'Traceback' not in proc.stderr.read()
+    bad = container(['alpha', 'group_probe', 'group_probe'],
+                    ['beta', 'group_probe', 'group_probe', '--ros-args', '-r', '__node:=beta',
+                     '-p', 'value:=not_an_int'])
+    assert bad.wait(timeout=30) == 2
+    err = bad.stderr.read() if bad.stderr else ''
+    assert '[FATAL]' in err and '[beta]: bad parameter' in err, err
+    assert 'Traceback' not in err
+
+
+def test_a_grouped_node_that_raises_while_built_is_reported_by_name_and_the_launch_exits_1(
+        probe_env, tmp_path):
+    graph = write_graph(tmp_path, probe('alpha', '/uav'), probe('beta', '/gs', fail_at_start=True))
+    result = launch(graph, probe_env, timeout=60)
+    assert result.returncode == 1, result.stderr
+    assert ('container pair: node beta failed: RuntimeError: beta: probe failure at '
+            'construction') in result.stderr
+    assert 'pair died: exit code 1' in result.stderr
+    assert 'Traceback' in result.stderr
+
+
+def test_a_grouped_node_whose_callback_raises_is_named_and_the_launch_exits_1(probe_env,
+                                                                             tmp_path):
+    graph = write_graph(tmp_path, probe('alpha', '/uav'), probe('beta', '/gs', fail_after=1.0))
+    result = launch(graph, probe_env, timeout=60)
+    assert result.returncode == 1, result.stderr
+    assert ('container pair: node beta failed: RuntimeError: beta: probe failure in a '
+            'callback') in result.stderr
+    assert 'pair died: exit code 1' in result.stderr
+
+
+def test_own_process_runs_a_grouped_node_in_a_process_of_its_own(probe_env, tmp_path):
+    graph = write_graph(tmp_path, probe('alpha', '/uav'), probe('beta', '/gs'),
+                        probe('gamma', '/gs'))
+    result = launch(graph, probe_env, '--own-process', 'beta', '--duration', '3', timeout=60)
+    assert result.returncode == 0, result.stderr
+    started, ready = started_pids(result.stderr), ready_pids(result.stderr)
+    assert list(started) == ['pair', 'beta']        # the group stands where alpha stands
+    assert ready == {'alpha': started['pair'], 'beta': started['beta'],
+                     'gamma': started['pair']}
+    assert 'all 2 processes ended cleanly (exit code 0)' in result.stderr
+    unknown = launch(graph, probe_env, '--own-process', 'nobody', timeout=30)
+    assert unknown.returncode == 2
+    assert unknown.stderr.strip() == (f'launch.py: error: --own-process: no node named nobody '
+                                      f'in {graph}')

@@ -1,6 +1,7 @@
 """The main job end to end: `scripts/start.sh --headless --scenario figure8 --record DIR`.
 
-Seven real node processes plus the bag recorder, started by scripts/launch.py;
+Seven real nodes in four processes (graphs/sim.yaml runs the four vehicle
+nodes in one process group) plus the bag recorder, started by scripts/launch.py;
 the ground-station FSM reads flights/figure8.txt (take off, hover, one
 figure-eight, land, quit). The recorded bag is then read back with the
 independent `rosbags` library (every message decoded) and scored against the

@@ -520,6 +520,9 @@ def _usage() -> str:
     return '\n'.join(lines)
 
 
+NODE_CLASS = GroundStationFsmNode  # the class a process group (vaa_common.container) builds
+
+
 def main(args=None) -> None:
     """Run the node until SIGINT or ``q``; ``--help`` prints the usage; exit 2 on bad params."""
     argv = list(sys.argv[1:] if args is None else args)

@@ -304,6 +304,9 @@ class McAttVelControllerNode(Node):
         self.status_pub.publish(msg)
 
 
+NODE_CLASS = McAttVelControllerNode  # the class a process group (vaa_common.container) builds
+
+
 def main(args=None) -> None:
     """Run the node until SIGINT; exit code 2 on bad parameters."""
     run_node(McAttVelControllerNode, 'mc_att_vel_controller', args,

@@ -107,6 +107,9 @@ class AvEstimatorNode(Node):
                 'magnetometer start-up heading')
 
 
+NODE_CLASS = AvEstimatorNode  # the class a process group (vaa_common.container) builds
+
+
 def main(args=None) -> None:
     """Run the node until SIGINT; exit code 2 on bad parameters."""
     run_node(AvEstimatorNode, 'av_estimator', args, config_errors=(EstimatorParameterError,))

@@ -133,6 +133,9 @@ def _float_descriptor(description: str, low: float, high: float) -> ParameterDes
         floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
 
 
+NODE_CLASS = McQuatPosControlNode  # the class a process group (vaa_common.container) builds
+
+
 def main(args=None) -> None:
     """Run the node until SIGINT; exit code 2 on bad parameters."""
     run_node(McQuatPosControlNode, 'mc_quat_pos_control', args,

@@ -218,6 +218,9 @@ class RadioLinkNode(Node):
         self.status_pub.publish(msg)
 
 
+NODE_CLASS = RadioLinkNode  # the class a process group (vaa_common.container) builds
+
+
 def main(args=None) -> None:
     """Run the radio link until SIGINT; exit code 2 on bad parameters."""
     run_node(RadioLinkNode, 'radio_link', args, config_errors=(LinkError,))

@@ -178,6 +178,9 @@ class SimNode(Node):
         super().destroy_node()
 
 
+NODE_CLASS = SimNode  # the class a process group (vaa_common.container) builds
+
+
 def main(args=None) -> None:
     """Run the sim node until SIGINT; exit code 2 on a bad scenario or parameter."""
     run_node(SimNode, 'sim', args, config_errors=(ParameterError,))

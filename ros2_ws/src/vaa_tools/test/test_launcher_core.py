@@ -413,6 +413,9 @@ def test_the_simulation_graph_holds_the_seven_nodes_in_their_groups():
 def test_the_simulation_graph_resolves_in_the_built_workspace(tmp_path):
     plan = build_plan(load_graph(REPO / 'graphs' / 'sim.yaml'), os.environ, tmp_path)
     assert all(Path(p.argv[0]).is_file() for p in plan)
+    assert [(p.name, p.nodes) for p in plan] == [
+        ('vehicle', ('sim', 'mc_quat_pos_control', 'av_estimator', 'mc_att_vel_controller')),
+        ('radio_link', ()), ('ground_station_fsm', ()), ('status_line', ())]
     assert sorted(f.name for f in tmp_path.iterdir()) == [
         'av_estimator.00.params.yaml', 'ground_station_fsm.00.params.yaml',
         'mc_att_vel_controller.00.params.yaml', 'mc_quat_pos_control.00.params.yaml',
@@ -423,8 +426,8 @@ def test_list_prints_the_selected_nodes(capsys, tmp_path):
     path = graph_of(tmp_path, talker(), talker(name='fsm', group='gs', console=True)).path
     assert launcher.main([str(path), '--list', '--only', 'gs']) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].split() == ['NAME', 'GROUP', 'NAMESPACE', 'RUNS', 'RESTART']
-    assert lines[1].split() == ['fsm', 'gs', '/', 'demo/talker', 'never', 'console']
+    assert lines[0].split() == ['NAME', 'GROUP', 'PROCESS', 'NAMESPACE', 'RUNS', 'RESTART']
+    assert lines[1].split() == ['fsm', 'gs', '-', '/', 'demo/talker', 'never', 'console']
     assert len(lines) == 2
 
 
@@ -464,3 +467,137 @@ def test_skip_leaves_out_the_named_node_and_refuses_an_unknown_one(capsys, tmp_p
     assert 'talker' in out and 'fsm' not in out
     assert launcher.main([str(path), '--list', '--skip', 'nobody']) == 2
     assert 'no node named nobody' in capsys.readouterr().err
+
+
+# -- process groups -------------------------------------------------------------------------
+
+
+def grouped(name: str, process: str = 'pair', **keys) -> dict:
+    return talker(name=name, process=process, **keys)
+
+
+@pytest.mark.parametrize(('nodes', 'expected'), [
+    ([grouped('a', process='9x')],
+     "node 'a': process: '9x' is not a valid process name"),
+    ([grouped('a', process='launch')], "node 'a': process: 'launch' is reserved"),
+    ([grouped('a', process='b'), talker(name='b')],
+     "node 'a': process: 'b' is the name of a node; a process needs a name of its own"),
+    ([grouped('a'), grouped('b', group='gs')],
+     "node 'b': process: process 'pair' is in group uav (node 'a'), this node in gs"),
+    ([grouped('a', console=True), grouped('b')],
+     "node 'b': process: process 'pair': the console node 'a' cannot share a process"),
+    ([{'name': 'a', 'command': ['x'], 'group': 'uav', 'process': 'pair'}],
+     "node 'a': process: only a package + executable node can run in a process group"),
+    ([grouped('a', ros_args=False)],
+     "node 'a': process: a node with ros_args: false cannot run in a process group"),
+    ([grouped('a', args=['--x'])], "node 'a': process: a node with args cannot run"),
+    ([grouped('a'), grouped('b', env={'X': '1'})],
+     "node 'b': env: differs from node 'a' of process 'pair' (the nodes of one process share"),
+    ([grouped('a', restart='always'), grouped('b')], "node 'b': restart: differs from node 'a'"),
+    ([grouped('a'), grouped('b', log_level='debug')], "node 'b': log_level: differs from"),
+])
+def test_a_process_group_that_breaks_a_rule_is_an_error_naming_the_node_and_field(
+        tmp_path, nodes, expected):
+    assert expected in error_of(tmp_path, *nodes)
+
+
+def test_process_is_not_a_default_key(tmp_path):
+    assert "defaults.process: unknown field" in error_of(tmp_path, talker(),
+                                                          defaults={'process': 'pair'})
+
+
+def test_a_console_node_may_be_alone_in_a_process(tmp_path):
+    graph = graph_of(tmp_path, grouped('fsm', console=True, group='gs'))
+    assert graph.nodes[0].process == 'pair'
+
+
+def test_a_process_group_is_one_container_command_with_each_members_own_ros_args(tmp_path,
+                                                                                prefix):
+    graph = graph_of(tmp_path, grouped('a', namespace='/uav', parameters={'rate': 2.0},
+                                       log_level='debug', stop_timeout=2.0),
+                     talker(name='alone', group='gs'),
+                     grouped('b', namespace='/gs', remap={'/x': '/y'}, log_level='debug',
+                             kill_timeout=7.0))
+    plan = build_plan(graph, prefix, tmp_path)
+    assert [p.name for p in plan] == ['pair', 'alone']    # the group stands where 'a' stands
+    pair = plan[0]
+    assert pair.nodes == ('a', 'b')
+    assert pair.argv[1:] == [
+        '-m', 'vaa_common.container', '--process', 'pair', '--log-level', 'debug',
+        '--node', 'a', 'demo', 'talker', '--ros-args', '-r', '__node:=a', '-r', '__ns:=/uav',
+        '-p', 'rate:=2.0',
+        '--node', 'b', 'demo', 'talker', '--ros-args', '-r', '__node:=b', '-r', '__ns:=/gs',
+        '-r', '/x:=/y']
+    assert (pair.stop_timeout, pair.kill_timeout) == (5.0, 7.0)   # the largest of the members
+    assert (pair.group, pair.namespace) == ('uav', '(several)')
+    assert plan[1].argv[0].endswith('/lib/demo/talker') and plan[1].nodes == ()
+
+
+def test_each_member_gets_its_own_parameter_files_overrides_and_namespace_remaps(tmp_path,
+                                                                                 prefix):
+    share = '$(find-pkg-share demo)/config/demo.yaml'
+    override = tmp_path / 'override.yaml'
+    override.write_text('other:\n  ros__parameters:\n    rate: 9.0\n')
+    graph = graph_of(tmp_path, grouped('talker', namespace='/uav', param_files=[share]),
+                     grouped('other', namespace='/uav', param_files=[share]),
+                     topics=['/uav/imu'])
+    plan = build_plan(graph, prefix, tmp_path, namespace='uav2', params=override)
+    argv = plan[0].argv
+    second = argv.index('other')
+    mine, theirs = argv[:second], argv[second:]
+    assert '__ns:=/uav2/uav' in mine and '__ns:=/uav2/uav' in theirs
+    assert '/uav/imu:=/uav2/uav/imu' in mine and '/uav/imu:=/uav2/uav/imu' in theirs
+    files = [Path(a).name for a in argv if a.endswith('.yaml')]
+    assert files == ['talker.00.params.yaml', 'other.00.params.yaml', 'other.01.override.yaml']
+    assert 'rate: 1e-3' in (tmp_path / 'talker.00.params.yaml').read_text()
+    assert 'rate: 5.0' in (tmp_path / 'other.00.params.yaml').read_text()
+
+
+def test_skip_own_process_and_no_process_groups_take_nodes_out_of_their_process(tmp_path,
+                                                                               prefix):
+    graph = graph_of(tmp_path, grouped('a'), grouped('b'), grouped('c'))
+    plan = build_plan(graph, prefix, tmp_path, skip=['a'])
+    assert [(p.name, p.nodes) for p in plan] == [('pair', ('b', 'c'))]
+    plan = build_plan(graph, prefix, tmp_path, own_process=['b'])
+    assert [(p.name, p.nodes) for p in plan] == [('pair', ('a', 'c')), ('b', ())]
+    assert '-m' not in plan[1].argv and plan[1].argv[0].endswith('/lib/demo/talker')
+    plan = build_plan(graph, prefix, tmp_path, process_groups=False)
+    assert [(p.name, p.nodes) for p in plan] == [('a', ()), ('b', ()), ('c', ())]
+    with pytest.raises(GraphError, match='--own-process: no node named zed'):
+        build_plan(graph, prefix, tmp_path, own_process=['zed'])
+
+
+def test_a_grouped_node_with_a_missing_executable_names_the_node(tmp_path, prefix):
+    graph = graph_of(tmp_path, grouped('a'), grouped('b', executable='nothing'))
+    with pytest.raises(GraphError, match="node 'b': executable: package 'demo' has no "
+                                         "executable 'nothing'"):
+        build_plan(graph, prefix, tmp_path)
+
+
+def test_list_and_dry_run_show_the_process_groups(capsys, tmp_path, prefix, monkeypatch):
+    monkeypatch.setenv('AMENT_PREFIX_PATH', prefix['AMENT_PREFIX_PATH'])
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    path = graph_of(tmp_path, grouped('a'), grouped('b'), talker(name='c')).path
+    assert launcher.main([str(path), '--list']) == 0
+    rows = [line.split()[:3] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert rows == [['a', 'uav', 'pair'], ['b', 'uav', 'pair'], ['c', 'uav', '-']]
+    assert launcher.main([str(path), '--list', '--own-process', 'b']) == 0
+    rows = [line.split()[:3] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert rows == [['a', 'uav', 'pair'], ['b', 'uav', '-'], ['c', 'uav', '-']]
+    assert launcher.main([str(path), '--list', '--no-process-groups']) == 0
+    assert [line.split()[2] for line in capsys.readouterr().out.splitlines()[1:]] == ['-'] * 3
+    assert launcher.main([str(path), '--dry-run']) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == '# pair (group uav, namespace /, process of 2 nodes: a, b)'
+    assert ' -m vaa_common.container --process pair --node a demo talker --ros-args' in out[1]
+    assert out[2] == '# c (group uav, namespace /)'
+    assert launcher.main([str(path), '--list', '--own-process', 'zed']) == 2
+    assert 'launch.py: error: --own-process: no node named zed' in capsys.readouterr().err
+
+
+def test_the_simulation_graph_runs_the_vehicle_nodes_in_one_process(tmp_path):
+    graph = load_graph(REPO / 'graphs' / 'sim.yaml')
+    assert {n.name: n.process for n in graph.nodes} == {
+        'sim': 'vehicle', 'radio_link': None, 'mc_quat_pos_control': 'vehicle',
+        'av_estimator': 'vehicle', 'mc_att_vel_controller': 'vehicle',
+        'ground_station_fsm': None, 'status_line': None}

@@ -2,7 +2,10 @@
 
 No ``ros2 launch`` is installed in the pip environment, so this module starts
 a graph described by a YAML file (docs/LAUNCH.md has the format): every node
-is its own process, started like ``ros2 run`` with ``--ros-args``; their
+is its own process, started like ``ros2 run`` with ``--ros-args``, unless the
+graph puts it in a process group (``process: NAME``): the nodes of a group run
+in one ``python -m vaa_common.container`` process, one rclpy context and one
+executor, each still with its own ``--ros-args``; the processes'
 output is multiplexed with a per-node prefix; a node that dies is reported
 with its exit code and last lines and restarted if its policy says so,
 otherwise the whole graph is stopped. Stopping sends SIGINT (what Ctrl-C
@@ -64,9 +67,13 @@ EXIT_USAGE = 2
 
 NODE_KEYS = ('name', 'package', 'executable', 'command', 'args', 'namespace', 'group',
              'param_files', 'parameters', 'remap', 'env', 'restart', 'console', 'ros_args',
-             'log_level', 'stop_timeout', 'kill_timeout')
+             'log_level', 'stop_timeout', 'kill_timeout', 'process')
 ROS_ARGS_KEYS = ('namespace', 'param_files', 'parameters', 'remap', 'log_level')
-DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS if k not in ('name', 'console'))
+DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS if k not in ('name', 'console', 'process'))
+#: Keys that every node of one process group must give the same value (the process has one).
+PROCESS_SHARED_KEYS = ('env', 'restart', 'log_level')
+#: The program that runs a process group (docs/LAUNCH.md, "Process groups").
+CONTAINER_MODULE = 'vaa_common.container'
 GRAPH_KEYS = ('description', 'defaults', 'nodes', 'recorder', 'topics')
 RESTART_KEYS = ('policy', 'max_restarts', 'backoff', 'backoff_max')
 RECORDER_KEYS = ('command', 'stop_timeout', 'kill_timeout', 'ready_line', 'ready_timeout')
@@ -180,6 +187,7 @@ class NodeSpec:
     log_level: str | None = None
     stop_timeout: float = 5.0
     kill_timeout: float = 3.0
+    process: str | None = None
 
     @property
     def fqn(self) -> str:
@@ -422,6 +430,24 @@ def parse_node(data: Any, defaults: Mapping, where: _Where, index: int) -> NodeS
     for key in ('stop_timeout', 'kill_timeout'):
         if key in merged:
             kwargs[key] = _seconds(merged[key], where, key, minimum=0.1)
+    if data.get('process') is not None:
+        process = data['process']
+        if not isinstance(process, str) or not _NAME.fullmatch(process):
+            raise where.error('process', f'{process!r} is not a valid process name (letters, '
+                                         f'digits and _, not starting with a digit)')
+        if process in RESERVED_NAMES:
+            raise where.error('process', f"'{process}' is reserved for the launcher's own "
+                                         f'output')
+        if not has_package:
+            raise where.error('process', 'only a package + executable node can run in a '
+                                         'process group, not a command')
+        if not kwargs.get('ros_args', True):
+            raise where.error('process', 'a node with ros_args: false cannot run in a process '
+                                         'group')
+        if kwargs.get('args'):
+            raise where.error('process', 'a node with args cannot run in a process group (the '
+                                         'group builds the node class; args reach only main)')
+        kwargs['process'] = process
     if not kwargs.get('ros_args', True):
         # A plain command takes no --ros-args: refuse what would need them; defaults of
         # those keys do not apply to it.
@@ -461,6 +487,7 @@ def parse_graph(data: Any, path: Path) -> Graph:
     if len(consoles) > 1:
         raise top.error('console', f"only one node may own the terminal, not "
                                    f"{', '.join(consoles)}")
+    _check_processes(nodes, source)
     recorder = RecorderSpec()
     if data.get('recorder') is not None:
         rec = _mapping(data['recorder'], top, 'recorder')
@@ -483,6 +510,41 @@ def parse_graph(data: Any, path: Path) -> Graph:
             raise top.error('topics', f'{topic!r} is not an absolute topic name (/a/b_c)')
     return Graph(path=path, nodes=tuple(nodes), description=description, recorder=recorder,
                  topics=topics)
+
+
+def _check_processes(nodes: Sequence[NodeSpec], source: str) -> None:
+    """Check the rules of process groups (docs/LAUNCH.md, "Process groups").
+
+    A name of its own, one group, no console node among others, and one
+    ``env``, ``restart`` and ``log_level`` per process.
+
+    Raises:
+        GraphError: naming the node and the field.
+    """
+    names = {n.name for n in nodes}
+    first: dict[str, NodeSpec] = {}
+    for node in nodes:
+        if node.process is None:
+            continue
+        where = _Where(source, node.name)
+        if node.process in names:
+            raise where.error('process', f"'{node.process}' is the name of a node; a process "
+                                         f'needs a name of its own')
+        lead = first.setdefault(node.process, node)
+        if lead is node:
+            continue
+        if node.group != lead.group:
+            raise where.error('process', f"process '{node.process}' is in group {lead.group} "
+                                         f"(node '{lead.name}'), this node in {node.group}: "
+                                         f'the nodes of one process share a group')
+        if node.console or lead.console:
+            console = node.name if node.console else lead.name
+            raise where.error('process', f"process '{node.process}': the console node "
+                                         f"'{console}' cannot share a process with others")
+        for key in PROCESS_SHARED_KEYS:
+            if getattr(node, key) != getattr(lead, key):
+                raise where.error(key, f"differs from node '{lead.name}' of process "
+                                       f"'{node.process}' (the nodes of one process share it)")
 
 
 def load_graph(path: str | Path) -> Graph:
@@ -733,7 +795,7 @@ class Process:
     """One process of a launch plan, fully resolved.
 
     Attributes:
-        name: the node name (the output prefix).
+        name: the node name, or the process group's name (the output prefix).
         argv: the command line.
         env: changes to the launcher's environment (``None`` = unset).
         group: ``gs`` or ``uav`` ('' for the recorder).
@@ -746,6 +808,8 @@ class Process:
         ready_line: the processes after this one start only once a line of
             its output contains this text ('' = at once).
         ready_timeout: seconds to wait for ``ready_line`` before the launch fails.
+        nodes: the nodes of a process group (``vaa_common.container``); () for a
+            process of one node.
     """
 
     name: str
@@ -760,6 +824,7 @@ class Process:
     kill_timeout: float = 3.0
     ready_line: str = ''
     ready_timeout: float = 0.0
+    nodes: tuple[str, ...] = ()
 
     def shell_line(self) -> str:
         """The command line as a shell would take it (``K=V cmd args``)."""
@@ -847,6 +912,20 @@ def plan_node(spec: NodeSpec, graph: Graph, env: Mapping[str, str], params_dir: 
         except GraphError as error:
             raise where.error('executable', str(error)) from None
     argv += [sub(a, f'args[{i}]') for i, a in enumerate(spec.args)]
+    argv += _ros_arguments(spec, graph, params_dir, overrides, original_namespace,
+                           topic_prefix, where, sub, log_level=True)
+    node_env = {k: (None if v is None else sub(v, f'env.{k}')) for k, v in spec.env.items()}
+    return Process(name=spec.name, argv=argv, env=node_env, group=spec.group,
+                   namespace=spec.namespace, console=spec.console, restart=spec.restart,
+                   stop_timeout=spec.stop_timeout, kill_timeout=spec.kill_timeout)
+
+
+def _ros_arguments(spec: NodeSpec, graph: Graph, params_dir: Path,
+                   overrides: Sequence[ParamSection], original_namespace: str | None,
+                   topic_prefix: str | None, where: _Where, sub: Callable[[str, str], str],
+                   log_level: bool) -> list[str]:
+    """The node's ``--ros-args ...`` (empty with ``ros_args: false``); see :func:`plan_node`."""
+    argv: list[str] = []
     if spec.ros_args:
         fqns = [spec.fqn] + ([join_name(original_namespace, spec.name)]
                              if original_namespace else [])
@@ -868,7 +947,7 @@ def plan_node(spec: NodeSpec, graph: Graph, env: Mapping[str, str], params_dir: 
             own += mine
         extra = [s for s in overrides if section_applies(s.key, spec.name, fqns)]
         argv += ['--ros-args', '-r', f'__node:={spec.name}', '-r', f'__ns:={spec.namespace}']
-        if spec.log_level:
+        if spec.log_level and log_level:
             argv += ['--log-level', spec.log_level]
         for path in _write_sections(own, spec, 'params', params_dir, 0):
             argv += ['--params-file', str(path)]
@@ -882,10 +961,72 @@ def plan_node(spec: NodeSpec, graph: Graph, env: Mapping[str, str], params_dir: 
                  else list(spec.remap.items()))
         for source, target in rules:
             argv += ['-r', f'{source}:={target}']
-    node_env = {k: (None if v is None else sub(v, f'env.{k}')) for k, v in spec.env.items()}
-    return Process(name=spec.name, argv=argv, env=node_env, group=spec.group,
-                   namespace=spec.namespace, console=spec.console, restart=spec.restart,
-                   stop_timeout=spec.stop_timeout, kill_timeout=spec.kill_timeout)
+    return argv
+
+
+def plan_process(name: str, specs: Sequence[NodeSpec], graph: Graph, env: Mapping[str, str],
+                 params_dir: Path, overrides: Sequence[ParamSection] = (),
+                 original_namespaces: Mapping[str, str] | None = None,
+                 topic_prefix: str | None = None, python: str = sys.executable) -> Process:
+    """One process group: ``python -m vaa_common.container`` with every member's arguments.
+
+    Command line: ``PYTHON -m vaa_common.container --process NAME [--log-level L]
+    --node NODE PACKAGE EXECUTABLE --ros-args ...`` once per member, in graph
+    order; each member's ``--ros-args`` are those :func:`plan_node` gives it
+    (``--log-level``, shared by the process, is global instead). The
+    process's ``env``, ``restart`` and ``log_level`` are the members' (they
+    agree, :func:`parse_graph` checked); its ``stop_timeout`` and
+    ``kill_timeout`` are the largest of the members'.
+
+    Raises:
+        GraphError: naming the node and the field that cannot be resolved.
+    """
+    lead = specs[0]
+    argv = [python, '-m', CONTAINER_MODULE, '--process', name]
+    if lead.log_level:
+        argv += ['--log-level', lead.log_level]
+    for spec in specs:
+        where = _Where(str(graph.path), spec.name)
+
+        def sub(text: str, fld: str, where: _Where = where) -> str:
+            try:
+                return substitute(text, env)
+            except GraphError as error:
+                raise where.error(fld, str(error)) from None
+
+        try:
+            find_executable(spec.package or '', spec.executable or '', env)
+        except GraphError as error:
+            raise where.error('executable', str(error)) from None
+        original = (original_namespaces or {}).get(spec.name)
+        argv += ['--node', spec.name, spec.package or '', spec.executable or '']
+        argv += _ros_arguments(spec, graph, params_dir, overrides, original, topic_prefix,
+                               where, sub, log_level=False)
+    lead_where = _Where(str(graph.path), lead.name)
+    node_env = {}
+    for k, v in lead.env.items():
+        try:
+            node_env[k] = None if v is None else substitute(v, env)
+        except GraphError as error:
+            raise lead_where.error(f'env.{k}', str(error)) from None
+    namespaces = {s.namespace for s in specs}
+    return Process(name=name, argv=argv, env=node_env, group=lead.group,
+                   namespace=lead.namespace if len(namespaces) == 1 else '(several)',
+                   console=any(s.console for s in specs), restart=lead.restart,
+                   stop_timeout=max(s.stop_timeout for s in specs),
+                   kill_timeout=max(s.kill_timeout for s in specs),
+                   nodes=tuple(s.name for s in specs))
+
+
+def process_names(nodes: Sequence[NodeSpec], own_process: Iterable[str] = (),
+                  groups: bool = True) -> dict[str, str | None]:
+    """The process group each node runs in (``None``: a process of its own).
+
+    ``own_process`` (``--own-process``) takes nodes out of their groups;
+    ``groups=False`` (``--no-process-groups``) takes every node out.
+    """
+    alone = set(own_process)
+    return {n.name: (n.process if groups and n.name not in alone else None) for n in nodes}
 
 
 def plan_recorder(graph: Graph, directory: str | Path, env: Mapping[str, str]) -> Process:
@@ -906,17 +1047,36 @@ def plan_recorder(graph: Graph, directory: str | Path, env: Mapping[str, str]) -
 def build_plan(graph: Graph, env: Mapping[str, str], params_dir: Path, *,
                only: str | None = None, namespace: str | None = None,
                params: str | Path | None = None, record: str | Path | None = None,
-               skip: Sequence[str] = ()) -> list[Process]:
+               skip: Sequence[str] = (), own_process: Sequence[str] = (),
+               process_groups: bool = True) -> list[Process]:
     """Every process to start, in order: the recorder (with ``record``), then the nodes.
+
+    A process group starts where its first (selected, not skipped) node stands
+    in the graph; ``own_process`` and ``process_groups`` as in :func:`process_names`.
 
     Raises:
         GraphError: anything that cannot be resolved, before anything starts.
     """
+    unknown = sorted(set(own_process) - {n.name for n in graph.nodes})
+    if unknown:
+        raise GraphError(f"--own-process: no node named {', '.join(unknown)} in {graph.path}")
     overrides = load_overrides(params, graph, namespace) if params else []
     originals = {n.name: n.namespace for n in graph.nodes}
-    plan = [plan_node(spec, graph, env, params_dir, overrides,
-                      originals[spec.name] if namespace else None, namespace or None)
-            for spec in select_nodes(graph, only, namespace) if spec.name not in skip]
+    selected = [s for s in select_nodes(graph, only, namespace) if s.name not in skip]
+    groups = process_names(selected, own_process, process_groups)
+    plan: list[Process] = []
+    done: set[str] = set()
+    for spec in selected:
+        group = groups[spec.name]
+        if group is None:
+            plan.append(plan_node(spec, graph, env, params_dir, overrides,
+                                  originals[spec.name] if namespace else None,
+                                  namespace or None))
+        elif group not in done:
+            done.add(group)
+            members = [s for s in selected if groups[s.name] == group]
+            plan.append(plan_process(group, members, graph, env, params_dir, overrides,
+                                     originals if namespace else None, namespace or None))
     if record is not None:
         plan.insert(0, plan_recorder(graph, record, env))
     return plan
@@ -1403,7 +1563,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='launch.py', epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
         description='Start a node graph (a YAML file, e.g. graphs/sim.yaml): every node its own '
-                    'process with --ros-args, output prefixed per node; Ctrl-C stops it all.')
+                    'process with --ros-args (or the nodes of one process: group together in '
+                    'one), output prefixed per process; Ctrl-C stops it all.')
     parser.add_argument('graph', help='the graph file')
     parser.add_argument('--only', choices=GROUPS,
                         help='start only the ground station (gs) or the vehicle (uav) nodes')
@@ -1424,6 +1585,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="feed the console node's stdin from FILE instead of the terminal")
     parser.add_argument('--skip', metavar='NODE', action='append', default=[],
                         help='do not start this node (repeatable)')
+    parser.add_argument('--own-process', metavar='NODE', action='append', default=[],
+                        help='run this node in a process of its own even if the graph puts it '
+                             'in a process group (repeatable)')
+    parser.add_argument('--no-process-groups', action='store_true',
+                        help='ignore the process: keys: every node in its own process')
     parser.add_argument('--dry-run', action='store_true',
                         help='print the command lines and exit (parameter files are written '
                              'to a temporary folder, kept)')
@@ -1433,13 +1599,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _list_lines(graph: Graph, nodes: Sequence[NodeSpec]) -> list[str]:
-    rows = [('NAME', 'GROUP', 'NAMESPACE', 'RUNS', 'RESTART', '')]
+def _list_lines(graph: Graph, nodes: Sequence[NodeSpec],
+                processes: Mapping[str, str | None] | None = None) -> list[str]:
+    rows = [('NAME', 'GROUP', 'PROCESS', 'NAMESPACE', 'RUNS', 'RESTART', '')]
+    processes = processes or {}
     for n in nodes:
         runs = f'{n.package}/{n.executable}' if n.package else shlex.join(n.command)
         restart = n.restart.policy if n.restart.policy == 'never' else (
             f'{n.restart.policy} (max {n.restart.max_restarts})')
-        rows.append((n.name, n.group, n.namespace, runs, restart, 'console' if n.console else ''))
+        rows.append((n.name, n.group, processes.get(n.name) or '-', n.namespace, runs, restart,
+                     'console' if n.console else ''))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = [f'{graph.path}: {graph.description}'.rstrip(': ')] if graph.description else []
     lines += ['  '.join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()
@@ -1475,14 +1644,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         nodes = [n for n in nodes if n.name not in args.skip]
         if not nodes:
             raise GraphError('--skip: nothing left to start')
+        unknown = sorted(set(args.own_process) - {n.name for n in graph.nodes})
+        if unknown:
+            raise GraphError(f"--own-process: no node named {', '.join(unknown)} in "
+                             f'{graph.path}')
         _check_options(args, nodes)
         if args.list:
-            print('\n'.join(_list_lines(graph, nodes)))
+            print('\n'.join(_list_lines(graph, nodes, process_names(
+                nodes, args.own_process, not args.no_process_groups))))
             return EXIT_OK
         params_dir = Path(tempfile.mkdtemp(prefix='vaa-launch-'))
         plan = build_plan(graph, os.environ, params_dir, only=args.only,
                           namespace=args.namespace, params=args.params, record=args.record,
-                          skip=args.skip)
+                          skip=args.skip, own_process=args.own_process,
+                          process_groups=not args.no_process_groups)
     except GraphError as error:
         if params_dir is not None:
             shutil.rmtree(params_dir, ignore_errors=True)
@@ -1492,7 +1667,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         for proc in plan:
             what = 'bag recorder' if proc.recorder else (
                 f'group {proc.group}, namespace {proc.namespace}'
-                + (', console' if proc.console else ''))
+                + (', console' if proc.console else '')
+                + (f", process of {len(proc.nodes)} node{'s' if len(proc.nodes) != 1 else ''}: "
+                   f"{', '.join(proc.nodes)}" if proc.nodes else ''))
             print(f'# {proc.name} ({what})')
             print(proc.shell_line())
         print(f'# parameter files written to {params_dir} (kept)')

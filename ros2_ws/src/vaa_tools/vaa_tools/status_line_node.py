@@ -146,6 +146,9 @@ class StatusLineNode(Node):
             print(format_line(self.snap), file=sys.stdout, flush=True)
 
 
+NODE_CLASS = StatusLineNode  # the class a process group (vaa_common.container) builds
+
+
 def main(args=None) -> None:
     """Run until SIGINT."""
     run_node(StatusLineNode, 'status_line', args)

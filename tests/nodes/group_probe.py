@@ -1,0 +1,53 @@
+"""Test node for process groups (vaa_common.container): one small node class, many instances.
+
+``tests/test_launcher.py`` installs it as the package ``group_probe`` (a
+dist-info with the console script ``group_probe = group_probe:main`` and an
+ament prefix with ``lib/group_probe/group_probe``), so the launcher and the
+container find it like any project node. Parameters:
+
+- ``value`` (int): read back with ``ros2 param get``;
+- ``fail_at_start`` (bool): raise RuntimeError while the node is built;
+- ``fail_after`` (s, 0 = never): raise RuntimeError in a timer callback then.
+
+Logs ``probe NAME ready in pid PID`` once built.
+"""
+
+from __future__ import annotations
+
+import os
+
+from rclpy.node import Node
+
+from vaa_common.ros_node import run_node
+
+
+class ProbeNode(Node):
+    """Declares its parameters, logs that it is ready, fails on request."""
+
+    def __init__(self, **node_options) -> None:
+        super().__init__('group_probe', **node_options)
+        self.value = self.declare_parameter('value', 0).value
+        fail_at_start = self.declare_parameter('fail_at_start', False).value
+        fail_after = self.declare_parameter('fail_after', 0.0).value
+        if fail_at_start:
+            raise RuntimeError(f'{self.get_name()}: probe failure at construction')
+        if fail_after > 0.0:
+            self.fail_timer = self.create_timer(fail_after, self.fail)
+        self.get_logger().info(f'probe {self.get_name()} ready in pid {os.getpid()}, '
+                               f'value {self.value}')
+
+    def fail(self) -> None:
+        """The timer callback that raises."""
+        raise RuntimeError(f'{self.get_name()}: probe failure in a callback')
+
+
+NODE_CLASS = ProbeNode
+
+
+def main(args=None) -> None:
+    """Run one probe node in its own process."""
+    run_node(ProbeNode, 'group_probe', args)
+
+
+if __name__ == '__main__':
+    main()
