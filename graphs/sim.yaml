@@ -48,6 +48,9 @@ topics:
 
 defaults:
   restart: never          # in simulation a crash is a bug to see, not to hide
+  # Every node runs on the simulator's /clock (lockstep simulated time; docs/SIMULATOR.md).
+  # scripts/start.sh --realtime turns this off for a free-running, wall-clock flight.
+  parameters: {use_sim_time: true}
 
 nodes:
   - name: sim
@@ -57,6 +60,7 @@ nodes:
     group: uav
     process: vehicle
     param_files: [$(find-pkg-share vaa_sim)/config/sim.yaml]
+    parameters: {use_sim_time: false}   # the simulator is the clock
 
   - name: radio_link
     package: vaa_sim

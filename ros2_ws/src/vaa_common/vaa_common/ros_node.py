@@ -3,17 +3,69 @@
 from __future__ import annotations
 
 import faulthandler
+import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 SHUTDOWN_GRACE = 0.5  # [s]
 TEARDOWN_TIMEOUT = 4.0  # [s] for destroying the node and shutting rclpy down
+#: environment variable choosing the executor: ``events`` (default) or ``classic``
+EXECUTOR_ENV = 'VAA_EXECUTOR'
+EXECUTORS = ('events', 'classic')
+#: [s] longest wait of one ``spin_once`` of the events executor (see :func:`spin`)
+SPIN_SLICE = 0.5
+
+
+def executor_kind() -> str:
+    """The executor ``VAA_EXECUTOR`` asks for (``events`` when unset).
+
+    Raises:
+        ValueError: any other value (a typo must not silently fall back).
+    """
+    kind = os.environ.get(EXECUTOR_ENV, '').strip().lower() or 'events'
+    if kind not in EXECUTORS:
+        raise ValueError(f'{EXECUTOR_ENV}={kind!r}: expected one of {", ".join(EXECUTORS)}')
+    return kind
+
+
+def make_executor() -> Executor:
+    """The executor of every node process: rclpy's EventsExecutor (``VAA_EXECUTOR=classic``: not).
+
+    The EventsExecutor (rclpy.experimental, backported to Jazzy in rclpy 7.1.4)
+    takes each ready entity from rcl's event callbacks instead of rebuilding a
+    wait set per callback: measured on the 2-core build machine, a /clock
+    subscription at 200 Hz costs 7.6 % of a core with it and 22 % with the
+    ``SingleThreadedExecutor`` (``classic``); docs/LAUNCH.md, "Executors".
+    """
+    if executor_kind() == 'classic':
+        return SingleThreadedExecutor()
+    from rclpy.experimental.events_executor import EventsExecutor
+
+    return EventsExecutor()
+
+
+def spin(executor: Executor) -> None:
+    """Spin until the context shuts down (SIGINT raises KeyboardInterrupt, as ``rclpy.spin``).
+
+    The EventsExecutor of rclpy 7.1.6 holds the GIL inside its ``spin()``
+    while it waits for events, so every other Python thread of the process
+    (the simulator's physics thread, the FSM's terminal thread) and the
+    SIGINT handler stop running: this is why a plain swap broke the graph.
+    Its ``spin_once(timeout)`` releases the GIL while it waits, so the events
+    executor is spun in slices of at most ``SPIN_SLICE`` s instead.
+    """
+    if isinstance(executor, SingleThreadedExecutor):
+        executor.spin()
+        return
+    context = executor.context
+    while context.ok():
+        executor.spin_once(timeout_sec=SPIN_SLICE)
 
 
 def _still_running() -> bool:
@@ -57,7 +109,11 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     an exception while the context still looks ok is re-checked after
     ``SHUTDOWN_GRACE`` s before it counts as a crash.
 
+    The node is spun by :func:`make_executor`'s executor (:func:`spin`).
     Destroying the node and shutting down run under :func:`teardown_watchdog`.
+    A node that sets an integer ``exit_code`` attribute (the simulator, when
+    its referee judged the flight unsafe) makes the process exit with it
+    after a clean stop.
     """
     rclpy.init(args=args)
     try:
@@ -72,8 +128,11 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
         if interrupted:
             return
         raise
+    executor = None
     try:
-        rclpy.spin(node)
+        executor = make_executor()
+        executor.add_node(node)
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -82,9 +141,14 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     finally:
         with teardown_watchdog():
             try:
+                if executor is not None:
+                    executor.shutdown(timeout_sec=1.0)
                 node.destroy_node()
             except Exception:
                 if rclpy.ok():
                     raise
             finally:
                 rclpy.try_shutdown()
+    code = int(getattr(node, 'exit_code', 0) or 0)
+    if code:
+        raise SystemExit(code)

@@ -209,7 +209,10 @@ class McAttVelControllerNode(Node):
         aided = self._state is not None and self._state.status == EstimatorState.STATUS_OK
         ok = self.supervisor.command(now, msg.command, self._estimator_ok(now), self._landed(),
                                      self.supervisor.rc_throttle(now), aided=aided)
-        (self.get_logger().info if ok else self.get_logger().warning)(self.supervisor.message)
+        if ok:      # two call sites: rclpy refuses two severities from one
+            self.get_logger().info(self.supervisor.message)
+        else:
+            self.get_logger().warning(self.supervisor.message)
         if msg.command == VehicleCommand.KILL:
             self._publish_motors(msg.header.stamp, [0.0] * 4, False)
         if ok and msg.command == VehicleCommand.ARM:
