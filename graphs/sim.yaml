@@ -38,6 +38,7 @@ topics:
   - /uav/esc
   - /uav/estimator/odom
   - /uav/estimator/state
+  - /uav/estimator/telemetry
   - /uav/gps/velocity
   - /uav/imu
   - /uav/mag

@@ -435,7 +435,7 @@ def test_record_with_the_project_recorder_writes_a_bag_of_the_graph(ros_env, tmp
     assert (bag / 'metadata.yaml').is_file()
 
 
-# -- process groups (vaa_common.container) --------------------------------------------------
+# -- process groups (vaa_common.ros_container) --------------------------------------------------
 
 
 @pytest.fixture
@@ -526,7 +526,7 @@ def test_a_process_group_runs_two_nodes_in_one_process_with_their_own_names_and_
 
 def test_the_container_exits_0_on_sigint_and_2_on_a_parameter_error(probe_env):
     def container(*nodes: list[str]) -> subprocess.Popen:
-        argv = [sys.executable, '-m', 'vaa_common.container', '--process', 'pair']
+        argv = [sys.executable, '-m', 'vaa_common.ros_container', '--process', 'pair']
         for words in nodes:
             argv += ['--node', *words]
         return subprocess.Popen(argv, env=probe_env, stdout=subprocess.PIPE,

@@ -520,7 +520,7 @@ def _usage() -> str:
     return '\n'.join(lines)
 
 
-NODE_CLASS = GroundStationFsmNode  # the class a process group (vaa_common.container) builds
+NODE_CLASS = GroundStationFsmNode  # the class a process group (vaa_common.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -144,3 +144,93 @@ class CdrPacker:
             args.extend(constant)
             i += run
         return _ENCAPSULATION + self._struct.pack(*args)
+
+
+class CdrUnpacker:
+    """Reads the numeric fields of one message type out of its CDR bytes.
+
+    The counterpart of :class:`CdrPacker` for subscribers that take raw
+    messages: one ``struct.unpack_from`` per run of fixed fields instead of
+    rclpy's conversion into nested Python message objects (about 1-2 us
+    against 40 us for ``sensor_msgs/Imu`` and 67 us for
+    ``vaa_msgs/EstimatorState``, measured with ``timeit``). String fields
+    (``header.frame_id``) may have any length: they are skipped, and the
+    alignment of what follows is taken from where they end. Sequences are
+    not supported (:class:`CdrLayoutError`).
+
+    Attributes:
+        slots: dotted paths of the values ``unpack`` returns, in order
+            (arrays expanded as ``name[i]``); ``index(path)`` finds one.
+    """
+
+    def __init__(self, msg_type: Any):
+        """Compile the layout (per alignment phase, lazily)."""
+        cls = _message_class(msg_type) if isinstance(msg_type, str) else msg_type
+        self.msg_class = cls
+        #: runs of fixed fields [(code, size, count)], with None between runs for a string
+        self._segments: list[list[tuple[str, int, int]] | None] = [[]]
+        self.slots: list[str] = []
+        self._walk(cls, '')
+        self._index = {path: i for i, path in enumerate(self.slots)}
+        self._structs: dict[tuple[int, int], struct.Struct] = {}
+
+    def _walk(self, cls: Any, prefix: str) -> None:
+        for name, type_str in cls.get_fields_and_field_types().items():
+            path = prefix + name
+            match = _ARRAY.match(type_str)
+            base, count = (match['base'], int(match['n'])) if match else (type_str, 1)
+            if base.startswith('sequence<') or type_str.startswith('sequence<'):
+                raise CdrLayoutError(f'{path}: sequences have no fixed layout')
+            if base in _PRIMITIVES:
+                code, size = _PRIMITIVES[base]
+                self._segments[-1].append((code, size, count))
+                self.slots.extend([path] if count == 1 else [f'{path}[{i}]' for i in range(count)])
+            elif base == 'string' and count == 1:
+                self._segments.extend([None, []])
+            elif '/' in base:
+                sub = _message_class(base)
+                for i in range(count):
+                    self._walk(sub, path + (f'[{i}].' if count > 1 else '.'))
+            else:
+                raise CdrLayoutError(f'{path}: unsupported type {type_str!r}')
+
+    def index(self, path: str) -> int:
+        """Position of ``path`` (e.g. ``'header.stamp.sec'``) in ``unpack``'s tuple."""
+        return self._index[path]
+
+
+    def _struct(self, segment: int, offset: int) -> struct.Struct:
+        key = (segment, offset % 8)
+        compiled = self._structs.get(key)
+        if compiled is None:
+            fmt, pos = ['<'], offset
+            for code, size, count in self._segments[segment] or ():
+                pad = (-pos) % size
+                if pad:
+                    fmt.append(f'{pad}x')
+                fmt.append(f'{count}{code}' if count > 1 else code)
+                pos += pad + size * count
+            compiled = self._structs[key] = struct.Struct(''.join(fmt))
+        return compiled
+
+    def unpack(self, data: bytes) -> tuple:
+        """The numeric values of one serialized message (with its encapsulation header)."""
+        if data[:4] != _ENCAPSULATION:
+            raise CdrLayoutError('not little-endian classic CDR (encapsulation 00 01 00 00)')
+        values: list[Any] = []
+        offset = 0                                  # from the end of the encapsulation header
+        for i, segment in enumerate(self._segments):
+            if segment is None:                     # a string: length, bytes (with the NUL)
+                offset += (-offset) % 4
+                (length,) = struct.unpack_from('<I', data, 4 + offset)
+                offset += 4 + length
+                continue
+            compiled = self._struct(i, offset)
+            values.extend(compiled.unpack_from(data, 4 + offset))
+            offset += compiled.size
+        return tuple(values)
+
+
+def indices(unpacker: CdrUnpacker, *paths: str) -> tuple[int, ...]:
+    """Positions of several dotted paths in ``unpacker.unpack``'s tuple."""
+    return tuple(unpacker.index(p) for p in paths)

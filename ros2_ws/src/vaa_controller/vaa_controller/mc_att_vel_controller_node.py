@@ -10,7 +10,7 @@ an attitude-only landing dead-reckoned from the last good estimate
 has come for ``BRIDGE_GAP`` s it also flies the last attitude setpoint and
 thrust on it, so the attitude loop never runs open while the estimate is
 late or, for ``estimator_timeout``, after the estimator died. Subscribes
-/uav/estimator/state, /uav/estimator/odom (position, map ENU), /uav/imu
+/uav/estimator/state (raw, ros_io; its position_world is the position), /uav/imu
 (FLU), /uav/setpoint, /uav/command, /uav/rc; publishes /uav/actuators (per-motor
 thrust, N, at the estimator rate), /uav/control/attitude_setpoint and
 /uav/control/status (20 Hz). Parameters: vaa_controller.params (units,
@@ -24,18 +24,19 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from geometry_msgs.msg import Quaternion, Vector3
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import Vector3
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from vaa_common.frames import enu_to_ned, flu_to_frd
+from vaa_common.frames import flu_to_frd
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_node import run_node
+from vaa_common.ros_raw import ImuDecoder
 from vaa_controller.fallback import AttitudeOnlyLanding
 from vaa_controller.flight_controller import FlightController, Setpoint
 from vaa_controller.params import RANGES, ControllerParams
+from vaa_controller.ros_io import CommandEncoder, EstimatorSample, StateDecoder
 from vaa_controller.supervisor import MODE_LAND, Supervisor
 from vaa_controller.velocity_controller import GRAVITY
 from vaa_msgs.msg import (
@@ -66,10 +67,6 @@ def _v(msg: Vector3) -> tuple[float, float, float]:
     return (msg.x, msg.y, msg.z)
 
 
-def _q(msg: Quaternion) -> tuple[float, float, float, float]:
-    return (msg.w, msg.x, msg.y, msg.z)
-
-
 class McAttVelControllerNode(Node):
     """Thin wrapper around Supervisor + FlightController."""
 
@@ -95,21 +92,22 @@ class McAttVelControllerNode(Node):
         self.att_pub = self.create_publisher(AttitudeSetpoint, '/uav/control/attitude_setpoint',
                                              CONTROL)
         self.status_pub = self.create_publisher(ControllerStatus, '/uav/control/status', CONTROL)
+        # The 200 Hz streams come raw and are decoded by ros_io (no rclpy message objects).
+        self._decode_state, self._decode_imu = StateDecoder(), ImuDecoder()
+        self._encode = CommandEncoder()
         self.create_subscription(EstimatorState, '/uav/estimator/state', self.state_callback,
-                                 CONTROL)
-        self.create_subscription(Odometry, '/uav/estimator/odom', self.odom_callback, CONTROL)
+                                 CONTROL, raw=True)
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
         self.create_subscription(VehicleCommand, '/uav/command', self.command_callback, CONTROL)
         self.create_subscription(RcInput, '/uav/rc', self.rc_callback, SENSOR)
-        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR)
+        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR, raw=True)
         self._imu_t: float | None = None
         self._state_t = -math.inf
         self._on_imu = False
         self.create_timer(0.05, self.status_callback)
-        self._state: EstimatorState | None = None
+        self._state: EstimatorSample | None = None
         self._state_wall = -math.inf
-        self._position = (0.0, 0.0, 0.0)
         self._t_prev: float | None = None
         self._last = None
         self._landed_since: float | None = None
@@ -140,23 +138,22 @@ class McAttVelControllerNode(Node):
             return True
         if last is None:                   # not flying yet: on the ground
             return True
-        return last.thrust < 0.7 * self.hover and abs(s.velocity_world.z) < 0.15
+        return last.thrust < 0.7 * self.hover and abs(s.velocity_world[2]) < 0.15
 
-    def imu_callback(self, msg: Imu) -> None:
+    def imu_callback(self, data: bytes) -> None:
         """Dead-reckon on the raw IMU; fly the attitude-only landing while the estimate is bad.
 
         The dead reckoning runs on every sample, so it is current when it takes over.
         """
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        imu = self._decode_imu(data)
+        t = imu.t
         dt = 0.0 if self._imu_t is None else min(0.05, max(0.0, t - self._imu_t))
         self._imu_t = t
-        w, a = msg.angular_velocity, msg.linear_acceleration
-        self.fallback.propagate(dt, flu_to_frd((w.x, w.y, w.z)), flu_to_frd((a.x, a.y, a.z)),
-                                t=t)
+        self.fallback.propagate(dt, flu_to_frd(imu.gyro_flu), flu_to_frd(imu.accel_flu), t=t)
         now = self._now()
         if self._estimator_ok(now):
             if t - self._state_t > BRIDGE_GAP:
-                self._bridge(msg.header.stamp, t, dt)
+                self._bridge(imu.stamp_ns, t, dt)
             return                                     # the estimator path flies
         if self.supervisor.armed and not self.supervisor.killed and not self._on_imu:
             s = self._state
@@ -167,9 +164,9 @@ class McAttVelControllerNode(Node):
                    f'{now - self._state_wall:.3f} s since the last one, IMU '
                    f'{(self._imu_t or 0.0) - self._state_t:.3f} s ahead of it'))
         self._on_imu = True
-        self._step(msg.header.stamp, now, False, dt)
+        self._step(imu.stamp_ns, now, False, dt)
 
-    def _bridge(self, stamp, t: float, dt: float) -> None:
+    def _bridge(self, stamp_ns: int, t: float, dt: float) -> None:
         """Estimates are late: hold the last attitude setpoint and thrust on the IMU.
 
         Without this the motors would keep their last command, residual
@@ -185,12 +182,7 @@ class McAttVelControllerNode(Node):
             return
         motors = self.controller.hold_attitude(dt, self.fallback, last.q_d, last.thrust)
         self._t_prev = t                   # the next estimate step covers only what follows
-        self._publish_motors(stamp, [float(v) for v in motors], True)
-
-    def odom_callback(self, msg: Odometry) -> None:
-        """Keep the estimated position (map ENU -> NED)."""
-        p = msg.pose.pose.position
-        self._position = tuple(enu_to_ned((p.x, p.y, p.z)))
+        self._publish_motors(stamp_ns, motors, True)
 
     def setpoint_callback(self, msg: TrajectorySetpoint) -> None:
         """Validate and store a setpoint; a refusal is logged with its reason."""
@@ -214,14 +206,16 @@ class McAttVelControllerNode(Node):
         else:
             self.get_logger().warning(self.supervisor.message)
         if msg.command == VehicleCommand.KILL:
-            self._publish_motors(msg.header.stamp, [0.0] * 4, False)
+            stamp = msg.header.stamp
+            self._publish_motors(stamp.sec * 1_000_000_000 + stamp.nanosec, (0.0,) * 4, False)
         if ok and msg.command == VehicleCommand.ARM:
             self.controller.reset()
             self._last = None
 
-    def state_callback(self, msg: EstimatorState) -> None:
+    def state_callback(self, data: bytes) -> None:
         """One control step per estimate (a bad estimate leaves the step to the IMU path)."""
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        msg = self._decode_state(data)
+        t = msg.t
         if t <= self._state_t:
             return                                     # out of order or repeated: ignore
         self._state, self._state_wall, self._state_t = msg, self._now(), t
@@ -229,18 +223,18 @@ class McAttVelControllerNode(Node):
         self._t_prev = t
         now = self._now()
         ok = self._estimator_ok(now)
-        self.supervisor.estimator(bool(msg.initialized), int(msg.aiding_resets))
+        self.supervisor.estimator(msg.initialized, msg.aiding_resets)
         if ok:
             self._on_imu = False
-            self.fallback.seed(_q(msg.attitude), _v(msg.velocity_world), _v(msg.gyro_bias),
-                               _v(msg.accel_bias), t=t)
-            self._step(msg.header.stamp, now, True, dt)
+            self.fallback.seed(msg.q_ned_frd, msg.velocity_world, msg.gyro_bias, msg.accel_bias,
+                               t=t)
+            self._step(msg.stamp_ns, now, True, dt)
 
-    def _step(self, stamp, now: float, ok: bool, dt: float) -> None:
+    def _step(self, stamp_ns: int, now: float, ok: bool, dt: float) -> None:
         """Supervisor decision and one control step."""
         msg = self._state
-        decision = self.supervisor.decide(now, ok, self._landed() and self._in_land(),
-                                          self._position)
+        position = msg.position_world if msg is not None else (0.0, 0.0, 0.0)
+        decision = self.supervisor.decide(now, ok, self._landed() and self._in_land(), position)
         if self._decision is not None and decision.mode != self._decision.mode:
             self.get_logger().info(f'mode {decision.mode}, failsafe {decision.failsafe}: '
                                    f'{self.supervisor.message}')
@@ -249,40 +243,32 @@ class McAttVelControllerNode(Node):
             self.controller.reset()
         if not decision.motors_on:
             self._last = None
-            self._publish_motors(stamp, [0.0] * 4, False)
+            self._publish_motors(stamp_ns, (0.0, 0.0, 0.0, 0.0), False)
             return
         if decision.attitude_only:
             if not self.fallback.seeded:               # never had an estimate: cannot fly
-                self._publish_motors(stamp, [0.0] * 4, False)
+                self._publish_motors(stamp_ns, (0.0, 0.0, 0.0, 0.0), False)
                 return
             motors = self.controller.update_attitude_only(dt, self.fallback)
-            self._publish_motors(stamp, [float(v) for v in motors], True)
+            self._publish_motors(stamp_ns, motors, True)
             return
         if decision.manual is not None:
-            out = self.controller.update_manual(dt, decision.manual, _q(msg.attitude),
-                                                _v(msg.angular_velocity),
-                                                _v(msg.velocity_world), _v(msg.velocity_body))
+            out = self.controller.update_manual(dt, decision.manual, msg.q_ned_frd,
+                                                msg.angular_velocity, msg.velocity_world,
+                                                msg.velocity_body)
         else:
-            out = self.controller.update(dt, decision.setpoint, _q(msg.attitude),
-                                         _v(msg.angular_velocity), _v(msg.velocity_world),
-                                         _v(msg.velocity_body), self._position)
+            out = self.controller.update(dt, decision.setpoint, msg.q_ned_frd,
+                                         msg.angular_velocity, msg.velocity_world,
+                                         msg.velocity_body, msg.position_world)
         self._last = out
-        self._publish_motors(stamp, [float(v) for v in out.motor_thrust], True)
-        att = AttitudeSetpoint()
-        att.header.stamp = stamp
-        att.attitude = Quaternion(w=out.q_d[0], x=out.q_d[1], y=out.q_d[2], z=out.q_d[3])
-        att.thrust = float(out.thrust)
-        self.att_pub.publish(att)
+        self._publish_motors(stamp_ns, out.motor_thrust, True)
+        self.att_pub.publish(self._encode.attitude(stamp_ns, out.q_d, out.thrust))
 
     def _in_land(self) -> bool:
         return self._decision is not None and self._decision.mode == MODE_LAND
 
-    def _publish_motors(self, stamp, thrust, armed: bool) -> None:
-        msg = ActuatorCommand()
-        msg.header.stamp = stamp
-        msg.motor_thrust = thrust
-        msg.armed = armed
-        self.act_pub.publish(msg)
+    def _publish_motors(self, stamp_ns: int, thrust, armed: bool) -> None:
+        self.act_pub.publish(self._encode.actuators(stamp_ns, thrust, armed))
 
     def status_callback(self) -> None:
         """20 Hz ControllerStatus."""
@@ -307,7 +293,7 @@ class McAttVelControllerNode(Node):
         self.status_pub.publish(msg)
 
 
-NODE_CLASS = McAttVelControllerNode  # the class a process group (vaa_common.container) builds
+NODE_CLASS = McAttVelControllerNode  # the class a process group (vaa_common.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -5,7 +5,10 @@ FLU, T), /uav/esc (vaa_msgs/EscStatus) and /uav/velocity/measured
 (vaa_msgs/VelocityMeasurement from mc_quat_pos_control: mocap/GPS velocity,
 position and the mocap attitude used for the yaw alignment, eq. 21).
 Publishes, once per IMU sample, /uav/estimator/state (vaa_msgs/EstimatorState,
-NED/FRD) and /uav/estimator/odom (nav_msgs/Odometry, map ENU / base_link FLU).
+NED/FRD) and /uav/estimator/odom (nav_msgs/Odometry, map ENU / base_link FLU);
+and every ``telemetry_rate``-th of a second the same state on
+/uav/estimator/telemetry, the stream the radio carries to the ground station
+(its subscribers then never take the 200 Hz state).
 Every gain is a parameter (config/av_estimator.yaml; ranges in
 vaa_estimator.params.RANGES). Bad samples are counted by the core, never fatal.
 """
@@ -20,8 +23,10 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 
+from vaa_common.frames import flu_to_frd
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_node import run_node
+from vaa_common.ros_raw import ImuDecoder
 from vaa_estimator import ros_state
 from vaa_estimator.av_estimator import AvEstimator
 from vaa_estimator.params import RANGES, EstimatorParameterError, EstimatorParams
@@ -54,11 +59,20 @@ class AvEstimatorNode(Node):
             if isinstance(default, tuple):
                 values[f.name] = tuple(float(v) for v in values[f.name])
         params = EstimatorParams(**values).validate()    # EstimatorParameterError: exit 2
+        rate = self.declare_parameter('telemetry_rate', 20.0, ParameterDescriptor(
+            description='[Hz] of /uav/estimator/telemetry, the state the radio carries '
+                        '(0 = none)', read_only=True, floating_point_range=[
+                FloatingPointRange(from_value=0.0, to_value=200.0)])).value
+        self._telemetry_period = 1.0 / rate if rate > 0.0 else math.inf
+        self._telemetry_next = -math.inf
         self.core = AvEstimator(params)
         self.encoder = ros_state.EstimatorEncoder()
         self.state_pub = self.create_publisher(EstimatorState, '/uav/estimator/state', CONTROL)
         self.odom_pub = self.create_publisher(Odometry, '/uav/estimator/odom', CONTROL)
-        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR)
+        self.telemetry_pub = self.create_publisher(EstimatorState, '/uav/estimator/telemetry',
+                                                   CONTROL)
+        self._decode_imu = ImuDecoder()        # /uav/imu comes raw (vaa_common.ros_raw)
+        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR, raw=True)
         self.create_subscription(MagneticField, '/uav/mag', self.mag_callback, SENSOR)
         self.create_subscription(EscStatus, '/uav/esc', self.esc_callback, SENSOR)
         self.create_subscription(VelocityMeasurement, '/uav/velocity/measured',
@@ -67,9 +81,10 @@ class AvEstimatorNode(Node):
         self.get_logger().info('av_estimator: waiting for a still vehicle to align '
                                f'({params.init_duration:g} s of IMU)')
 
-    def imu_callback(self, msg: Imu) -> None:
+    def imu_callback(self, data: bytes) -> None:
         """Advance the filters; publish the state and the odometry for this sample."""
-        t, gyro, accel = ros_state.imu_sample(msg)
+        imu = self._decode_imu(data)
+        t, gyro, accel = imu.t, tuple(flu_to_frd(imu.gyro_flu)), tuple(flu_to_frd(imu.accel_flu))
         fine = self.core.fine_alignments
         out = self.core.imu(t, gyro, accel)
         if out.initialized and not self._initialized:
@@ -81,8 +96,15 @@ class AvEstimatorNode(Node):
                 'av_estimator: aligned on the mocap attitude after '
                 f'{self.core.p.init_duration:g} s still on the ground (accelerometer bias '
                 f'{b[0]:+.3f} {b[1]:+.3f} {b[2]:+.3f} m/s^2)')
-        self.state_pub.publish(self.encoder.state(out))
+        state = self.encoder.state(out)
+        self.state_pub.publish(state)
         self.odom_pub.publish(self.encoder.odom(out))
+        if out.t >= self._telemetry_next:
+            # next due time from the sample's own stamp: 20 Hz of simulated (or real) time
+            late = out.t - self._telemetry_next > self._telemetry_period
+            self._telemetry_next = (out.t if late else self._telemetry_next
+                                    ) + self._telemetry_period
+            self.telemetry_pub.publish(state)
 
     def mag_callback(self, msg: MagneticField) -> None:
         """Store the magnetometer sample."""
@@ -107,7 +129,7 @@ class AvEstimatorNode(Node):
                 'magnetometer start-up heading')
 
 
-NODE_CLASS = AvEstimatorNode  # the class a process group (vaa_common.container) builds
+NODE_CLASS = AvEstimatorNode  # the class a process group (vaa_common.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -80,7 +80,8 @@ class EstimatorEncoder:
         return self._state.pack((
             *stamp_parts(o.t), o.status, o.initialized, o.inertial_aiding,
             *_xyzw(o.q_ned_frd), *_xyzw(o.q_body_filter), *_xyzw(o.q_inertial_filter),
-            *o.velocity_body_frd, *o.velocity_world_ned, *o.wind_ned, *o.angular_velocity_frd,
+            *o.velocity_body_frd, *o.velocity_world_ned, *o.position_ned, *o.wind_ned,
+            *o.angular_velocity_frd,
             *o.gyro_bias, *o.accel_bias, *o.gyro_bias_inertial, *o.accel_bias_inertial,
             o.scale_body, o.scale_inertial, o.drag_coefficient, o.drag_adapting,
             o.innovation_body, o.innovation_world, o.mag_innovation, o.filter_disagreement,

@@ -25,6 +25,7 @@ geometry_msgs/Quaternion attitude_inertial_filter  # [-] FRD->NED, R2 of Filter 
 
 geometry_msgs/Vector3 velocity_body       # [m/s] FRD, V1: air-relative body velocity (eq. 6a)
 geometry_msgs/Vector3 velocity_world      # [m/s] NED, v2: ground velocity (eq. 9a)
+geometry_msgs/Vector3 position_world      # [m] NED, the last mocap/GPS position moved on by v2 (not filtered; 0 before any)
 geometry_msgs/Vector3 wind_world          # [m/s] NED, W: wind velocity (eq. 9d), W = v2 - R1 V1 at rest
 geometry_msgs/Vector3 angular_velocity    # [rad/s] FRD, gyro minus the gyro_bias estimate
 

@@ -8,15 +8,19 @@ from                     to                       type                QoS      r
 /gs/mocap/pose           /uav/mocap/pose          PoseStamped         SENSOR   mocap_rate_cap
 /gs/setpoint             /uav/setpoint            TrajectorySetpoint  CONTROL  none
 /gs/command              /uav/command             VehicleCommand      CONTROL  none
-/uav/estimator/state     /gs/estimator/state      EstimatorState      CONTROL  telemetry_rate_cap
+/uav/estimator/telemetry /gs/estimator/state      EstimatorState      CONTROL  telemetry_rate_cap
 /uav/control/status      /gs/control/status       ControllerStatus    CONTROL  status_rate_cap
 =======================  =======================  ==================  =======  ==================
 
 The last two routes are the telemetry back to the ground station, each capped
 at 10 Hz by default: enough for a display and the ground-station FSM, and it
 leaves the radio to the mocap stream. Each route is its own link channel, with
-its own cap schedule: the 200 Hz estimator state and the 20 Hz controller
-status never compete for one cap.
+its own cap schedule: the estimator telemetry and the 20 Hz controller
+status never compete for one cap. The estimator state comes from
+``/uav/estimator/telemetry``, the estimator's own decimated copy of
+``/uav/estimator/state`` (20 Hz, its ``telemetry_rate``), as a flight
+controller chooses its telemetry stream rates on board: the radio (and the
+ground) never subscribe the 200 Hz state.
 ``/gs/link/status`` (vaa_msgs/LinkStatus, CONTROL) reports the counters once
 a second; ``mean_latency`` is NaN while nothing was delivered in the last second.
 
@@ -70,7 +74,7 @@ ROUTES = (
     (MOCAP_CHANNEL, PoseStamped, '/gs/mocap/pose', '/uav/mocap/pose', SENSOR),
     ('setpoint', TrajectorySetpoint, '/gs/setpoint', '/uav/setpoint', CONTROL),
     ('command', VehicleCommand, '/gs/command', '/uav/command', CONTROL),
-    (TELEMETRY_CHANNEL, EstimatorState, '/uav/estimator/state', '/gs/estimator/state',
+    (TELEMETRY_CHANNEL, EstimatorState, '/uav/estimator/telemetry', '/gs/estimator/state',
      CONTROL),
     (STATUS_CHANNEL, ControllerStatus, '/uav/control/status', '/gs/control/status', CONTROL),
 )
@@ -218,7 +222,7 @@ class RadioLinkNode(Node):
         self.status_pub.publish(msg)
 
 
-NODE_CLASS = RadioLinkNode  # the class a process group (vaa_common.container) builds
+NODE_CLASS = RadioLinkNode  # the class a process group (vaa_common.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -53,6 +53,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.ros_cdr import CdrUnpacker
 from vaa_common.ros_node import run_node
 from vaa_msgs.msg import (
     ActuatorCommand,
@@ -148,8 +149,9 @@ class SimNode(Node):
         self.clock_pub = (self.create_publisher(Clock, '/clock', 10)
                           if self.get_parameter('publish_clock').value else None)
         self.status_pub = self.create_publisher(SimStatus, '/sim/status', CONTROL)
+        self._actuators = CdrUnpacker(ActuatorCommand)   # /uav/actuators comes raw
         self.create_subscription(ActuatorCommand, '/uav/actuators', self.actuator_callback,
-                                 CONTROL)
+                                 CONTROL, raw=True)
         self.create_subscription(RcInput, '/sim/rc/set', self.rc_callback, CONTROL)
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
@@ -169,16 +171,17 @@ class SimNode(Node):
             + (f'lockstep (timeout {self.periods.timeout:g} s), at most x{self.rtf:g} real time'
                if lockstep else f'free-running at x{self.rtf:g} real time'))
 
-    def actuator_callback(self, msg: ActuatorCommand) -> None:
+    def actuator_callback(self, data: bytes) -> None:
         """Keep the latest motor thrusts [N]; refuse non-finite commands; wake the lockstep."""
-        thrust = [float(v) for v in msg.motor_thrust]
+        sec, nanosec, t0, t1, t2, t3, armed = self._actuators.unpack(data)
+        thrust = [t0, t1, t2, t3]
         if not all(math.isfinite(v) for v in thrust):
             self.get_logger().warning('ignoring an ActuatorCommand with NaN/Inf thrust',
                                       throttle_duration_sec=1.0)
             return
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp_ns = sec * 1_000_000_000 + nanosec
         with self._lock:
-            self._command, self._armed = thrust, bool(msg.armed)
+            self._command, self._armed = thrust, bool(armed)
             self._command_sim_t = self.sim.t
             engaged = self.periods.command(stamp_ns, time.monotonic(), self.sim.t)
         if engaged:
@@ -386,7 +389,7 @@ class SimNode(Node):
         super().destroy_node()
 
 
-NODE_CLASS = SimNode  # the class a process group (vaa_common.container) builds
+NODE_CLASS = SimNode  # the class a process group (vaa_common.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -523,7 +523,7 @@ def test_a_process_group_is_one_container_command_with_each_members_own_ros_args
     pair = plan[0]
     assert pair.nodes == ('a', 'b')
     assert pair.argv[1:] == [
-        '-m', 'vaa_common.container', '--process', 'pair', '--log-level', 'debug',
+        '-m', 'vaa_common.ros_container', '--process', 'pair', '--log-level', 'debug',
         '--node', 'a', 'demo', 'talker', '--ros-args', '-r', '__node:=a', '-r', '__ns:=/uav',
         '-p', 'rate:=2.0',
         '--node', 'b', 'demo', 'talker', '--ros-args', '-r', '__node:=b', '-r', '__ns:=/gs',
@@ -589,7 +589,7 @@ def test_list_and_dry_run_show_the_process_groups(capsys, tmp_path, prefix, monk
     assert launcher.main([str(path), '--dry-run']) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0] == '# pair (group uav, namespace /, process of 2 nodes: a, b)'
-    assert ' -m vaa_common.container --process pair --node a demo talker --ros-args' in out[1]
+    assert ' -m vaa_common.ros_container --process pair --node a demo talker --ros-args' in out[1]
     assert out[2] == '# c (group uav, namespace /)'
     assert launcher.main([str(path), '--list', '--own-process', 'zed']) == 2
     assert 'launch.py: error: --own-process: no node named zed' in capsys.readouterr().err

@@ -4,7 +4,7 @@ No ``ros2 launch`` is installed in the pip environment, so this module starts
 a graph described by a YAML file (docs/LAUNCH.md has the format): every node
 is its own process, started like ``ros2 run`` with ``--ros-args``, unless the
 graph puts it in a process group (``process: NAME``): the nodes of a group run
-in one ``python -m vaa_common.container`` process, one rclpy context and one
+in one ``python -m vaa_common.ros_container`` process, one rclpy context and one
 executor, each still with its own ``--ros-args``; the processes'
 output is multiplexed with a per-node prefix; a node that dies is reported
 with its exit code and last lines and restarted if its policy says so,
@@ -73,7 +73,7 @@ DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS if k not in ('name', 'console', 'p
 #: Keys that every node of one process group must give the same value (the process has one).
 PROCESS_SHARED_KEYS = ('env', 'restart', 'log_level')
 #: The program that runs a process group (docs/LAUNCH.md, "Process groups").
-CONTAINER_MODULE = 'vaa_common.container'
+CONTAINER_MODULE = 'vaa_common.ros_container'
 GRAPH_KEYS = ('description', 'defaults', 'nodes', 'recorder', 'topics')
 RESTART_KEYS = ('policy', 'max_restarts', 'backoff', 'backoff_max')
 RECORDER_KEYS = ('command', 'stop_timeout', 'kill_timeout', 'ready_line', 'ready_timeout')
@@ -808,7 +808,7 @@ class Process:
         ready_line: the processes after this one start only once a line of
             its output contains this text ('' = at once).
         ready_timeout: seconds to wait for ``ready_line`` before the launch fails.
-        nodes: the nodes of a process group (``vaa_common.container``); () for a
+        nodes: the nodes of a process group (``vaa_common.ros_container``); () for a
             process of one node.
     """
 
@@ -968,9 +968,9 @@ def plan_process(name: str, specs: Sequence[NodeSpec], graph: Graph, env: Mappin
                  params_dir: Path, overrides: Sequence[ParamSection] = (),
                  original_namespaces: Mapping[str, str] | None = None,
                  topic_prefix: str | None = None, python: str = sys.executable) -> Process:
-    """One process group: ``python -m vaa_common.container`` with every member's arguments.
+    """One process group: ``python -m vaa_common.ros_container`` with every member's arguments.
 
-    Command line: ``PYTHON -m vaa_common.container --process NAME [--log-level L]
+    Command line: ``PYTHON -m vaa_common.ros_container --process NAME [--log-level L]
     --node NODE PACKAGE EXECUTABLE --ros-args ...`` once per member, in graph
     order; each member's ``--ros-args`` are those :func:`plan_node` gives it
     (``--log-level``, shared by the process, is global instead). The

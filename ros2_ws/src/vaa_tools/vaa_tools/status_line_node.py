@@ -146,7 +146,7 @@ class StatusLineNode(Node):
             print(format_line(self.snap), file=sys.stdout, flush=True)
 
 
-NODE_CLASS = StatusLineNode  # the class a process group (vaa_common.container) builds
+NODE_CLASS = StatusLineNode  # the class a process group (vaa_common.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -8,7 +8,7 @@ between two of them does not cross a process boundary. ``scripts/launch.py``
 runs it for the nodes of a graph that share a ``process:`` name
 (docs/LAUNCH.md, "Process groups")::
 
-    python -m vaa_common.container [--process NAME] [--log-level LEVEL]
+    python -m vaa_common.ros_container [--process NAME] [--log-level LEVEL]
         --node NODE PACKAGE EXECUTABLE [--ros-args ARG...]
         [--node NODE PACKAGE EXECUTABLE [--ros-args ARG...]]...
 
@@ -43,7 +43,7 @@ from types import ModuleType, TracebackType
 from typing import Any
 
 USAGE = """\
-usage: python -m vaa_common.container [--process NAME] [--log-level LEVEL]
+usage: python -m vaa_common.ros_container [--process NAME] [--log-level LEVEL]
            --node NODE PACKAGE EXECUTABLE [--ros-args ARG...]
            [--node NODE PACKAGE EXECUTABLE [--ros-args ARG...]]...
 
@@ -237,7 +237,7 @@ def run(opts: Options) -> int:
             print(f'container {opts.process}: node {entry.name}: {error}', file=sys.stderr)
             return 2
     # Not sys.argv (rclpy's default): the per-node arguments are no global ones.
-    rclpy.init(args=['vaa_common.container', *(['--ros-args', '--log-level', opts.log_level]
+    rclpy.init(args=['vaa_common.ros_container', *(['--ros-args', '--log-level', opts.log_level]
                                               if opts.log_level else [])])
     built: list[tuple[NodeEntry, Any]] = []
     code = 0
@@ -303,7 +303,7 @@ def run(opts: Options) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m vaa_common.container``; returns the exit code."""
+    """``python -m vaa_common.ros_container``; returns the exit code."""
     try:
         opts = parse_args(sys.argv[1:] if argv is None else argv)
     except UsageError as error:
