@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from vaa_common.ros_cdr import CdrLayoutError, CdrPacker
+from vaa_common.ros_cdr import CdrLayoutError, CdrPacker, CdrUnpacker
 
 TYPES = {
     'sensor_msgs/msg/Imu': {'header.frame_id': 'base_link'},
@@ -80,3 +80,26 @@ def test_a_string_without_a_constant_and_a_wrong_value_count_are_refused():
     packer = CdrPacker('vaa_msgs/msg/RcInput', {'header.frame_id': ''})
     with pytest.raises(CdrLayoutError, match='expected'):
         packer.pack([0])
+
+
+@pytest.mark.parametrize('type_name', sorted(TYPES))
+@pytest.mark.parametrize('frame', ['', 'm', 'base_link', 'a_frame_of_odd_len'])
+def test_the_unpacker_reads_back_every_value_rclpy_serialised_whatever_the_frame_length(
+        type_name, frame):
+    constants = {key: frame for key in TYPES[type_name]}
+    packer = CdrPacker(type_name, constants)
+    values = values_for(packer, np.random.default_rng(2))
+    data = serialize_message(deserialize_message(packer.pack(values), packer.msg_class))
+    unpacker = CdrUnpacker(type_name)
+    assert unpacker.slots == packer.value_slots()
+    assert list(unpacker.unpack(data)) == values
+
+
+def test_the_unpacker_refuses_sequences_and_big_endian_data():
+    with pytest.raises(CdrLayoutError, match='sequences'):
+        CdrUnpacker('sensor_msgs/msg/JointState')
+    data = serialize_message(deserialize_message(
+        CdrPacker('vaa_msgs/msg/RcInput', {'header.frame_id': ''}).pack([0] * 11),
+        CdrPacker('vaa_msgs/msg/RcInput', {'header.frame_id': ''}).msg_class))
+    with pytest.raises(CdrLayoutError, match='little-endian'):
+        CdrUnpacker('vaa_msgs/msg/RcInput').unpack(b'\x00\x00' + data[2:])
