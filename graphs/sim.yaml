@@ -47,6 +47,10 @@ topics:
   - /uav/setpoint
   - /uav/velocity/measured
 
+# --record DIR: the recorder runs at a lower priority than the flight stack (it buffers).
+recorder:
+  nice: 5
+
 defaults:
   restart: never          # in simulation a crash is a bug to see, not to hide
   # Every node runs on the simulator's /clock (lockstep simulated time; docs/SIMULATOR.md).
@@ -104,6 +108,8 @@ nodes:
     console: true
     stop_timeout: 30.0    # time to land before the rest of the graph is stopped
     param_files: [$(find-pkg-share ground_station_fsm)/config/ground_station_fsm.yaml]
+    # take-off waits until the simulator reports 2 s of complete control periods
+    parameters: {use_sim_time: true, require_sim_at_speed: true}
     # the ground station hears the vehicle through the radio (10 Hz telemetry)
     remap: {/uav/estimator/state: /gs/estimator/state, /uav/control/status: /gs/control/status}
 
@@ -113,3 +119,4 @@ nodes:
     executable: status_line
     namespace: /gs
     group: gs
+    nice: 10              # a display: it yields the CPU to the flight stack

@@ -16,7 +16,8 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 usage() {
   cat <<'EOF'
 usage: scripts/start.sh [--headless] [--scenario NAME] [--duration S] [--record DIR]
-                        [--script FILE] [--params FILE] [--no-status] [--list-scenarios]
+                        [--script FILE] [--params FILE] [--realtime] [--no-status]
+                        [--list-scenarios]
 
 Starts the simulated vehicle and the flight stack (sim, radio_link,
 mc_quat_pos_control, av_estimator, mc_att_vel_controller, ground_station_fsm,
@@ -33,10 +34,16 @@ needs building.
   --record DIR      record every topic into the rosbag2 MCAP bag DIR (must not exist)
   --script FILE     feed the FSM from FILE (one command per line, `sleep S` waits)
   --params FILE     parameter overrides (`node_name: {ros__parameters: {...}}`)
+  --realtime        free-running simulator on the wall clock (no lockstep, no
+                    use_sim_time): a slow machine then flies worse, not slower.
+                    Default: lockstep simulated time (docs/SIMULATOR.md)
   --no-status       without the one-line live status
   -h, --help        this text
 
 Ctrl-C lands the vehicle first when it is airborne, then stops everything.
+Headless, the exit code is non-zero when the simulator's referee judged the
+flight unsafe (true tilt beyond 60 deg, or a ground contact outside a landing):
+it says so in one line (`sim: referee: UNSAFE flight: ...`).
 EOF
 }
 
@@ -47,6 +54,7 @@ record=""
 script=""
 params=""
 status=1
+realtime=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --headless) headless=1; shift ;;
@@ -56,6 +64,7 @@ while [[ $# -gt 0 ]]; do
     --script) script="${2:?--script needs a file}"; shift 2 ;;
     --params) params="${2:?--params needs a file}"; shift 2 ;;
     --no-status) status=0; shift ;;
+    --realtime) realtime=1; shift ;;
     --list-scenarios) list=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "start.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
@@ -100,10 +109,13 @@ fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 # the scenario reaches the sim node as a parameter; a user's --params file is merged over it
-python - "$scenario" "$params" "$tmp/start.yaml" <<'PY'
+python - "$scenario" "$params" "$tmp/start.yaml" "$realtime" <<'PY'
 import sys, yaml
-scenario, user, out = sys.argv[1], sys.argv[2], sys.argv[3]
+scenario, user, out, realtime = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4] == '1'
 merged = {'sim': {'ros__parameters': {'scenario': scenario}}}
+if realtime:   # free-running: the wall clock for every node, no /clock, no lockstep
+    merged['sim']['ros__parameters'].update(lockstep=False, publish_clock=False)
+    merged['/**'] = {'ros__parameters': {'use_sim_time': False}}
 if user:
     with open(user, encoding='utf-8') as f:
         extra = yaml.safe_load(f) or {}
@@ -123,6 +135,7 @@ args=("$ROOT/graphs/sim.yaml" --params "$tmp/start.yaml")
 [[ -n "$script" ]] && args+=(--script "$script")
 
 python -m ground_station_fsm.banner --scenario "$scenario" \
+  $([[ $realtime == 1 ]] && echo --realtime) \
   ${script:+--script "$script"} ${record:+--record "$record"} >&2
 
 set +e

@@ -99,6 +99,19 @@ def test_sigint_to_the_launcher_stops_every_child_and_grandchild_and_exits_130(r
     assert 'all 2 processes ended cleanly (exit code 130)' in (tmp_path / 'launch.err').read_text()
 
 
+def test_a_nice_node_runs_at_that_niceness_and_the_others_at_the_launchers(ros_env, tmp_path):
+    show = [sys.executable, '-c', 'import os, sys, time; '
+            'print(sys.argv[1], "nice", os.nice(0), flush=True); time.sleep(60)']
+    base = __import__('os').nice(0)
+    graph = write_graph(
+        tmp_path, {'name': 'low', 'command': [*show, 'low'], 'group': 'gs', 'ros_args': False,
+                   'nice': 7},
+        {'name': 'normal', 'command': [*show, 'normal'], 'group': 'gs', 'ros_args': False})
+    result = launch(graph, ros_env, '--duration', '2')
+    assert f'low nice {min(19, base + 7)}' in result.stdout
+    assert f'normal nice {base}' in result.stdout
+
+
 def test_sigterm_to_the_launcher_stops_the_graph_cleanly_and_exits_143(ros_env, tmp_path):
     pidfile = tmp_path / 'pids'
     graph = write_graph(tmp_path, node('one', '--pidfile', str(pidfile)))

@@ -19,13 +19,24 @@ NODES = ('sim (simulated vehicle, sensors, wind)', 'radio_link (the 3DR radio, 4
          'ground_station_fsm (this prompt)', 'status_line (one line every few seconds)')
 
 
+CLOCKS = {
+    False: ('Clock: lockstep simulated time. The simulator waits for the flight stack at every '
+            'control period, so a busy machine flies the same flight, only slower; the '
+            "status line shows the real-time factor ('rt x0.97'), and take-off waits until "
+            'the graph runs at speed.'),
+    True: ('Clock: free-running wall clock (--realtime). On a busy machine the flight stack '
+           'can fall behind the physics; the status line shows missed control periods.'),
+}
+
+
 def text(scenario: str, script: str | None = None, record: str | None = None,
-         width: int = 78) -> str:
+         width: int = 78, realtime: bool = False) -> str:
     """The banner as one string."""
     lines = ['=' * width,
              f'VAA quadrotor stack: simulated flight, scenario {scenario!r}', '',
              *textwrap.wrap('Running: ' + '; '.join(n.split(' (')[0] for n in NODES) + '.',
-                            width)]
+                            width),
+             *textwrap.wrap(CLOCKS[realtime], width)]
     if script:
         lines.append(f'The ground station reads its commands from {script}.')
     else:
@@ -55,8 +66,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--scenario', default='hover')
     parser.add_argument('--script')
     parser.add_argument('--record')
+    parser.add_argument('--realtime', action='store_true',
+                        help='the graph runs free on the wall clock (start.sh --realtime)')
     args = parser.parse_args(argv)
-    print(text(args.scenario, args.script, args.record))
+    print(text(args.scenario, args.script, args.record, realtime=args.realtime))
     return 0
 
 

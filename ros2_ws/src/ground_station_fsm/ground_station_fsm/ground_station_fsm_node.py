@@ -37,7 +37,12 @@ Parameters (read-only; config/ground_station_fsm.yaml lists them all with
 their ranges): the FSM's, the trajectories' and the geofence's (see
 ground_station_fsm.machine.PARAMETERS), plus ``waypoint_file`` (YAML for
 state 5, re-read at every request of 5), ``setpoint_rate``, ``state_rate``,
-``phone_disconnect_timeout`` and ``terminal``. A bad value exits with code 2.
+``phone_disconnect_timeout``, ``terminal`` and ``require_sim_at_speed``
+(take-off waits until /sim/status says the simulated graph runs at speed:
+every control period of the last 2 s complete). A bad value exits with code 2.
+Time is the node clock (``use_sim_time`` honoured): the step timer, the
+timeouts and a script's ``sleep`` and ``wait`` all run on simulated time in a
+lockstep simulation, so a script means the same flight on a slow machine.
 """
 
 from __future__ import annotations
@@ -82,6 +87,7 @@ from vaa_msgs.msg import (
     FsmCommand,
     FsmState,
     PhoneCommand,
+    SimStatus,
     TrajectorySetpoint,
     VehicleCommand,
 )
@@ -91,6 +97,10 @@ COMMAND_CODES = {'arm': VehicleCommand.ARM, 'disarm': VehicleCommand.DISARM,
                  'kill': VehicleCommand.KILL}
 REFUSAL_REPEAT_S = 2.0     # the same refused external setpoint is reported this often
 ESTIMATOR_PERIOD_S = 0.02  # estimator states (200 Hz) are used at most at 50 Hz
+SIM_STATUS_TIMEOUT_S = 2.0  # [s] of node time: a /sim/status older than this is not at speed
+#: a script's sleep/wait on simulated time gives up after this many times its length in wall
+#: time (a real-time factor below 0.1 means the simulation has stopped)
+WALL_TIME_LIMIT_FACTOR = 10.0
 
 
 def _float_range(text: str, low: float, high: float) -> ParameterDescriptor:
@@ -143,6 +153,10 @@ class GroundStationFsmNode(Node):
                 60.0)).value
         use_terminal = bool(self.declare_parameter('terminal', True, ParameterDescriptor(
             description='read commands from stdin', read_only=True)).value)
+        require_speed = bool(self.declare_parameter('require_sim_at_speed', False,
+                                                    ParameterDescriptor(
+            description='take-off waits for /sim/status at_speed (a simulated graph whose '
+                        'last 2 s of control periods were all complete)', read_only=True)).value)
         if self.waypoint_file:
             self._load_waypoints()          # a bad file at start: exit 2
 
@@ -160,6 +174,12 @@ class GroundStationFsmNode(Node):
         self.create_subscription(PoseStamped, '/gs/mocap/pose', self.pose_callback, SENSOR)
         self.create_subscription(ControllerStatus, '/uav/control/status',
                                  self.status_callback, CONTROL)
+        self._sim_status: tuple[float, bool, float] | None = None   # (node time, at speed, rtf)
+        self._at_speed_said: bool | None = None
+        if require_speed:
+            self.machine.on_graph_speed(False)
+            self.create_subscription(SimStatus, '/sim/status', self.sim_status_callback, CONTROL)
+        self._require_speed = require_speed
         self.create_timer(1.0 / rate, self.step_callback)
         self.create_timer(1.0 / state_rate, self.state_callback)
 
@@ -257,7 +277,7 @@ class GroundStationFsmNode(Node):
                 return
             command = term.parse_line(line)
             if isinstance(command, term.Sleep):
-                time.sleep(command.seconds)
+                self._sleep(command.seconds)
             elif isinstance(command, term.Wait):
                 self._wait(command)
             elif isinstance(command, term.Error):
@@ -276,17 +296,42 @@ class GroundStationFsmNode(Node):
             elif isinstance(command, term.Request):
                 self._lines.put(('request', command.code))
 
+    def _node_time_left(self, seconds: float):
+        """A function: seconds of node time left of ``seconds`` from now (0 when over).
+
+        Node time is simulated time under ``use_sim_time``; the wait also ends
+        after ``WALL_TIME_LIMIT_FACTOR`` times its length in wall time (plus 10 s),
+        so a stopped simulation cannot hang the terminal.
+        """
+        start = self._now()
+        wall_end = time.monotonic() + WALL_TIME_LIMIT_FACTOR * seconds + 10.0
+
+        def left() -> float:
+            now = self._now()
+            if start == 0.0 and now > 0.0:      # /clock arrived after the wait began
+                return seconds
+            if time.monotonic() >= wall_end:
+                return 0.0
+            return max(0.0, seconds - (now - start))
+        return left
+
+    def _sleep(self, seconds: float) -> None:
+        """A script's ``sleep``: ``seconds`` of node time."""
+        left = self._node_time_left(seconds)
+        while (remaining := left()) > 0.0:
+            time.sleep(min(0.01, remaining))
+
     def _wait(self, command: term.Wait) -> None:
         """Block the terminal thread until the state (or take-off readiness) is reached."""
         what = 'take-off readiness' if command.state is None else f'state {command.state}'
-        deadline = time.monotonic() + command.timeout
+        left = self._node_time_left(command.timeout)
         marker = threading.Event()            # the lines before this one are handled first,
         self._lines.put(('mark', marker))     # and a step has run after them (the snapshot)
         marker.wait(timeout=min(5.0, command.timeout))
         steps = self._steps
-        while self._steps == steps and time.monotonic() < deadline:
+        while self._steps == steps and left() > 0.0:
             time.sleep(0.01)
-        while time.monotonic() < deadline:
+        while left() > 0.0:
             if (self._ready if command.state is None else self._snapshot[0] == command.state):
                 return
             time.sleep(0.05)
@@ -380,6 +425,29 @@ class GroundStationFsmNode(Node):
         if message:
             self._say(message)
 
+    def sim_status_callback(self, msg: SimStatus) -> None:
+        """The simulator's speed (``require_sim_at_speed``): take-off waits for it."""
+        self._sim_status = (self._now(), bool(msg.at_speed), float(msg.real_time_factor))
+
+    def _check_graph_speed(self, now: float) -> None:
+        """Feed the machine whether the graph runs at speed; say it when that changes."""
+        status = self._sim_status
+        fresh = status is not None and now - status[0] <= SIM_STATUS_TIMEOUT_S
+        at_speed = fresh and status[1]
+        self.machine.on_graph_speed(at_speed)
+        if self.machine.state != st.IDLE or self.machine.vehicle_airborne():
+            return                          # it matters for take-off only: say it on the ground
+        if at_speed != self._at_speed_said:
+            self._at_speed_said = at_speed
+            if at_speed:
+                self._say(f'graph: at speed (x{status[2]:.2f} real time, every control period '
+                          'of the last 2 s complete)')
+            else:
+                self._say('graph: not at speed yet ' + (
+                    '(no /sim/status)' if not fresh else
+                    '(the simulator counts missed control periods in the last 2 s)')
+                    + ': take-off waits')
+
     def estimator_callback(self, msg: EstimatorState) -> None:
         """Velocity (NED), attitude, yaw and health of the estimate (used at most at 50 Hz)."""
         now = self._now()
@@ -441,6 +509,8 @@ class GroundStationFsmNode(Node):
                 _, message = self.machine.on_phone_disconnected(now, client)
                 if message:
                     self._say(message)
+        if self._require_speed:
+            self._check_graph_speed(now)
         out = self.machine.step(now)
         self._last_output, self._last_step_now = out, now
         self._snapshot = (out.state, out.name, self.machine.vehicle_airborne())
@@ -471,7 +541,10 @@ class GroundStationFsmNode(Node):
                 self._quitting = True
         if self._quitting:
             self._publish_state(out)
-            raise SystemExit(1 if self._script_failed else 0)
+            # Stop the node from here: run_node exits with exit_code after a clean
+            # teardown (raising SystemExit in a callback would be logged as an error).
+            self.exit_code = 1 if self._script_failed else 0
+            self.context.try_shutdown()
 
     def _on_sigint(self, signum, frame) -> None:
         """First SIGINT: land if airborne, then quit (see step); the second quits at once."""

@@ -332,6 +332,9 @@ class _Vehicle:
     landed_since: float | None = None
     estimator_ok: bool = False
     estimator_t: float = -math.inf
+    #: the graph runs at speed (simulator: every control period of the last 2 s complete);
+    #: None = not required (no simulator, or the node does not ask for it)
+    graph_at_speed: bool | None = None
 
 
 class GroundStationFsm:
@@ -522,6 +525,10 @@ class GroundStationFsm:
                 return self._refuse(f'refused {label} ({source}): the estimator is not '
                                     'initialised, healthy and aided by Vicon/GPS velocity '
                                     '(ARM would be refused)')
+            if self.v.graph_at_speed is False:
+                return self._refuse(f'refused {label} ({source}): the graph is not running '
+                                    'at speed yet (the simulator has not had 2 s of complete '
+                                    'control periods; /sim/status)')
             self._enter(code, source, now, f'accepted {label} ({source}): {row.description}')
             return True, self.message
         if code == st.EXTERNAL and not self._external_fresh(now):
@@ -545,7 +552,12 @@ class GroundStationFsm:
     def takeoff_ready(self, now: float) -> bool:
         """Whether 1 (take off) would be accepted now (pose, estimator, idle on the ground)."""
         return (not self.vehicle_airborne() and self._pose_fresh(now)
-                and self._estimator_fresh(now) and self._state in (st.IDLE,))
+                and self._estimator_fresh(now) and self.v.graph_at_speed is not False
+                and self._state in (st.IDLE,))
+
+    def on_graph_speed(self, at_speed: bool | None) -> None:
+        """Whether the graph runs at speed (None: not required); take-off waits for True."""
+        self.v.graph_at_speed = None if at_speed is None else bool(at_speed)
 
     def _pose_fresh(self, now: float) -> bool:
         return self.v.position is not None and now - self.v.position_t <= self.p.pose_timeout

@@ -114,6 +114,8 @@ def test_an_unknown_top_level_field_is_an_error(tmp_path):
     ({'env': {'A': True}}, 'env.A: must be a string (or null: unset), not True'),
     ({'log_level': 'loud'}, "log_level: 'loud' is not one of debug, info, warn, error, fatal"),
     ({'command': ['x']}, 'command: give either package + executable or command, not both'),
+    ({'nice': 20}, 'nice: must be an integer niceness 0..19, not 20'),
+    ({'nice': -1}, 'nice: must be an integer niceness 0..19, not -1'),
 ])
 def test_a_bad_field_is_an_error_naming_the_node_and_the_field(tmp_path, keys, expected):
     message = error_of(tmp_path, talker(**keys))
@@ -331,6 +333,13 @@ def test_record_puts_the_recorder_first_with_the_directory_as_its_last_argument(
     plan = build_plan(graph, prefix, tmp_path, record='b')
     assert (plan[0].argv, plan[0].stop_timeout) == (['ros2', 'bag', 'record', '-a', '-o', 'b'],
                                                     30.0)
+
+
+def test_nice_reaches_the_node_and_the_recorder_processes(tmp_path, prefix):
+    graph = graph_of(tmp_path, talker(nice=10), recorder={'nice': 5})
+    plan = build_plan(graph, prefix, tmp_path, record='b')
+    assert [(p.name, p.nice) for p in plan] == [('recorder', 5), ('talker', 10)]
+    assert build_plan(graph_of(tmp_path, talker()), prefix, tmp_path)[0].nice == 0
 
 
 def test_namespace_remaps_prefix_the_nodes_own_targets_first_then_every_graph_topic():

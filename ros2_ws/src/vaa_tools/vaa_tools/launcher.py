@@ -67,7 +67,7 @@ EXIT_USAGE = 2
 
 NODE_KEYS = ('name', 'package', 'executable', 'command', 'args', 'namespace', 'group',
              'param_files', 'parameters', 'remap', 'env', 'restart', 'console', 'ros_args',
-             'log_level', 'stop_timeout', 'kill_timeout', 'process')
+             'log_level', 'stop_timeout', 'kill_timeout', 'process', 'nice')
 ROS_ARGS_KEYS = ('namespace', 'param_files', 'parameters', 'remap', 'log_level')
 DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS if k not in ('name', 'console', 'process'))
 #: Keys that every node of one process group must give the same value (the process has one).
@@ -76,7 +76,10 @@ PROCESS_SHARED_KEYS = ('env', 'restart', 'log_level')
 CONTAINER_MODULE = 'vaa_common.ros_container'
 GRAPH_KEYS = ('description', 'defaults', 'nodes', 'recorder', 'topics')
 RESTART_KEYS = ('policy', 'max_restarts', 'backoff', 'backoff_max')
-RECORDER_KEYS = ('command', 'stop_timeout', 'kill_timeout', 'ready_line', 'ready_timeout')
+RECORDER_KEYS = ('command', 'stop_timeout', 'kill_timeout', 'ready_line', 'ready_timeout',
+                 'nice')
+#: niceness a graph may give a process (``nice`` key): 0 (normal) .. 19 (lowest priority)
+NICE_RANGE = (0, 19)
 
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 _TOPIC = re.compile(r'(/[A-Za-z_][A-Za-z0-9_]*)+')
@@ -188,6 +191,7 @@ class NodeSpec:
     stop_timeout: float = 5.0
     kill_timeout: float = 3.0
     process: str | None = None
+    nice: int = 0
 
     @property
     def fqn(self) -> str:
@@ -210,6 +214,7 @@ class RecorderSpec:
             (each topic is still recorded from its discovery on); empty = do
             not wait.
         ready_timeout: seconds to wait for ``ready_line``; then the launch fails.
+        nice: niceness 0..19 of the recorder's process (``nice``: lower priority).
     """
 
     command: tuple[str, ...] = ()
@@ -217,6 +222,7 @@ class RecorderSpec:
     kill_timeout: float = 5.0
     ready_line: str = 'Recording...'
     ready_timeout: float = 30.0
+    nice: int = 0
 
 
 @dataclass(frozen=True)
@@ -285,6 +291,13 @@ def _seconds(value: Any, where: _Where, fld: str, minimum: float = 0.0) -> float
             or value == float('inf'):
         raise where.error(fld, f'must be a number of seconds >= {minimum:g}, not {value!r}')
     return float(value)
+
+
+def _nice(value: Any, where: _Where, fld: str) -> int:
+    low, high = NICE_RANGE
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise where.error(fld, f'must be an integer niceness {low}..{high}, not {value!r}')
+    return value
 
 
 def _mapping(value: Any, where: _Where, fld: str) -> dict:
@@ -430,6 +443,8 @@ def parse_node(data: Any, defaults: Mapping, where: _Where, index: int) -> NodeS
     for key in ('stop_timeout', 'kill_timeout'):
         if key in merged:
             kwargs[key] = _seconds(merged[key], where, key, minimum=0.1)
+    if 'nice' in merged:
+        kwargs['nice'] = _nice(merged['nice'], where, 'nice')
     if data.get('process') is not None:
         process = data['process']
         if not isinstance(process, str) or not _NAME.fullmatch(process):
@@ -498,6 +513,8 @@ def parse_graph(data: Any, path: Path) -> Graph:
         for key in ('stop_timeout', 'kill_timeout', 'ready_timeout'):
             if key in rec:
                 kwargs[key] = _seconds(rec[key], top, f'recorder.{key}', minimum=0.1)
+        if 'nice' in rec:
+            kwargs['nice'] = _nice(rec['nice'], top, 'recorder.nice')
         if 'ready_line' in rec:
             line = rec['ready_line']
             if line is not None and not isinstance(line, str):
@@ -822,6 +839,7 @@ class Process:
     restart: RestartPolicy = RestartPolicy()
     stop_timeout: float = 5.0
     kill_timeout: float = 3.0
+    nice: int = 0
     ready_line: str = ''
     ready_timeout: float = 0.0
     nodes: tuple[str, ...] = ()
@@ -917,7 +935,8 @@ def plan_node(spec: NodeSpec, graph: Graph, env: Mapping[str, str], params_dir: 
     node_env = {k: (None if v is None else sub(v, f'env.{k}')) for k, v in spec.env.items()}
     return Process(name=spec.name, argv=argv, env=node_env, group=spec.group,
                    namespace=spec.namespace, console=spec.console, restart=spec.restart,
-                   stop_timeout=spec.stop_timeout, kill_timeout=spec.kill_timeout)
+                   stop_timeout=spec.stop_timeout, kill_timeout=spec.kill_timeout,
+                   nice=spec.nice)
 
 
 def _ros_arguments(spec: NodeSpec, graph: Graph, params_dir: Path,
@@ -1015,6 +1034,7 @@ def plan_process(name: str, specs: Sequence[NodeSpec], graph: Graph, env: Mappin
                    console=any(s.console for s in specs), restart=lead.restart,
                    stop_timeout=max(s.stop_timeout for s in specs),
                    kill_timeout=max(s.kill_timeout for s in specs),
+                   nice=min(s.nice for s in specs),
                    nodes=tuple(s.name for s in specs))
 
 
@@ -1039,7 +1059,7 @@ def plan_recorder(graph: Graph, directory: str | Path, env: Mapping[str, str]) -
         sys.executable, '-m', 'vaa_tools.cli_bag', 'record', '-a', '-o']
     return Process(name='recorder', argv=[*command, str(directory)], recorder=True,
                    stop_timeout=graph.recorder.stop_timeout,
-                   kill_timeout=graph.recorder.kill_timeout,
+                   kill_timeout=graph.recorder.kill_timeout, nice=graph.recorder.nice,
                    ready_line=graph.recorder.ready_line,
                    ready_timeout=graph.recorder.ready_timeout)
 
@@ -1148,12 +1168,14 @@ def _load_prctl() -> Callable[..., int] | None:
         return None
 
 
-def _child_setup(parent: int, own_group: bool, prctl: Callable[..., int] | None
-                 ) -> Callable[[], None]:
+def _child_setup(parent: int, own_group: bool, prctl: Callable[..., int] | None,
+                 nice: int = 0) -> Callable[[], None]:
     """Code run in the child between fork and exec."""
     def setup() -> None:
         if own_group:
             os.setpgid(0, 0)
+        if nice:
+            os.nice(nice)                   # lower priority needs no privilege
         signal.pthread_sigmask(signal.SIG_SETMASK, ())      # the launcher blocks some
         # A launcher started in the background by a non-interactive shell inherits
         # SIGINT ignored, and so would every node (Python then installs no
@@ -1233,7 +1255,8 @@ class Runner:
             child.popen = subprocess.Popen(
                 proc.argv, stdin=stdin, stdout=stdout, stderr=subprocess.PIPE,
                 env=self._env(proc), close_fds=True,
-                preexec_fn=_child_setup(os.getpid(), child.own_group, self.prctl))
+                preexec_fn=_child_setup(os.getpid(), child.own_group, self.prctl,
+                                        child.proc.nice))
         except (OSError, subprocess.SubprocessError) as error:
             child.state = 'done'
             child.failed = f'could not be started: {error}'
