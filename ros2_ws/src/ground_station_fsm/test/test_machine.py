@@ -315,6 +315,22 @@ def test_take_off_is_refused_without_a_fresh_pose_or_a_healthy_estimator():
     assert sim.step().state == st.IDLE
 
 
+def test_take_off_waits_for_the_graph_at_speed_only_when_that_is_required():
+    sim = Sim()
+    sim.run(0.1)
+    sim.fsm.on_graph_speed(False)
+    assert not sim.fsm.takeoff_ready(sim.t)
+    ok, message = sim.request(1)
+    assert not ok and 'not running at speed' in message
+    assert sim.step().state == st.IDLE
+    sim.fsm.on_graph_speed(True)
+    assert sim.fsm.takeoff_ready(sim.t)
+    sim.fsm.on_graph_speed(None)                 # not required (no simulator)
+    assert sim.fsm.takeoff_ready(sim.t)
+    ok, _ = sim.request(1)
+    assert ok
+
+
 def test_take_off_arms_climbs_from_the_ground_and_hovers_by_itself_saying_so():
     sim = Sim(start=(0.3, -0.2, 0.0))
     sim.run(0.1)
