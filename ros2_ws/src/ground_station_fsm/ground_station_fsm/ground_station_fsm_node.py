@@ -59,6 +59,7 @@ from pathlib import Path
 from geometry_msgs.msg import PoseStamped, Vector3
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from ground_station_fsm import states as st
 from ground_station_fsm import terminal as term
@@ -171,7 +172,10 @@ class GroundStationFsmNode(Node):
                                  CONTROL)
         self.create_subscription(EstimatorState, '/uav/estimator/state',
                                  self.estimator_callback, CONTROL)
-        self.create_subscription(PoseStamped, '/gs/mocap/pose', self.pose_callback, SENSOR)
+        # 100 Hz Vicon: kept raw with its arrival time, the latest decoded at each step
+        self._pose_raw: tuple[bytes, float] | None = None
+        self.create_subscription(PoseStamped, '/gs/mocap/pose', self.pose_callback, SENSOR,
+                                 raw=True)
         self.create_subscription(ControllerStatus, '/uav/control/status',
                                  self.status_callback, CONTROL)
         self._sim_status: tuple[float, bool, float] | None = None   # (node time, at speed, rtf)
@@ -469,8 +473,17 @@ class GroundStationFsmNode(Node):
         else:
             self.machine.on_vehicle(now, estimator_ok=False)
 
-    def pose_callback(self, msg: PoseStamped) -> None:
-        """Mocap pose (map ENU / base_link FLU) -> NED position and yaw."""
+    def pose_callback(self, data: bytes) -> None:
+        """Keep the latest serialized mocap pose and when it came (used at the next step)."""
+        self._pose_raw = (data, self._now())
+
+    def _use_pose(self) -> None:
+        """The latest mocap pose (map ENU / base_link FLU) -> NED position and yaw."""
+        if self._pose_raw is None:
+            return
+        data, now = self._pose_raw
+        self._pose_raw = None
+        msg = deserialize_message(data, PoseStamped)
         p = msg.pose.position
         position = enu_to_ned((p.x, p.y, p.z))
         try:
@@ -478,7 +491,6 @@ class GroundStationFsmNode(Node):
             yaw: float | None = yaw_from_quaternion(q)
         except ValueError:
             yaw = None
-        now = self._now()
         self.machine.on_vehicle(now, position_ned=position, yaw=yaw)
         self._pose_t = now
         if self._pose_stale:
@@ -498,6 +510,7 @@ class GroundStationFsmNode(Node):
     def step_callback(self) -> None:
         """The FSM step: terminal input, phone presence, setpoint, commands, state."""
         now = self._now()
+        self._use_pose()
         self._drain_terminal(now)
         if self._pose_t is not None and not self._pose_stale and \
                 now - self._pose_t > self._pose_timeout:

@@ -10,6 +10,6 @@ sim:
     real_time_factor: 1.0    # [-] 0.1 .. 10 simulated seconds per wall-clock second (lockstep: at most)
     actuator_timeout: 0.5    # [s] 0.05 .. 5 of simulated time; motors stop when /uav/actuators goes quiet
     publish_clock: true      # publish /clock (simulation time) for the use_sim_time nodes
-    clock_rate: 100.0        # [Hz] 10 .. 1000 /clock messages per simulated second
+    clock_rate: 50.0         # [Hz] 10 .. 1000 /clock messages per simulated second
     stats_file: ''           # write the flight's timing and referee figures as JSON here at exit ('' = none)
     fail_on_unsafe: true     # exit 1 when the referee judged the flight unsafe (tilt > 60 deg, crash)

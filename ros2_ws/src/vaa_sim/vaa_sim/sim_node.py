@@ -106,7 +106,7 @@ class SimNode(Node):
             0.01, 10.0))
         self.declare_parameter('publish_clock', True, ParameterDescriptor(
             description='publish /clock with the simulation time (for use_sim_time)'))
-        self.declare_parameter('clock_rate', 100.0, _float_param(
+        self.declare_parameter('clock_rate', 50.0, _float_param(
             '[Hz] /clock messages per simulated second (the resolution of sim-time timers)',
             10.0, 1000.0))
         self.declare_parameter('stats_file', '', ParameterDescriptor(

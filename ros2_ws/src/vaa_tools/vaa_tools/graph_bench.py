@@ -73,10 +73,15 @@ CONFIG_OPTIONS: dict[str, tuple[str, ...]] = {
     'default': (), 'today': ('--no-process-groups',), 'realtime': ()}
 CONFIG_ENV: dict[str, dict[str, str]] = {
     'default': {}, 'today': {'VAA_EXECUTOR': 'classic'}, 'realtime': {}}
-_FREE_RUNNING = {'sim': {'ros__parameters': {'lockstep': False}},
+#: free-running on the wall clock, as ``scripts/start.sh --realtime``
+_FREE_RUNNING = {'sim': {'ros__parameters': {'lockstep': False, 'publish_clock': False}},
                  '/**': {'ros__parameters': {'use_sim_time': False}}}
+#: the old graph had no take-off check of the graph's speed (it could not pass it: its
+#: controller answered most IMU samples after the next one)
+_TODAY = {**_FREE_RUNNING,
+          'ground_station_fsm': {'ros__parameters': {'require_sim_at_speed': False}}}
 CONFIG_PARAMS: dict[str, dict[str, Any]] = {
-    'default': {}, 'today': _FREE_RUNNING, 'realtime': _FREE_RUNNING}
+    'default': {}, 'today': _TODAY, 'realtime': _FREE_RUNNING}
 #: The simulator mode each configuration should report in its stats file.
 CONFIG_MODE = {'default': 'lockstep', 'today': 'realtime', 'realtime': 'realtime'}
 

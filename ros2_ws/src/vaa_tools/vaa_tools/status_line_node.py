@@ -9,16 +9,15 @@ topic                    type              rate       QoS      use
 =======================  ================  =========  =======  =====================
 /gs/fsm/state            FsmState          on change  LATCHED  state code and name
 /gs/control/status       ControllerStatus  10 Hz      CONTROL  armed, mode, failsafe
-/gs/estimator/state      EstimatorState    10 Hz      CONTROL  speed, attitude
-/gs/mocap/pose           PoseStamped       100 Hz     SENSOR   position (map ENU)
+/gs/estimator/state      EstimatorState    10 Hz      CONTROL  position, speed, attitude
 /sim/truth/low_rate      SimTruth          20 Hz      CONTROL  attitude error
 /sim/status              SimStatus         2 Hz       CONTROL  real time, referee
 =======================  ================  =========  =======  =====================
 
-The last two exist in simulation only. The estimator state has no position,
-so the position is the Vicon's. The pose is taken raw (serialized bytes, no
-Python decoding per message) and only the latest is decoded at the 5 Hz
-check. The estimates and the truth samples are kept (stamp, attitude) for
+The last two exist in simulation only. The position and speed are the
+estimator's (``position_world``, ``velocity_world``, NED), as the ground
+station receives them over the radio. The estimates and the truth samples
+are kept (stamp, attitude) for
 about 1.6 s; at each check the newest estimate that two truth samples
 bracket is scored against the truth slerped to its stamp
 (status_line.attitude_error_deg); until one is, the previous error stays. A
@@ -32,13 +31,10 @@ from __future__ import annotations
 import sys
 from collections import deque
 
-from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
-from vaa_common.frames import enu_to_ned
-from vaa_common.qos import CONTROL, LATCHED, SENSOR
+from vaa_common.qos import CONTROL, LATCHED
 from vaa_common.ros_node import run_node
 from vaa_msgs.msg import ControllerStatus, EstimatorState, FsmState, SimStatus, SimTruth
 from vaa_tools.status_line import (
@@ -89,20 +85,13 @@ class StatusLineNode(Node):
         self.snap = Snapshot()
         self.estimates: deque[Stamped] = deque(maxlen=ESTIMATES_KEPT)
         self.truth: deque[Stamped] = deque(maxlen=TRUTH_KEPT)
-        self._pose: bytes | None = None
         self.create_subscription(FsmState, '/gs/fsm/state', self.on_fsm, LATCHED)
         self.create_subscription(ControllerStatus, '/gs/control/status', self.on_status,
                                  CONTROL)
         self.create_subscription(EstimatorState, '/gs/estimator/state', self.on_state, CONTROL)
-        self.create_subscription(PoseStamped, '/gs/mocap/pose', self.keep_pose, SENSOR,
-                                 raw=True)
         self.create_subscription(SimTruth, '/sim/truth/low_rate', self.on_truth, CONTROL)
         self.create_subscription(SimStatus, '/sim/status', self.on_sim_status, CONTROL)
         self.create_timer(0.2, self.tick)
-
-    def keep_pose(self, data: bytes) -> None:
-        """Keep the latest serialized pose; it is decoded at the check."""
-        self._pose = data
 
     def on_fsm(self, msg: FsmState) -> None:
         """FSM state code and name."""
@@ -114,15 +103,11 @@ class StatusLineNode(Node):
         self.snap.failsafe = int(msg.failsafe)
 
     def on_state(self, msg: EstimatorState) -> None:
-        """Estimated velocity (NED); the attitude is kept with its stamp for scoring."""
-        v = msg.velocity_world
+        """Estimated position and velocity (NED); the attitude is kept for scoring."""
+        v, p = msg.velocity_world, msg.position_world
         self.snap.velocity_ned = (v.x, v.y, v.z)
+        self.snap.position_ned = (p.x, p.y, p.z)
         _append(self.estimates, (_stamp_s(msg), _q(msg.attitude)))
-
-    def on_pose(self, msg: PoseStamped) -> None:
-        """Vicon position (map ENU -> NED)."""
-        p = msg.pose.position
-        self.snap.position_ned = tuple(float(c) for c in enu_to_ned((p.x, p.y, p.z)))
 
     def on_truth(self, msg: SimTruth) -> None:
         """Keep the simulator's true attitude with its stamp (an IMU sample time)."""
@@ -136,9 +121,7 @@ class StatusLineNode(Node):
         self.snap.unsafe, self.snap.unsafe_message = bool(msg.unsafe), msg.message
 
     def tick(self) -> None:
-        """Decode the latest pose, score the attitude, then print when due."""
-        if self._pose is not None:
-            self.on_pose(deserialize_message(self._pose, PoseStamped))
+        """Score the attitude, then print when due."""
         error = attitude_error_deg(self.estimates, self.truth)
         if error is not None:
             self.snap.attitude_error_deg = error
