@@ -8,6 +8,10 @@ FSM with the real simulator, radio link, estimator and controller (the stub
 only observing: FSM states, controller status, Vicon position), typing 1, 2,
 7, 3: take-off, hover, one figure-eight, land; there the FSM hears the
 estimator state and the controller status through the radio (/gs/...).
+That live flight runs as graphs/sim.yaml runs it: every node but the sim on
+the sim's /clock (use_sim_time; lockstep simulated time), its script waits for
+states rather than sleeping wall-clock seconds, and it fails past 30 deg of
+true tilt (tests/flight_safety.py, from the sim's stats file).
 """
 
 from __future__ import annotations
@@ -21,10 +25,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from flight_safety import assert_upright, sim_param
 from processes import start_node, stop
 
 NODES = Path(__file__).parent / 'nodes'
 ARM, DISARM = 1, 2
+SIM_TIME = 'use_sim_time:=true'      # graphs/sim.yaml: every node but the sim on /clock
 
 
 class Proc:
@@ -68,7 +74,7 @@ class Graph:
         # with the real vehicle, the estimate and the controller status come over the
         # radio's 10 Hz telemetry, as in graphs/sim.yaml
         radio = ['-r', '/uav/estimator/state:=/gs/estimator/state',
-                 '-r', '/uav/control/status:=/gs/control/status']
+                 '-r', '/uav/control/status:=/gs/control/status', '-p', SIM_TIME]
         self.fsm = Proc(fsm + (radio if observe else ['-p', 'touchdown_time:=0.5']), env)
 
     def ready(self) -> None:
@@ -168,13 +174,19 @@ def test_an_fsm_command_from_another_process_changes_the_state(graph):
 
 
 @pytest.fixture
-def live(ros_env):
-    vehicle = [start_node('vaa_sim.sim_node', ros_env, 'scenario:=hover', 'seed:=4'),
-               start_node('vaa_sim.radio_link_node', ros_env),
-               start_node('vaa_estimator.mc_quat_pos_control_node', ros_env),
-               start_node('vaa_estimator.av_estimator_node', ros_env),
+def stats(tmp_path) -> Path:
+    return tmp_path / 'sim_stats.json'
+
+
+@pytest.fixture
+def live(ros_env, stats):
+    vehicle = [start_node('vaa_sim.sim_node', ros_env, 'scenario:=hover', 'seed:=4',
+                          sim_param(stats)),
+               start_node('vaa_sim.radio_link_node', ros_env, SIM_TIME),
+               start_node('vaa_estimator.mc_quat_pos_control_node', ros_env, SIM_TIME),
+               start_node('vaa_estimator.av_estimator_node', ros_env, SIM_TIME),
                # a CPU hiccup on a shared machine must not trip the estimator failsafe
-               start_node('vaa_controller.mc_att_vel_controller_node', ros_env,
+               start_node('vaa_controller.mc_att_vel_controller_node', ros_env, SIM_TIME,
                           'estimator_timeout:=0.5')]
     g = Graph(ros_env, observe=True)
     try:
@@ -187,10 +199,11 @@ def live(ros_env):
             stop(proc)
 
 
-def test_typing_1_2_7_3_flies_take_off_hover_a_figure_eight_and_a_landing(live):
+def test_typing_1_2_7_3_flies_take_off_hover_a_figure_eight_and_a_landing(live, stats):
     graph, vehicle = live
-    graph.fsm.write('1\nsleep 7\n2\n7\nsleep 14\n3\n')
-    graph.wait('landing and idle', lambda: graph.sequence()[-2:] == [3, 0], 60)
+    # waits for the states, not wall-clock sleeps: the flight runs in simulated time
+    graph.fsm.write('1\nwait 2 120\nsleep 1\n2\n7\nwait 2 120\n3\n')
+    graph.wait('landing and idle', lambda: graph.sequence()[-2:] == [3, 0], 300)
     for proc in vehicle:
         assert proc.poll() is None, proc.stderr.read() if proc.stderr else 'a node died'
     assert graph.sequence() == [0, 1, 2, 7, 2, 3, 0]
@@ -210,6 +223,10 @@ def test_typing_1_2_7_3_flies_take_off_hover_a_figure_eight_and_a_landing(live):
     statuses = [r for r in graph.records() if 'armed' in r]
     assert any(r['armed'] for r in statuses) and not statuses[-1]['armed']
     assert any('figure8 done' in line for line in graph.fsm.lines)
+    for proc in vehicle:
+        stop(proc)                        # the sim writes its stats file at exit
+    sim = vehicle[0]
+    assert_upright(stats, sim.stderr.read() if sim.stderr else '')
 
 
 class TtyFsm:

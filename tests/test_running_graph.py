@@ -5,7 +5,10 @@ with `ros2 topic pub -1 /gs/fsm/command`, fly it with external setpoints in
 state 20 (position form, velocity form clamped by the geofence), see a
 setpoint without `mode` refused, see it hold when the publisher stops, stop
 the motors with 99, and Ctrl-C the whole graph. Real processes over DDS
-throughout; positions come from /sim/truth.
+throughout; positions come from /sim/truth. Each flight fails past 30 deg of
+true tilt (tests/flight_safety.py, from the sim's stats file at exit). The graph
+runs in lockstep simulated time: rates are measured in simulated time, and the
+wall-clock waits only bound a hang.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from flight_safety import assert_upright, params_file
 
 REPO = Path(__file__).resolve().parents[1]
 POSITION_SP = ('{mode: 1, position: {x: 1.0, y: 0.5, z: -1.0}, yaw_mode: 1, yaw: 0.0}')
@@ -89,15 +93,18 @@ def stop(proc: subprocess.Popen) -> None:
 def graph(env, tmp_path_factory):
     script = tmp_path_factory.mktemp('script') / 'fly.txt'
     script.write_text('wait ready\n1\nwait 2\nsleep 600\n', encoding='utf-8')
-    log = tmp_path_factory.mktemp('log') / 'start.log'
+    logs = tmp_path_factory.mktemp('log')
+    log, stats = logs / 'start.log', logs / 'sim_stats.json'
+    params = params_file(logs, stats)
     with log.open('w', encoding='utf-8') as out:
         proc = subprocess.Popen(['bash', str(REPO / 'scripts' / 'start.sh'), '--script',
-                                 str(script), '--no-status'], env=env, stdout=out,
+                                 str(script), '--no-status', '--params', str(params)],
+                                env=env, stdout=out,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         try:
             wait_for(lambda: fsm_state(env) == 2, 90, 'the FSM to hover (2) after take-off')
-            yield proc, log
+            yield proc, log, stats
         finally:
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGINT)        # what Ctrl-C does in a terminal
@@ -109,7 +116,8 @@ def graph(env, tmp_path_factory):
 
 
 def test_ros2_topic_hz_reports_about_200_hz_on_the_imu(env, graph):
-    proc = subprocess.Popen(['ros2', 'topic', 'hz', '/uav/imu'], env=env,
+    """In simulated time (--use-sim-time): the lockstep sim may run slower than real time."""
+    proc = subprocess.Popen(['ros2', 'topic', 'hz', '--use-sim-time', '/uav/imu'], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6.0)
     stop(proc)
@@ -172,7 +180,7 @@ def test_external_velocity_setpoints_move_it_until_the_geofence_and_it_holds_aft
     b = position(env)
     assert max(abs(p - q) for p, q in zip(a, b, strict=True)) < 0.1    # holding
     assert fsm_state(env) == 20
-    _, log = graph
+    _, log, _ = graph
     assert 'external setpoints stopped for 0.5 s: holding position' in log.read_text(
         encoding='utf-8').rsplit('external setpoints resumed', 1)[-1]
 
@@ -191,12 +199,13 @@ def test_99_stops_the_motors(env, graph):
 
 
 def test_ctrl_c_stops_the_whole_graph(env, graph):
-    proc, log = graph
+    proc, log, stats = graph
     os.killpg(proc.pid, signal.SIGINT)
     code = proc.wait(timeout=60)
     text = log.read_text(encoding='utf-8')
     assert code in (0, 130), text[-3000:]
     assert 'stopped after' in text
+    assert_upright(stats, text)          # the module's whole flight, never past 30 deg
 
 
 def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
@@ -204,10 +213,12 @@ def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
     env['ROS_DOMAIN_ID'] = str((int(env['ROS_DOMAIN_ID']) - 100 + 50) % 100 + 100)
     script = tmp_path / 'fly.txt'
     script.write_text('wait ready\n1\nwait 2\nsleep 600\n', encoding='utf-8')
-    log = tmp_path / 'start.log'
+    log, stats = tmp_path / 'start.log', tmp_path / 'sim_stats.json'
+    params = params_file(tmp_path, stats)
     with log.open('w', encoding='utf-8') as out:
         proc = subprocess.Popen(['bash', str(REPO / 'scripts' / 'start.sh'), '--script',
-                                 str(script), '--no-status'], env=env, stdout=out,
+                                 str(script), '--no-status', '--params', str(params)],
+                                env=env, stdout=out,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         try:
@@ -224,3 +235,4 @@ def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
     assert 'Ctrl-C: landing first' in text
     assert text.index('Ctrl-C: landing first') < text.index('landed: quitting')
     assert 'disarmed' in text[text.index('Ctrl-C: landing first'):]
+    assert_upright(stats, text)

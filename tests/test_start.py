@@ -6,7 +6,11 @@ the ground-station FSM reads flights/figure8.txt (take off, hover, one
 figure-eight, land, quit). The recorded bag is then read back with the
 independent `rosbags` library (every message decoded) and scored against the
 simulator's truth: the FSM states, the controller's modes, the live
-figure-eight tracking and the estimator's attitude error.
+figure-eight tracking and the estimator's attitude error. The flight fails past
+30 deg of true tilt (tests/flight_safety.py, from /sim/truth in the bag). The
+flight runs in lockstep simulated time, slower than the wall clock on a busy
+machine: rates are measured from header stamps (simulated time), never from
+the recorder's receive times (wall time).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from flight_safety import assert_bag_upright
 from rosbags.highlevel import AnyReader
 
 REPO = Path(__file__).resolve().parents[1]
@@ -34,8 +39,10 @@ def flight(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
     bag = tmp_path_factory.mktemp('start') / 'flight'
     result = subprocess.run(
         ['bash', str(REPO / 'scripts' / 'start.sh'), '--headless', '--scenario', 'figure8',
-         '--duration', '90', '--record', str(bag)],
-        env=env, capture_output=True, text=True, timeout=240, check=False)
+         # --duration is wall time: it only bounds a hang (the FSM quits after landing,
+         # about 40 s of simulated time)
+         '--duration', '240', '--record', str(bag)],
+        env=env, capture_output=True, text=True, timeout=600, check=False)   # bounds a hang
     return result, bag
 
 
@@ -59,14 +66,19 @@ def test_the_headless_figure8_flight_exits_0_after_a_clean_landing(flight):
     assert (bag / 'metadata.yaml').is_file()
 
 
+def test_the_flight_never_tilted_past_30_degrees(flight):
+    assert_bag_upright(flight[1])
+
+
 def test_every_message_of_the_bag_decodes_with_rosbags_and_the_graph_topics_are_there(recorded):
     for topic in ('/uav/imu', '/uav/mag', '/gs/mocap/pose', '/uav/mocap/pose',
                   '/uav/estimator/state', '/uav/actuators', '/uav/control/status',
                   '/gs/setpoint', '/uav/setpoint', '/gs/fsm/state', '/sim/truth',
                   '/gs/estimator/state', '/gs/control/status'):   # the radio's telemetry
         assert recorded.get(topic), f'{topic} missing from the bag'
-    imu = [t for t, _ in recorded['/uav/imu']]
-    rate = (len(imu) - 1) / ((imu[-1] - imu[0]) * 1e-9)
+    # header stamps: simulated time (the bag's receive times are wall time)
+    imu = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in recorded['/uav/imu']]
+    rate = (len(imu) - 1) / (imu[-1] - imu[0])
     assert 190.0 < rate < 210.0
 
 

@@ -5,6 +5,10 @@ the estimator is initialised, sends ARM on /gs/command, then stops sending
 and listens for --listen seconds. Prints one JSON line: the highest truth
 altitude, the (mode, failsafe) sequence of /uav/control/status, whether it
 ended disarmed, and the final truth altitude.
+
+Every duration (--fly, --listen, --mark, the times after KILL) is simulated
+time, read from the /sim/truth stamps: the live sim runs in lockstep, slower
+than the wall clock on a busy machine. The wall clock only bounds a hang.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import time
 
 import rclpy
 from background_spin import spin_in_background
-from pilot_common import status_tracker, tilt_deg
+from pilot_common import SimTime, status_tracker, tilt_deg
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -36,6 +40,8 @@ def main() -> None:
     parser.add_argument('--listen', type=float, default=14.0)
     parser.add_argument('--kill', action='store_true',
                         help='send KILL instead of going silent; report the actuator messages')
+    parser.add_argument('--mark', type=float, default=None,
+                        help="print 'flown S s' after S s of simulated flight (S < --fly)")
     args = parser.parse_args()
     rclpy.init()
     node = Node('controller_pilot')
@@ -47,16 +53,17 @@ def main() -> None:
         seen['initialized'] = seen['initialized'] or msg.initialized
 
     seen['max_tilt_deg'] = 0.0
-    t_start = time.monotonic()
+    sim = SimTime()
 
     def on_truth(msg):
+        sim.update(msg)
         seen['alt'] = -msg.position.z
         seen['max_alt'] = max(seen['max_alt'], seen['alt'])
         q = msg.attitude
         tilt = tilt_deg(q)
         if tilt > seen['max_tilt_deg']:
             seen['max_tilt_deg'] = tilt
-            seen['max_tilt_at'] = [round(time.monotonic() - t_start, 2), round(seen['alt'], 3)]
+            seen['max_tilt_at'] = [round(sim.now, 2), round(seen['alt'], 3)]   # sim time
 
     node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
     node.create_subscription(SimTruth, '/sim/truth', on_truth, CONTROL)
@@ -66,13 +73,14 @@ def main() -> None:
     kill_time = [None]
 
     def on_actuators(msg):
-        if kill_time[0] is not None:
-            seen['after_kill'].append([time.monotonic() - kill_time[0], bool(msg.armed),
+        if kill_time[0] is not None:        # [s] of simulated time: the command's stamp
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            seen['after_kill'].append([stamp - kill_time[0], bool(msg.armed),
                                        max(msg.motor_thrust)])
 
     node.create_subscription(ActuatorCommand, '/uav/actuators', on_actuators, CONTROL)
     stop_spinning = spin_in_background(node)
-    deadline = time.monotonic() + 30.0
+    deadline = time.monotonic() + 60.0      # wall time: bounds a hang only
     while not seen['initialized'] and time.monotonic() < deadline:
         time.sleep(0.05)
 
@@ -83,7 +91,7 @@ def main() -> None:
         sp_pub.publish(sp)
 
     # ARM (repeated every 0.5 s until the controller reports armed, as a ground station does)
-    deadline = time.monotonic() + 15.0
+    deadline = time.monotonic() + 30.0
     next_arm = time.monotonic() + 0.3
     while seen['armed'] is not True and time.monotonic() < deadline:
         hold_setpoint()
@@ -92,15 +100,18 @@ def main() -> None:
             next_arm += 0.5
         time.sleep(0.05)
     print('ARM sent', flush=True)
-    start = time.monotonic()
-    while time.monotonic() - start < args.fly:
+    marked = args.mark is None
+    for flown in sim.during(args.fly):
         hold_setpoint()
-        time.sleep(0.05)
+        if not marked and flown >= args.mark:
+            print(f'flown {args.mark:g} s', flush=True)
+            marked = True
     seen['alt_when_silent'] = seen['alt']
     if args.kill:
-        kill_time[0] = time.monotonic()
+        kill_time[0] = sim.now
         cmd_pub.publish(VehicleCommand(command=VehicleCommand.KILL, source='pilot'))
-    time.sleep(args.listen)
+    for _ in sim.during(args.listen):
+        pass
     seen['after_kill'] = seen['after_kill'][:50]
     print(json.dumps(seen), flush=True)
     stop_spinning()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 
 from vaa_msgs.msg import ControllerStatus
@@ -23,3 +24,40 @@ def status_tracker(seen: dict) -> Callable[[ControllerStatus], None]:
             seen['status'].append(key)
         seen['armed'] = bool(msg.armed)
     return on_status
+
+
+class SimTime:
+    """Simulated time, from the header stamps of /sim/truth (the live sim is the clock).
+
+    The live graph runs in lockstep: on a busy machine simulated time runs
+    slower than the wall clock, so the pilots count their phases in simulated
+    seconds; the wall clock only bounds a hang.
+    """
+
+    def __init__(self) -> None:
+        """No truth yet."""
+        self.now: float | None = None
+
+    def update(self, msg) -> None:
+        """Keep the stamp [s] of a /sim/truth message."""
+        self.now = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+    def during(self, seconds: float, period: float = 0.05, wall_limit: float | None = None):
+        """Yield the elapsed simulated time every ``period`` s of wall time for ``seconds``.
+
+        Raises TimeoutError when ``seconds`` of simulated time have not passed within
+        ``wall_limit`` s of wall time (default: 10 x ``seconds`` + 30 s; the sim is stuck).
+        """
+        limit = 10.0 * seconds + 30.0 if wall_limit is None else wall_limit
+        deadline = time.monotonic() + limit
+        while self.now is None:
+            if time.monotonic() > deadline:
+                raise TimeoutError('no /sim/truth: no simulated time')
+            time.sleep(0.01)
+        start = self.now
+        while self.now - start < seconds:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'{seconds:g} s of simulated time did not pass in {limit:g} s '
+                                   f'of wall time (only {self.now - start:.2f} s)')
+            yield self.now - start
+            time.sleep(period)

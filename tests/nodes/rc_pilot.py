@@ -9,7 +9,9 @@ stick-mode switch to velocity sticks and pushes pitch forward (--pitch) for
 for --listen seconds. Prints one JSON line: the (mode, failsafe) sequence of
 /uav/control/status, the highest tilt in manual flight, the mean north
 velocity over the last second of the forward push, the altitude when the
-link failed, and the final altitude and arming.
+link failed, and the final altitude and arming. Every phase is counted in
+simulated time (the /sim/truth stamps; the live sim runs in lockstep); the
+wall clock only bounds a hang.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import time
 
 import rclpy
 from background_spin import spin_in_background
-from pilot_common import status_tracker, tilt_deg
+from pilot_common import SimTime, status_tracker, tilt_deg
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -52,7 +54,10 @@ def main() -> None:
         seen['initialized'] = seen['initialized'] or (
             msg.initialized and msg.status == EstimatorState.STATUS_OK)
 
+    sim = SimTime()
+
     def on_truth(msg: SimTruth) -> None:
+        sim.update(msg)
         seen['alt'] = -msg.position.z
         seen['vz_up'] = -msg.velocity.z
         seen['v_north'] = msg.velocity.x
@@ -77,11 +82,11 @@ def main() -> None:
         stick = 0.6 * (1.0 - seen['alt']) - 0.5 * seen['vz_up']
         return max(-0.6, min(0.6, stick))
 
-    deadline = time.monotonic() + 30.0
+    deadline = time.monotonic() + 60.0      # wall time: bounds a hang only
     while not seen['initialized'] and time.monotonic() < deadline:
         send(0.0, 0.0, -1.0, ATTITUDE_STICKS)
         time.sleep(0.02)
-    deadline = time.monotonic() + 15.0
+    deadline = time.monotonic() + 30.0
     next_arm = time.monotonic() + 0.3
     while seen['armed'] is not True and time.monotonic() < deadline:
         send(0.0, 0.0, -1.0, ATTITUDE_STICKS)       # throttle idle: ARM needs it low
@@ -90,29 +95,22 @@ def main() -> None:
             next_arm += 0.5
         time.sleep(0.02)
     seen['max_manual_tilt_deg'] = 0.0
-    start = time.monotonic()
-    while time.monotonic() - start < args.attitude:
+    for _ in sim.during(args.attitude, period=0.02):
         send(0.0, 0.0, throttle_for_1m(), ATTITUDE_STICKS)
         if seen['alt'] > 0.3:
             seen['max_manual_tilt_deg'] = max(seen['max_manual_tilt_deg'], seen['tilt_deg'])
-        time.sleep(0.02)
     seen['alt_attitude'] = seen['alt']
-    start, north = time.monotonic(), []
-    while time.monotonic() - start < args.forward:
+    north = []
+    for elapsed in sim.during(args.forward, period=0.02):
         send(0.0, args.pitch, throttle_for_1m(), VELOCITY_STICKS)
-        if time.monotonic() - start > args.forward - 1.0:
+        if elapsed > args.forward - 1.0:
             north.append(seen['v_north'])
-        time.sleep(0.02)
     seen['v_north_forward'] = sum(north) / max(len(north), 1)
-    start = time.monotonic()
-    while time.monotonic() - start < 2.0:
+    for _ in sim.during(2.0, period=0.02):
         send(0.0, 0.0, throttle_for_1m(), VELOCITY_STICKS)
-        time.sleep(0.02)
     seen['alt_when_lost'] = seen['alt']
-    start = time.monotonic()
-    while time.monotonic() - start < args.listen:
+    for _ in sim.during(args.listen, period=0.02):
         send(0.0, 0.0, 0.0, VELOCITY_STICKS, valid=False)   # the receiver lost the link
-        time.sleep(0.02)
     print(json.dumps(seen), flush=True)
     stop_spinning()
 

@@ -5,7 +5,9 @@ Subscribes /uav/imu, /uav/mag, /gs/mocap/pose, /sim/truth with an executor
 thread (a spin_once loop cannot keep up with 200 Hz in Python) and prints
 one JSON line: per topic the count and the rate computed from the header
 stamps received after the warm-up, plus the last truth position.
-With --thrust, publishes vaa_msgs/ActuatorCommand at 100 Hz (all motors).
+With --thrust, answers every IMU sample with a vaa_msgs/ActuatorCommand (all
+motors) stamped with the sample's stamp, as the flight stack does: the live
+sim runs in lockstep and waits for that command after each sample.
 """
 
 from __future__ import annotations
@@ -46,16 +48,22 @@ def main() -> None:
             last[topic] = msg
         return callback
 
-    for topic, cls in (('/uav/imu', Imu), ('/uav/mag', MagneticField),
-                       ('/gs/mocap/pose', PoseStamped)):
-        node.create_subscription(cls, topic, record(topic), SENSOR)
-    node.create_subscription(SimTruth, '/sim/truth', record('/sim/truth'), CONTROL)
+    pub = None
     if args.thrust is not None:
         pub = node.create_publisher(ActuatorCommand, '/uav/actuators', CONTROL)
+    on_imu = record('/uav/imu')
 
-        def command():
-            pub.publish(ActuatorCommand(motor_thrust=[args.thrust] * 4, armed=args.armed))
-        node.create_timer(0.01, command)
+    def imu_callback(msg):
+        on_imu(msg)
+        if pub is not None:              # the lockstep answer to this sample
+            command = ActuatorCommand(motor_thrust=[args.thrust] * 4, armed=args.armed)
+            command.header.stamp = msg.header.stamp
+            pub.publish(command)
+
+    node.create_subscription(Imu, '/uav/imu', imu_callback, SENSOR)
+    for topic, cls in (('/uav/mag', MagneticField), ('/gs/mocap/pose', PoseStamped)):
+        node.create_subscription(cls, topic, record(topic), SENSOR)
+    node.create_subscription(SimTruth, '/sim/truth', record('/sim/truth'), CONTROL)
     stop_spinning = spin_in_background(node)
     time.sleep(args.duration)
     result = {}
