@@ -95,7 +95,9 @@ def graph(env, tmp_path_factory):
     script.write_text('wait ready\n1\nwait 2\nsleep 600\n', encoding='utf-8')
     logs = tmp_path_factory.mktemp('log')
     log, stats = logs / 'start.log', logs / 'sim_stats.json'
-    params = params_file(logs, stats)
+    # test_99_stops_the_motors drops the vehicle from hover on purpose: the referee calls
+    # that ground contact unsafe (and the sim would exit 1); this module asserts the tilt.
+    params = params_file(logs, stats, extra={'sim': {'fail_on_unsafe': False}})
     with log.open('w', encoding='utf-8') as out:
         proc = subprocess.Popen(['bash', str(REPO / 'scripts' / 'start.sh'), '--script',
                                  str(script), '--no-status', '--params', str(params)],

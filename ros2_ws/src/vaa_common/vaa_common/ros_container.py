@@ -228,7 +228,7 @@ def run(opts: Options) -> int:
 
     from vaa_common import ros_node
 
-    still_running = getattr(ros_node, '_still_running', rclpy.ok)
+    still_running = ros_node._still_running
     classes = []
     for entry in opts.nodes:
         try:
@@ -257,20 +257,15 @@ def run(opts: Options) -> int:
                 _report(opts.process, entry.name, error)
                 return 1
             built.append((entry, node))
-        make = getattr(ros_node, 'make_executor', None)
         try:
-            executor = make() if make is not None else rclpy.executors.SingleThreadedExecutor()
+            executor = ros_node.make_executor()
         except ValueError as error:         # VAA_EXECUTOR=typo
             print(f'container {opts.process}: {error}', file=sys.stderr)
             return 2
         for _, node in built:
             executor.add_node(node)
-        spin = getattr(ros_node, 'spin', None)
         try:
-            if spin is not None:
-                spin(executor)
-            else:
-                executor.spin()
+            ros_node.spin(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except SystemExit as done:
@@ -280,9 +275,6 @@ def run(opts: Options) -> int:
                 entry = failing_node(error.__traceback__, built)
                 _report(opts.process, entry.name if entry else None, error)
                 return 1
-        codes = [getattr(node, 'exit_code', None) for _, node in built]
-        codes = [c for c in codes if isinstance(c, int) and not isinstance(c, bool)]
-        return max([code, *codes])
     finally:
         with ros_node.teardown_watchdog():
             try:
@@ -300,6 +292,11 @@ def run(opts: Options) -> int:
                             _report(opts.process, entry.name, error)
             finally:
                 rclpy.try_shutdown()
+    # After the teardown: a node may set its exit code while it is destroyed (the
+    # simulator's referee judges the flight then).
+    codes = [getattr(node, 'exit_code', None) for _, node in built]
+    codes = [c for c in codes if isinstance(c, int) and not isinstance(c, bool)]
+    return max([code, *codes])
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -18,7 +18,7 @@ mc_att_vel_controller:
     kp_position_z: 1.5  # 1/s, position gain, z; range [0.1, 20.0]
     velocity_max_xy: 3.0  # m/s, horizontal speed limit; range [0.1, 20.0]
     velocity_max_z: 1.5  # m/s, vertical speed limit; range [0.1, 10.0]
-    tilt_max_deg: 35.0  # deg, tilt limit of the thrust direction; range [5.0, 80.0]
+    tilt_max_deg: 25.0  # deg, tilt limit of the thrust direction; range [5.0, 80.0]
     thrust_min: 0.5  # N, collective thrust lower limit in flight; range [0.0, 1000.0]
     thrust_max: 41.0  # N, collective thrust upper limit; range [0.1, 1000.0]
     k_attitude: 7.0  # 1/s, roll/pitch attitude gain; range [0.1, 100.0]

@@ -73,7 +73,7 @@ def test_the_integrator_stays_bounded_under_a_long_saturation():
     assert np.all(np.abs(cmd.delta_hat) <= params.delta_max + 1e-12)
     assert cmd.saturation & SATURATION_TILT
     tilt = math.degrees(math.acos(cmd.gamma_ned[2]))
-    assert tilt == pytest.approx(35.0, abs=1e-6)
+    assert tilt == pytest.approx(math.degrees(params.tilt_max), abs=1e-6)
 
 
 def test_thrust_is_clamped_to_its_limits():

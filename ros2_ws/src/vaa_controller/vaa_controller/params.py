@@ -43,7 +43,7 @@ class ControllerParams:
     kp_position_z: float = 1.5
     velocity_max_xy: float = 3.0
     velocity_max_z: float = 1.5
-    tilt_max_deg: float = 35.0
+    tilt_max_deg: float = 25.0
     thrust_min: float = 0.5
     thrust_max: float = 41.0
     # attitude loop (Bangura et al. 2014 style) and yaw-rate PI

@@ -19,7 +19,7 @@ horizontally the integrator tracks the tilt-limited acceleration
 integrating while the thrust is saturated in the direction of the error.
 Defaults are PX4's parameter defaults (MPC_XY_VEL_P_ACC 1.8, MPC_XY_VEL_I_ACC
 0.4, MPC_XY_VEL_D_ACC 0.2, MPC_Z_VEL_P_ACC 4, MPC_Z_VEL_I_ACC 2,
-MPC_Z_VEL_D_ACC 0), with this project's 35 deg tilt limit.
+MPC_Z_VEL_D_ACC 0), with this project's 25 deg tilt limit.
 """
 
 from __future__ import annotations

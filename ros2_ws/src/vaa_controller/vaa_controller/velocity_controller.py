@@ -24,7 +24,7 @@ integrator written after eq. 20 (anti-windup):
 With ``L = |~V|^2/2 + ~delta^T K_i^-1 ~delta / 2`` and a constant delta,
 ``dL/dt = -~V^T Kp ~V - K_delta ...`` (negative for Kp > 0, T > 0): tested
 numerically along simulated error trajectories. Limits: the tilt of
-``gamma`` (default 35 deg; the horizontal part is scaled, the vertical kept),
+``gamma`` (default 25 deg; the horizontal part is scaled, the vertical kept),
 the thrust band, and the integrator (``|delta_hat| <= delta_max``).
 """
 
@@ -52,7 +52,7 @@ class VelocityControlParams:
     k_delta: float = 0.01                               # [1/s] integrator leak
     integral_input_max: float = 1.0                     # [m/s] Sat(~V) bound
     delta_max: float = 5.0                              # [m/s^2] integrator bound
-    tilt_max: float = math.radians(35.0)                # [rad]
+    tilt_max: float = math.radians(25.0)                # [rad]
     thrust_min: float = 0.5                             # [N] collective
     thrust_max: float = 41.0                            # [N] collective
 
