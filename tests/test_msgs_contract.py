@@ -22,7 +22,8 @@ CONTRACT_FIELDS: dict[str, dict[str, str]] = {
     'EstimatorState': {
         'header': HEADER, 'attitude': QUAT, 'attitude_body_filter': QUAT,
         'attitude_inertial_filter': QUAT, 'velocity_body': VEC, 'velocity_world': VEC,
-        'wind_world': VEC, 'gyro_bias': VEC, 'accel_bias': VEC, 'angular_velocity': VEC,
+        'position_world': VEC, 'wind_world': VEC, 'gyro_bias': VEC, 'accel_bias': VEC,
+        'angular_velocity': VEC,
         'initialized': 'boolean', 'inertial_aiding': 'boolean', 'status': 'uint8',
         'drag_coefficient': 'double', 'drag_adapting': 'boolean',
     },
@@ -60,6 +61,10 @@ CONTRACT_FIELDS: dict[str, dict[str, str]] = {
         'gyro_bias': VEC, 'accel_bias': VEC, 'rotor_speed': 'double[4]',
     },
     'LinkStatus': {'header': HEADER, 'link_up': 'boolean'},
+    'SimStatus': {
+        'header': HEADER, 'mode': 'uint8', 'real_time_factor': 'double', 'at_speed': 'boolean',
+        'periods_missed': 'uint64', 'periods_missed_recent': 'uint32', 'unsafe': 'boolean',
+    },
 }
 
 CONTRACT_CONSTANTS: dict[str, dict[str, int]] = {
@@ -69,6 +74,7 @@ CONTRACT_CONSTANTS: dict[str, dict[str, int]] = {
         'FRAME_WORLD': 0, 'FRAME_HEADING': 1, 'FRAME_BODY': 2,
     },
     'VehicleCommand': {'ARM': 1, 'DISARM': 2, 'KILL': 3},
+    'SimStatus': {'MODE_REALTIME': 0, 'MODE_LOCKSTEP': 1},
     'VelocityMeasurement': {'SOURCE_MOCAP': 1, 'SOURCE_GPS': 2, 'SOURCE_DRAG': 3},
     'PhoneCommand': {'MODE_VELOCITY': 1, 'MODE_POSITION': 2, 'MODE_HOVER': 3, 'MODE_LAND': 4},
     'EstimatorState': {'STATUS_UNINITIALIZED': 0, 'STATUS_ALIGNING': 1, 'STATUS_OK': 2,

@@ -189,3 +189,30 @@ def test_ros2_bag_play_of_the_flight_feeds_a_running_estimator(flight, ros_env):
             stop(node)
         for node in nodes:
             assert node.returncode == 0, node.stderr.read() if node.stderr else ''
+
+
+def test_a_headless_flight_that_hits_the_ground_exits_non_zero_saying_why(tmp_path):
+    """The referee: motors stopped (99) at the hover height, a fall of about 1 m.
+
+    The touchdown at about 4.5 m/s is a ground contact outside a landing; the
+    simulator says so in one line and start.sh exits 1 although every node
+    stopped cleanly and the FSM script ran to its end.
+    """
+    import os
+    import random
+
+    script = tmp_path / 'drop.txt'
+    script.write_text('wait ready\n1\nwait 2 60\n99\nsleep 3\nq\n', encoding='utf-8')
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
+    result = subprocess.run(
+        ['bash', str(REPO / 'scripts' / 'start.sh'), '--headless', '--no-status', '--script',
+         str(script), '--duration', '240'],
+        env=env, capture_output=True, text=True, timeout=600, check=False)   # bounds a hang
+    text = result.stdout + result.stderr
+    # the sim's own line (the launcher may repeat it among a failed node's last lines)
+    verdict = [line for line in text.splitlines()
+               if 'sim: referee:' in line and not line.startswith('[launch]')]
+    assert len(verdict) == 1, text[-3000:]
+    assert 'UNSAFE flight' in verdict[0] and 'ground contact(s) outside a landing' in verdict[0]
+    assert result.returncode == 1, text[-3000:]

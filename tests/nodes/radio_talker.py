@@ -4,7 +4,7 @@ Waits until radio_link and the listener are in the graph, then for --duration
 seconds (steady-clock timers) publishes PoseStamped on /gs/mocap/pose at
 --mocap-rate Hz (pose.position.x = sequence number, stamp = clock now), a
 recognisable TrajectorySetpoint on /gs/setpoint at 20 Hz, a VehicleCommand ARM
-on /gs/command at 2 Hz, an EstimatorState on /uav/estimator/state at 50 Hz and
+on /gs/command at 2 Hz, an EstimatorState on /uav/estimator/telemetry at 50 Hz and
 a ControllerStatus on /uav/control/status at 20 Hz (armed, mode AUTO_POSITION,
 message = its sequence number), as the controller sends it.
 Then prints one JSON line: what it published (mocap stamps per sequence number).
@@ -38,7 +38,8 @@ class RadioTalker(Node):
         self.mocap_pub = self.create_publisher(PoseStamped, '/gs/mocap/pose', SENSOR)
         self.setpoint_pub = self.create_publisher(TrajectorySetpoint, '/gs/setpoint', CONTROL)
         self.command_pub = self.create_publisher(VehicleCommand, '/gs/command', CONTROL)
-        self.state_pub = self.create_publisher(EstimatorState, '/uav/estimator/state', CONTROL)
+        self.state_pub = self.create_publisher(EstimatorState, '/uav/estimator/telemetry',
+                                               CONTROL)
         self.status_pub = self.create_publisher(ControllerStatus, '/uav/control/status', CONTROL)
         self.stamps: list[list[int]] = []
         self.counts = {'setpoint': 0, 'command': 0, 'state': 0, 'status': 0}

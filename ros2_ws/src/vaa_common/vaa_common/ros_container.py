@@ -262,9 +262,11 @@ def run(opts: Options) -> int:
         except ValueError as error:         # VAA_EXECUTOR=typo
             print(f'container {opts.process}: {error}', file=sys.stderr)
             return 2
-        for _, node in built:
-            executor.add_node(node)
+        except KeyboardInterrupt:
+            return 0
         try:
+            for _, node in built:
+                executor.add_node(node)
             ros_node.spin(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass

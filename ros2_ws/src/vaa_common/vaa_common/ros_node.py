@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import faulthandler
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -88,10 +90,18 @@ def teardown_watchdog(timeout: float | None = None) -> Iterator[None]:
     """
     faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT if timeout is None else timeout,
                                       exit=True)
+    # The SIGINT that stopped the node reaches Python's handler a moment after rclpy's
+    # own handler has shut the context down: a KeyboardInterrupt raised in the middle of
+    # the teardown would leave it half done (and the exit code lost). Ignore SIGINT
+    # meanwhile; a stuck teardown still ends by the watchdog, SIGTERM or SIGKILL.
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         yield
     finally:
         faulthandler.cancel_dump_traceback_later()
+        if main:
+            signal.signal(signal.SIGINT, previous)
 
 
 def run_node(factory: Callable[[], Node], name: str, args=None,

@@ -6,7 +6,7 @@ std_msgs/Header header          # stamp: simulation time
 
 uint8 MODE_REALTIME=0           # free-running: physics paced by the wall clock
 uint8 MODE_LOCKSTEP=1           # each control period waits for the flight stack's command
-uint8 mode
+uint8 mode                      # MODE_REALTIME or MODE_LOCKSTEP
 
 float64 sim_time                # [s] simulated time since the simulation started
 float64 real_time_factor        # [-] simulated s per wall s over the last window (about 2 s of wall time)
@@ -17,8 +17,8 @@ uint64 periods_missed           # since start: lockstep, periods advanced after 
 uint32 periods_missed_recent    # the same over the last 2 s of simulated time
 bool at_speed                   # the last 2 s of simulated time: every control period got its command in time
 float64 latency_p50             # [s] wall time from an IMU sample's publication to its ActuatorCommand's arrival,
-float64 latency_p99             #     over the last window (NaN while no command matched)
-float64 latency_max
+float64 latency_p99             #     over the last window (NaN while no command matched): median, 99th percentile
+float64 latency_max             # [s] and the largest
 float64 worst_tilt              # [rad] worst true tilt so far (referee)
 bool unsafe                     # the referee judged the flight unsafe (tilt beyond its limit, or ground contact outside a landing)
 string message                  # the referee's verdict or the latest lockstep event, one line
