@@ -82,6 +82,17 @@ def flu_to_frd(v_flu: ArrayLike) -> FloatArray:
     return np.array((x, -y, -z))
 
 
+def cross(a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """Cross product ``a x b`` of two 3-vectors (any frame, any unit; both in one frame).
+
+    ``np.cross`` spends about 25 us on argument handling for two 3-vectors;
+    the controller takes several per 200 Hz step. This costs about 2 us.
+    """
+    a0, a1, a2 = _vec3(a)
+    b0, b1, b2 = _vec3(b)
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
 def quat_multiply(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
     """Hamilton product ``q1 * q2`` of two ``(w, x, y, z)`` quaternions."""
     w1, x1, y1, z1 = np.asarray(q1, dtype=np.float64)

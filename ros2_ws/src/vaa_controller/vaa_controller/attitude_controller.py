@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 
+from vaa_common.frames import cross
+
 
 @dataclasses.dataclass(frozen=True)
 class AttitudeControlParams:
@@ -73,14 +75,16 @@ class AttitudeController:
         p = self.p
         e = quaternion_error(q, q_d)
         gains = np.array([p.k_q, p.k_q, p.k_q_yaw])
-        rate_d = np.clip(2.0 * gains * e[1:] + np.asarray(omega_ff_frd, float),
-                         -np.asarray(p.rate_max), np.asarray(p.rate_max))
+        limit = np.asarray(p.rate_max)
+        # np.minimum/np.maximum: np.clip's argument handling costs ~8 us per call here
+        rate_d = np.minimum(np.maximum(2.0 * gains * e[1:] + np.asarray(omega_ff_frd, float),
+                                       -limit), limit)
         omega = np.asarray(omega_frd, float)
         rate_err = rate_d - omega
-        self.yaw_integral = float(np.clip(self.yaw_integral + dt * p.k_i_yaw_rate * rate_err[2],
-                                          -p.yaw_integral_max, p.yaw_integral_max))
+        self.yaw_integral = min(p.yaw_integral_max, max(
+            -p.yaw_integral_max, float(self.yaw_integral + dt * p.k_i_yaw_rate * rate_err[2])))
         accel = np.asarray(p.k_rate) * rate_err + np.array([0.0, 0.0, self.yaw_integral])
-        torque = self._j * accel + np.cross(omega, self._j * omega)
+        torque = self._j * accel + cross(omega, self._j * omega)
         return torque, rate_d
 
 

@@ -116,15 +116,15 @@ class AttitudeOnlyLanding:
             return
         w = gyro_frd - self.gyro_bias
         self.omega = w
-        angle = float(np.linalg.norm(w)) * dt
+        rate = math.sqrt(float(w @ w))         # (np.linalg.norm costs ~7 us on a 3-vector)
+        angle = rate * dt
         if angle > 0.0:
-            axis = w / np.linalg.norm(w)
-            s = math.sin(angle / 2)
-            dq = np.array([math.cos(angle / 2), *(axis * s)])
+            s = math.sin(angle / 2) / rate
+            dq = np.array([math.cos(angle / 2), w[0] * s, w[1] * s, w[2] * s])
             self.q = quat_canonical(quat_multiply(self.q, dq))
         f = accel_frd - self.accel_bias
         self.v_z += dt * (float(rotation(self.q)[2, :] @ f) + GRAVITY)
-        if self._engaged and float(np.linalg.norm(f)) > self.impact:
+        if self._engaged and math.sqrt(float(f @ f)) > self.impact:
             self.touched_down = True
 
     def command(self, dt: float) -> tuple[tuple[float, float, float, float], float]:

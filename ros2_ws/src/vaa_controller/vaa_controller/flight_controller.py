@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from vaa_common.frames import cross
 from vaa_controller.attitude_controller import AttitudeController, AttitudeControlParams
 from vaa_controller.fallback import AttitudeOnlyLanding
 from vaa_controller.manual import ManualCommand, quaternion_from_euler
@@ -177,7 +178,7 @@ class FlightController:
         v_d_body = r.T @ v_d_ned
         # d/dt (R^T v_d) = R^T a_ff - omega x V_d: the controller's -dV_d - omega x V_d
         # then leaves -R^T a_ff, the feed-forward of the desired world acceleration
-        dv_d_body = r.T @ a_ff - np.cross(np.asarray(omega_frd, float), v_d_body)
+        dv_d_body = r.T @ a_ff - cross(np.asarray(omega_frd, float), v_d_body)
         cmd = self.velocity.update(dt, q, omega_frd, v_body, v_air_frd, v_d_body, dv_d_body,
                                    yaw_d)
         torque, _ = self.attitude.update(dt, q, omega_frd, cmd.q_d)
@@ -210,7 +211,7 @@ class FlightController:
             a_ff = np.array([a_r[0], a_r[1], 0.0])
             r = rotation(q)
             v_d_body = r.T @ v_d_ned
-            dv_d_body = r.T @ a_ff - np.cross(omega, v_d_body)
+            dv_d_body = r.T @ a_ff - cross(omega, v_d_body)
             vc = self.velocity.update(dt, q, omega, r.T @ v_ned, v_air_frd, v_d_body,
                                       dv_d_body, self._yaw_hold)
             q_d, error, delta, flags = vc.q_d, vc.error_frd, vc.delta_hat, vc.saturation

@@ -96,4 +96,4 @@ class Mixer:
             elif d < 0:
                 scale = min(scale, (lo - shift) / d)
         flags |= SATURATION_TILT
-        return np.clip(shift + max(0.0, scale) * diff, lo, hi), flags
+        return np.minimum(np.maximum(shift + max(0.0, scale) * diff, lo), hi), flags

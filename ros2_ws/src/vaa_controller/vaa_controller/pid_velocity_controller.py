@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from vaa_common.frames import cross
 from vaa_controller.desired_attitude import desired_quaternion
 from vaa_controller.mixer import SATURATION_THRUST, SATURATION_TILT
 from vaa_controller.velocity_controller import GRAVITY, VelocityCommand, rotation
@@ -84,7 +85,7 @@ class PidVelocityController:
         v = r @ np.asarray(v_frd, float)
         v_d = r @ v_d_body
         # FlightController passes dV_d = R^T a_ff - omega x V_d; undo it for a_ff in NED
-        a_ff = r @ (np.asarray(dv_d_frd, float) + np.cross(omega, v_d_body))
+        a_ff = r @ (np.asarray(dv_d_frd, float) + cross(omega, v_d_body))
         if self._v_prev is not None and dt > 0:
             alpha = dt / (dt + 1.0 / (2.0 * math.pi * p.derivative_cutoff))
             self._dv += alpha * ((v - self._v_prev) / dt - self._dv)

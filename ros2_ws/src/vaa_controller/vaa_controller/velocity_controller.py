@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from vaa_common.frames import cross
 from vaa_controller.desired_attitude import desired_quaternion
 from vaa_controller.mixer import SATURATION_THRUST, SATURATION_TILT
 
@@ -110,7 +111,7 @@ class VelocityController:
         err = np.asarray(v_frd, float) - v_d
         drag = (self.thrust / p.mass) * p.drag_coefficient * np.array(
             [v_air_frd[0], v_air_frd[1], 0.0])
-        u = (GRAVITY * r[2, :] - np.asarray(dv_d_frd, float) - np.cross(omega, v_d)
+        u = (GRAVITY * r[2, :] - np.asarray(dv_d_frd, float) - cross(omega, v_d)
              + np.asarray(p.kp) * err + self.delta_hat - drag)
         gamma = r @ u                                  # desired body z (times T/m), NED
         flags = 0
@@ -127,10 +128,11 @@ class VelocityController:
             thrust = min(p.thrust_max, max(p.thrust_min, thrust))
             flags |= SATURATION_THRUST
         self.thrust = thrust
-        sat = np.clip(err, -p.integral_input_max, p.integral_input_max)
-        self.delta_hat = np.clip(self.delta_hat + dt * (-p.k_delta * self.delta_hat
-                                                        + np.asarray(p.ki) * sat),
-                                 -p.delta_max, p.delta_max)
+        # np.minimum/np.maximum: np.clip's argument handling costs ~8 us per call here
+        sat = np.minimum(np.maximum(err, -p.integral_input_max), p.integral_input_max)
+        self.delta_hat = np.minimum(np.maximum(
+            self.delta_hat + dt * (-p.k_delta * self.delta_hat + np.asarray(p.ki) * sat),
+            -p.delta_max), p.delta_max)
         gamma_unit = gamma / np.linalg.norm(gamma)
         q_d = desired_quaternion(tuple(gamma_unit), yaw_d, self._right)
         self._right = tuple(rotation(q_d)[:, 1])

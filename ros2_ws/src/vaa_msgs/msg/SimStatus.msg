@@ -16,6 +16,7 @@ uint64 periods_missed           # since start: lockstep, periods advanced after 
                                 # realtime, IMU samples with no command before the next sample
 uint32 periods_missed_recent    # the same over the last 2 s of simulated time
 bool at_speed                   # the last 2 s of simulated time: every control period got its command in time
+                                # (free-running: at most 1 % of them late)
 float64 latency_p50             # [s] wall time from an IMU sample's publication to its ActuatorCommand's arrival,
 float64 latency_p99             #     over the last window (NaN while no command matched): median, 99th percentile
 float64 latency_max             # [s] and the largest

@@ -232,6 +232,21 @@ def test_a_miss_takes_at_speed_away_for_two_seconds_of_simulated_time():
     assert periods.at_speed(1001 * PERIOD)
 
 
+def test_free_running_is_at_speed_with_one_late_period_in_a_hundred_not_more():
+    periods = ControlPeriods(lockstep=False)
+    fly(periods, 0, 600)
+    assert periods.at_speed(599 * PERIOD)
+    for k in range(600, 1000):                 # 2 s, every 100th sample unanswered
+        periods.published(stamp(k), k * PERIOD, k * PERIOD)
+        if k % 100:
+            periods.command(stamp(k), k * PERIOD + 0.001, k * PERIOD)
+    assert 3 <= periods.recent_misses() <= 4
+    assert periods.at_speed(999 * PERIOD)
+    for k in range(1000, 1010):                # ten late in a row: more than 1 %
+        periods.published(stamp(k), k * PERIOD, k * PERIOD)
+    assert not periods.at_speed(1009 * PERIOD)
+
+
 def test_a_disengaged_lockstep_is_not_at_speed():
     periods = ControlPeriods(lockstep=True, disengage_after=1)
     fly(periods, 0, 600)

@@ -38,6 +38,8 @@ STAMP_TOLERANCE_NS = 100_000
 RECENT_WINDOW = 2.0
 #: [s] of wall time over which the real-time factor and the latency window are measured
 RATE_WINDOW = 2.0
+#: free-running: the share of a window's control periods that may be missed "at speed"
+REALTIME_MISS_ALLOWANCE = 0.01
 
 
 def percentile(values, q: float) -> float:
@@ -77,6 +79,8 @@ class ControlPeriods:
         self.latest_command_ns = -1          # stamp of the newest command [ns]
         self._pending: collections.OrderedDict[int, float] = collections.OrderedDict()
         self._judged: set[int] = set()        # realtime: pending samples already counted missed
+        self._last_sim: float | None = None   # [s] simulated time of the last sample
+        self._period = 0.0                    # [s] between samples (from their times)
         self._last_arrival: float | None = None
         self._timeouts_in_row = 0
         self._recent_misses: collections.deque[float] = collections.deque()  # sim times
@@ -99,6 +103,9 @@ class ControlPeriods:
                     stats.missed += 1
                     self._recent_misses.append(sim_t)
         stats.periods += 1
+        if self._last_sim is not None and sim_t > self._last_sim:
+            self._period = sim_t - self._last_sim
+        self._last_sim = sim_t
         self._pending[stamp_ns] = wall
         while len(self._pending) > 64:
             self._judged.discard(self._pending.popitem(last=False)[0])
@@ -165,9 +172,16 @@ class ControlPeriods:
         return [v for _, v in self._recent_latency]
 
     def at_speed(self, sim_t: float) -> bool:
-        """Commands have come for ``RECENT_WINDOW`` s of simulated time and none was missed."""
+        """Commands have come for ``RECENT_WINDOW`` s of simulated time, all in time.
+
+        Lockstep: no period of the window was missed. Free-running, where the
+        flight stack races the wall clock, at most ``REALTIME_MISS_ALLOWANCE``
+        of the window's periods may have been late (a loaded machine misses
+        one now and then; a starved stack misses most).
+        """
         if self._first_command_sim is None or sim_t - self._first_command_sim < RECENT_WINDOW:
             return False
-        if self.lockstep and not self.engaged:
-            return False
-        return not self._recent_misses
+        if self.lockstep:
+            return self.engaged and not self._recent_misses
+        window = RECENT_WINDOW / self._period if self._period else math.inf
+        return len(self._recent_misses) <= REALTIME_MISS_ALLOWANCE * window
