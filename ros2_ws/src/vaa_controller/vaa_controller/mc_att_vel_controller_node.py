@@ -12,7 +12,8 @@ thrust on it, so the attitude loop never runs open while the estimate is
 late or, for ``estimator_timeout``, after the estimator died. Subscribes
 /uav/estimator/state (raw, ros_io; its position_world is the position), /uav/imu
 (FLU), /uav/setpoint, /uav/command, /uav/rc; publishes /uav/actuators (per-motor
-thrust, N, at the estimator rate), /uav/control/attitude_setpoint and
+thrust, N, at the estimator rate), /uav/control/attitude_setpoint (while
+subscribed) and
 /uav/control/status (20 Hz). Parameters: vaa_controller.params (units,
 ranges) and config/mc_att_vel_controller.yaml; read once at start.
 Touchdown: in LAND, a commanded thrust below 70 % of hover with
@@ -218,10 +219,10 @@ class McAttVelControllerNode(Node):
         t = msg.t
         if t <= self._state_t:
             return                                     # out of order or repeated: ignore
-        self._state, self._state_wall, self._state_t = msg, self._now(), t
+        now = self._now()
+        self._state, self._state_wall, self._state_t = msg, now, t
         dt = 0.005 if self._t_prev is None else min(0.05, max(1e-4, t - self._t_prev))
         self._t_prev = t
-        now = self._now()
         ok = self._estimator_ok(now)
         self.supervisor.estimator(msg.initialized, msg.aiding_resets)
         if ok:
@@ -262,7 +263,8 @@ class McAttVelControllerNode(Node):
                                          msg.velocity_body, msg.position_world)
         self._last = out
         self._publish_motors(stamp_ns, out.motor_thrust, True)
-        self.att_pub.publish(self._encode.attitude(stamp_ns, out.q_d, out.thrust))
+        if self.att_pub.get_subscription_count():      # observability only: when heard
+            self.att_pub.publish(self._encode.attitude(stamp_ns, out.q_d, out.thrust))
 
     def _in_land(self) -> bool:
         return self._decision is not None and self._decision.mode == MODE_LAND

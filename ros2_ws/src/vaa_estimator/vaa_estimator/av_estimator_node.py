@@ -5,7 +5,8 @@ FLU, T), /uav/esc (vaa_msgs/EscStatus) and /uav/velocity/measured
 (vaa_msgs/VelocityMeasurement from mc_quat_pos_control: mocap/GPS velocity,
 position and the mocap attitude used for the yaw alignment, eq. 21).
 Publishes, once per IMU sample, /uav/estimator/state (vaa_msgs/EstimatorState,
-NED/FRD) and /uav/estimator/odom (nav_msgs/Odometry, map ENU / base_link FLU);
+NED/FRD) and, while it has a subscriber, /uav/estimator/odom (nav_msgs/Odometry,
+map ENU / base_link FLU);
 and every ``telemetry_rate``-th of a second the same state on
 /uav/estimator/telemetry, the stream the radio carries to the ground station
 (its subscribers then never take the 200 Hz state).
@@ -98,7 +99,8 @@ class AvEstimatorNode(Node):
                 f'{b[0]:+.3f} {b[1]:+.3f} {b[2]:+.3f} m/s^2)')
         state = self.encoder.state(out)
         self.state_pub.publish(state)
-        self.odom_pub.publish(self.encoder.odom(out))
+        if self.odom_pub.get_subscription_count():     # for tools: encoded only when heard
+            self.odom_pub.publish(self.encoder.odom(out))
         if out.t >= self._telemetry_next:
             # next due time from the sample's own stamp: 20 Hz of simulated (or real) time
             late = out.t - self._telemetry_next > self._telemetry_period

@@ -25,7 +25,8 @@ unsafe (``fail_on_unsafe``).
 
 Publishes: /uav/imu, /uav/mag, /uav/esc, /uav/rc, /gs/mocap/pose,
 /sim/truth, /sim/truth/odom (IMU rate), /sim/truth/low_rate (20 Hz, for the
-ground station's display), /sim/status (vaa_msgs/SimStatus, 2 Hz of
+ground station's display; the three truth streams only while they have a
+subscriber, since encoding and sending them unheard costs CPU), /sim/status (vaa_msgs/SimStatus, 2 Hz of
 simulated time), /uav/gps/velocity (geometry_msgs/TwistStamped, map ENU,
 when the scenario enables the GPS) and /clock when ``publish_clock`` is true.
 Subscribes: /uav/actuators (vaa_msgs/ActuatorCommand, newtons), /sim/rc/set
@@ -283,11 +284,17 @@ class SimNode(Node):
                 with self._lock:
                     self.referee.truth(sim.t, state.position_ned, state.velocity_ned,
                                        state.q_ned_frd, state.landed)
-                data = enc.truth(truth, t)
-                pubs['truth'].publish(data)
-                if imu_count % self._low_rate_every == 0:
-                    pubs['truth_low'].publish(data)
-                pubs['odom'].publish(enc.truth_odom(truth, t))
+                # The truth streams are for evaluation: encoded and sent only while
+                # somebody listens (a recorder, a tool); the referee reads the truth itself.
+                low = imu_count % self._low_rate_every == 0
+                if (pubs['truth'].get_subscription_count()
+                        or (low and pubs['truth_low'].get_subscription_count())):
+                    data = enc.truth(truth, t)
+                    pubs['truth'].publish(data)
+                    if low:
+                        pubs['truth_low'].publish(data)
+                if pubs['odom'].get_subscription_count():
+                    pubs['odom'].publish(enc.truth_odom(truth, t))
             if out.mag is not None:
                 pubs['mag'].publish(enc.mag(out.mag[1], t))
             if out.esc is not None:
