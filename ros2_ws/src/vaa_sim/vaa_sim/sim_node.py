@@ -221,7 +221,7 @@ class SimNode(Node):
         """Lockstep: block until the command for ``stamp_ns`` arrives or the timeout expires."""
         periods = self.periods
         deadline = time.monotonic() + periods.timeout
-        while self._running:
+        while self._running and rclpy.ok():
             self._answer.clear()
             with self._lock:
                 if periods.answered(stamp_ns) or not periods.engaged:
@@ -229,9 +229,9 @@ class SimNode(Node):
             left = deadline - time.monotonic()
             if left <= 0.0:
                 break
-            self._answer.wait(left)
-        if not self._running:
-            return
+            self._answer.wait(min(left, 0.05))     # wakes at once on a command
+        if not self._running or not rclpy.ok():
+            return                             # stopping: no period is missed
         with self._lock:
             disengaged = periods.timed_out(self.sim.t)
         self.get_logger().warning(

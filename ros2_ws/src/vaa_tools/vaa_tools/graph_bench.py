@@ -10,8 +10,9 @@ parameter, the FSM reads flights/figure8.txt and quits after landing, about
   today      the old way: one process per node (launcher --no-process-groups),
              classic executor (VAA_EXECUTOR=classic), free-running simulator
              (sim lockstep: false, use_sim_time: false for every node)
-  realtime   default, but the simulator free-running (lockstep: false,
-             use_sim_time: false): the free-running latency targets
+  realtime   as start.sh --realtime: the simulator free-running (lockstep:
+             false, use_sim_time: false) in a process of its own (--own-process
+             sim): the free-running latency targets
 
 Each configuration is flown idle and again with one CPU hog (a
 ``python3 -c 'while True: pass'`` the bench starts before the flight and kills
@@ -70,7 +71,10 @@ import yaml
 CONFIGS = ('default', 'today', 'realtime')
 #: Launcher options, environment and parameter overrides of each configuration.
 CONFIG_OPTIONS: dict[str, tuple[str, ...]] = {
-    'default': (), 'today': ('--no-process-groups',), 'realtime': ()}
+    'default': (), 'today': ('--no-process-groups',),
+    # as start.sh --realtime: a free-running physics thread would share the vehicle
+    # process's GIL with the flight stack it races, so the simulator gets its own process
+    'realtime': ('--own-process', 'sim')}
 CONFIG_ENV: dict[str, dict[str, str]] = {
     'default': {}, 'today': {'VAA_EXECUTOR': 'classic'}, 'realtime': {}}
 #: free-running on the wall clock, as ``scripts/start.sh --realtime``
