@@ -82,8 +82,16 @@ def test_the_installed_venv_has_no_container_paths_left():
 
 
 def test_scripts_print_help_and_exit_zero():
-    for script in ('setup.sh', 'test.sh'):
+    for script in ('setup.sh', 'test.sh', 'fly_repeat.sh'):
         result = subprocess.run(['bash', str(REPO / 'scripts' / script), '--help'],
                                 capture_output=True, text=True, check=False)
         assert result.returncode == 0 and 'Usage' not in result.stderr
         assert 'scripts/' in result.stdout
+
+
+def test_fly_repeat_refuses_a_bad_count_before_flying(tmp_path):
+    result = subprocess.run(['bash', str(REPO / 'scripts' / 'fly_repeat.sh'), '--flights', 'x',
+                             '--out', str(tmp_path / 'soak')],
+                            capture_output=True, text=True, check=False, timeout=30)
+    assert result.returncode == 2 and "'x' is not a count" in result.stderr
+    assert not (tmp_path / 'soak').exists()

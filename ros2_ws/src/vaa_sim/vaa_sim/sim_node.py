@@ -393,6 +393,12 @@ class SimNode(Node):
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
         self.report()
+        if self._thread.is_alive():
+            # Destroying the publishers under a thread that still publishes crashes the
+            # process (seen once: SIGSEGV under a CPU hog); the process exit frees them.
+            print('sim: the physics thread did not stop within 2 s; the node is left to the '
+                  'process exit', file=sys.stderr, flush=True)
+            return
         super().destroy_node()
 
 
