@@ -26,9 +26,10 @@ unsafe (``fail_on_unsafe``).
 Publishes: /uav/imu, /uav/mag, /uav/esc, /uav/rc, /gs/mocap/pose,
 /sim/truth, /sim/truth/odom (IMU rate), /sim/truth/low_rate (20 Hz, for the
 ground station's display; the three truth streams only while they have a
-subscriber, since encoding and sending them unheard costs CPU), /sim/status (vaa_msgs/SimStatus, 2 Hz of
-simulated time), /uav/gps/velocity (geometry_msgs/TwistStamped, map ENU,
-when the scenario enables the GPS) and /clock when ``publish_clock`` is true.
+subscriber, since encoding and sending them unheard costs CPU), /sim/status
+(vaa_msgs/SimStatus, 2 Hz of simulated time), /uav/gps/velocity
+(geometry_msgs/TwistStamped, map ENU, when the scenario enables the GPS) and
+/clock when ``publish_clock`` is true.
 Subscribes: /uav/actuators (vaa_msgs/ActuatorCommand, newtons), /sim/rc/set
 (vaa_msgs/RcInput: the virtual transmitter's sticks and mode switch),
 /uav/setpoint (the referee's tracking).
