@@ -105,7 +105,12 @@ def graph(env, tmp_path_factory):
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         try:
-            wait_for(lambda: fsm_state(env) == 2, 90, 'the FSM to hover (2) after take-off')
+            def hovering() -> bool:
+                try:
+                    return fsm_state(env) == 2
+                except AssertionError:           # the graph is not up yet (setup, discovery)
+                    return False
+            wait_for(hovering, 180, 'the FSM to hover (2) after take-off')
             yield proc, log, stats
         finally:
             if proc.poll() is None:
@@ -224,7 +229,12 @@ def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         try:
-            wait_for(lambda: fsm_state(env) == 2, 90, 'the FSM to hover (2) after take-off')
+            def hovering() -> bool:
+                try:
+                    return fsm_state(env) == 2
+                except AssertionError:           # the graph is not up yet (setup, discovery)
+                    return False
+            wait_for(hovering, 180, 'the FSM to hover (2) after take-off')
             assert position(env)[2] < -0.8                        # airborne at about 1 m
             os.killpg(proc.pid, signal.SIGINT)                    # Ctrl-C in a terminal
             code = proc.wait(timeout=60)

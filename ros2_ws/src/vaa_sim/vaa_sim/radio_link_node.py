@@ -117,6 +117,7 @@ class RadioLinkNode(Node):
             self.create_subscription(msg_type, source, partial(self.receive_callback, channel),
                                      qos, raw=True)
         self.status_pub = self.create_publisher(LinkStatus, '/gs/link/status', CONTROL)
+        self._status_t = -math.inf           # [s] link time of the last status
         self.delivery_timer = self.create_timer(1.0, self.deliver_callback, autostart=False)
         self.create_timer(STATUS_PERIOD_S, self.status_callback)
         self.get_logger().info(
@@ -204,10 +205,19 @@ class RadioLinkNode(Node):
                 self.get_logger().warning(f'link down at {t:.3f} s')
 
     def status_callback(self) -> None:
-        """Publish the link statistics."""
+        """Publish the link statistics (once per ``STATUS_PERIOD_S``).
+
+        rclpy's EventsExecutor (7.1.6) can dispatch a due timer twice when its
+        timers are re-evaluated twice before the dispatch runs, which this node
+        causes by re-arming its delivery timer for every message: a second call
+        within half a period is dropped (a duplicate status was seen under load).
+        """
         t = self.elapsed()
         if t is None:
             return
+        if 0.0 <= t - self._status_t < 0.5 * STATUS_PERIOD_S:   # (a restart goes back)
+            return
+        self._status_t = t
         self.log_link_change(t)
         counters = self.link.counters()
         msg = LinkStatus()
