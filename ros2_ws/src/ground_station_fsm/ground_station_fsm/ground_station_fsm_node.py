@@ -307,16 +307,18 @@ class GroundStationFsmNode(Node):
         after ``WALL_TIME_LIMIT_FACTOR`` times its length in wall time (plus 10 s),
         so a stopped simulation cannot hang the terminal.
         """
-        start = self._now()
+        start = [self._now()]                   # 0 until the first /clock (use_sim_time)
         wall_end = time.monotonic() + WALL_TIME_LIMIT_FACTOR * seconds + 10.0
 
         def left() -> float:
             now = self._now()
-            if start == 0.0 and now > 0.0:      # /clock arrived after the wait began
-                return seconds
+            if start[0] == 0.0:                 # simulated time has not begun: count from
+                start[0] = now                  # its first reading
             if time.monotonic() >= wall_end:
                 return 0.0
-            return max(0.0, seconds - (now - start))
+            if now == 0.0:
+                return seconds
+            return max(0.0, seconds - (now - start[0]))
         return left
 
     def _sleep(self, seconds: float) -> None:
