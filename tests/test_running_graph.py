@@ -64,6 +64,14 @@ def fsm_state(env) -> int:
     return int(echo_field(env, '/gs/fsm/state', 'state'))
 
 
+def hovering(env) -> bool:
+    """The FSM is in 2 (False while the graph is not up yet: setup, discovery)."""
+    try:
+        return fsm_state(env) == 2
+    except AssertionError:
+        return False
+
+
 def wait_for(predicate, timeout: float, what: str, period: float = 0.5):
     deadline = time.monotonic() + timeout
     last = None
@@ -105,12 +113,7 @@ def graph(env, tmp_path_factory):
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         try:
-            def hovering() -> bool:
-                try:
-                    return fsm_state(env) == 2
-                except AssertionError:           # the graph is not up yet (setup, discovery)
-                    return False
-            wait_for(hovering, 180, 'the FSM to hover (2) after take-off')
+            wait_for(lambda: hovering(env), 180, 'the FSM to hover (2) after take-off')
             yield proc, log, stats
         finally:
             if proc.poll() is None:
@@ -229,12 +232,7 @@ def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         try:
-            def hovering() -> bool:
-                try:
-                    return fsm_state(env) == 2
-                except AssertionError:           # the graph is not up yet (setup, discovery)
-                    return False
-            wait_for(hovering, 180, 'the FSM to hover (2) after take-off')
+            wait_for(lambda: hovering(env), 180, 'the FSM to hover (2) after take-off')
             assert position(env)[2] < -0.8                        # airborne at about 1 m
             os.killpg(proc.pid, signal.SIGINT)                    # Ctrl-C in a terminal
             code = proc.wait(timeout=60)
