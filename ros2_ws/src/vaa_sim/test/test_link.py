@@ -13,6 +13,7 @@ from vaa_sim.link import (
     TELEMETRY_CHANNEL,
     LinkError,
     LinkParams,
+    PeriodicSchedule,
     RadioLink,
     windows_from_flat,
 )
@@ -312,3 +313,42 @@ def test_a_bad_rate_cap_raises_a_link_error(cap):
 def test_a_bad_statistics_window_raises_a_link_error():
     with pytest.raises(LinkError, match='stats_window_s'):
         RadioLink(LinkParams(), np.random.default_rng(0), stats_window_s=0.0)
+
+
+# ---- the status schedule ---------------------------------------------------------------------
+
+def due_times(schedule: PeriodicSchedule, polls) -> list[float]:
+    return [round(t, 6) for t in polls if schedule.due(t)]
+
+
+def test_a_schedule_polled_every_tick_reports_once_a_period_from_the_first_poll():
+    polls = [0.03 + 0.1 * k for k in range(41)]
+    assert due_times(PeriodicSchedule(1.0, 0.1), polls) == [0.03, 1.03, 2.03, 3.03, 4.03]
+
+
+def test_a_poll_a_little_early_still_takes_its_report():
+    schedule = PeriodicSchedule(1.0, 0.1)
+    assert due_times(schedule, [0.0, 0.5, 0.999, 1.5, 2.0]) == [0.0, 0.999, 2.0]
+
+
+def test_a_skipped_tick_delays_the_report_by_one_tick_and_keeps_the_spacing():
+    polls = [0.1 * k for k in range(31) if k != 20]      # the tick at 2.0 s never came
+    assert due_times(PeriodicSchedule(1.0, 0.1), polls) == [0.0, 1.0, 2.1, 3.0]
+
+
+def test_two_polls_at_the_same_time_report_once():
+    assert due_times(PeriodicSchedule(1.0, 0.1), [0.0, 1.0, 1.0, 1.05]) == [0.0, 1.0]
+
+
+def test_after_a_long_gap_the_schedule_restarts_from_the_poll():
+    assert due_times(PeriodicSchedule(1.0, 0.1), [0.0, 3.55, 4.0, 4.55]) == [0.0, 3.55, 4.55]
+
+
+def test_when_time_goes_back_the_schedule_starts_over():
+    assert due_times(PeriodicSchedule(1.0, 0.1), [0.0, 1.0, 2.0, 0.0, 0.5, 1.0]) == [
+        0.0, 1.0, 2.0, 0.0, 1.0]
+
+
+def test_a_tick_longer_than_the_period_is_refused():
+    with pytest.raises(LinkError, match='tick'):
+        PeriodicSchedule(1.0, 2.0)

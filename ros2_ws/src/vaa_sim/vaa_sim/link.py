@@ -109,6 +109,37 @@ def windows_from_flat(flat: Sequence[float]) -> tuple[tuple[float, float], ...]:
     return tuple((float(values[i]), float(values[i + 1])) for i in range(0, len(values), 2))
 
 
+class PeriodicSchedule:
+    """Says when a periodic report is due, polled from a faster tick.
+
+    A report is due at the first poll at or after its due time (within half a
+    tick), then every ``period_s`` after that due time, so the spacing stays
+    ``period_s`` however late a poll was; after a gap longer than a period it
+    restarts from the poll. Used by the radio link's status, because rclpy's
+    EventsExecutor (7.1.6) can dispatch a timer twice in a process that
+    re-arms another timer, and the second ``rcl_timer_call`` then skips the
+    next period: a skipped tick only delays a report by one tick.
+    """
+
+    def __init__(self, period_s: float, tick_s: float) -> None:
+        if not 0.0 < tick_s <= period_s:
+            raise LinkError(f'need 0 < tick ({tick_s}) <= period ({period_s})')
+        self.period_s = period_s
+        self.slack_s = 0.5 * tick_s
+        self.next_s: float | None = None
+
+    def due(self, t: float) -> bool:
+        """True when the report of time ``t`` (s) should go out now."""
+        if self.next_s is None or t < self.next_s - self.period_s - self.slack_s:
+            self.next_s = t                      # the first poll, or time went back
+        if t < self.next_s - self.slack_s:
+            return False
+        self.next_s += self.period_s
+        if self.next_s <= t:                     # a gap longer than a period
+            self.next_s = t + self.period_s
+        return True
+
+
 @dataclass(frozen=True)
 class LinkParams:
     """Parameters of the emulated radio link, validated on construction.

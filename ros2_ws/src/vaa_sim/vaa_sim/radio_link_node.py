@@ -65,6 +65,7 @@ from vaa_sim.link import (
     TELEMETRY_CHANNEL,
     LinkError,
     LinkParams,
+    PeriodicSchedule,
     RadioLink,
     windows_from_flat,
 )
@@ -79,6 +80,7 @@ ROUTES = (
     (STATUS_CHANNEL, ControllerStatus, '/uav/control/status', '/gs/control/status', CONTROL),
 )
 STATUS_PERIOD_S = 1.0
+STATUS_TICK_S = 0.1   # the status timer polls a PeriodicSchedule (see there for why)
 
 _DEFAULTS = LinkParams()
 #: parameter, default, description, range.
@@ -117,9 +119,9 @@ class RadioLinkNode(Node):
             self.create_subscription(msg_type, source, partial(self.receive_callback, channel),
                                      qos, raw=True)
         self.status_pub = self.create_publisher(LinkStatus, '/gs/link/status', CONTROL)
-        self._status_t = -math.inf           # [s] link time of the last status
+        self.status_schedule = PeriodicSchedule(STATUS_PERIOD_S, STATUS_TICK_S)
         self.delivery_timer = self.create_timer(1.0, self.deliver_callback, autostart=False)
-        self.create_timer(STATUS_PERIOD_S, self.status_callback)
+        self.create_timer(STATUS_TICK_S, self.status_callback)
         self.get_logger().info(
             f'radio link: latency {params.latency_s * 1e3:.1f} +- {params.jitter_s * 1e3:.1f} ms, '
             f'loss {params.loss_probability:.2f}, mocap cap {params.mocap_rate_cap_hz:g} Hz, '
@@ -205,19 +207,10 @@ class RadioLinkNode(Node):
                 self.get_logger().warning(f'link down at {t:.3f} s')
 
     def status_callback(self) -> None:
-        """Publish the link statistics (once per ``STATUS_PERIOD_S``).
-
-        rclpy's EventsExecutor (7.1.6) can dispatch a due timer twice when its
-        timers are re-evaluated twice before the dispatch runs, which this node
-        causes by re-arming its delivery timer for every message: a second call
-        within half a period is dropped (a duplicate status was seen under load).
-        """
+        """Timer tick: publish the link statistics when a status is due (once a second)."""
         t = self.elapsed()
-        if t is None:
+        if t is None or not self.status_schedule.due(t):
             return
-        if 0.0 <= t - self._status_t < 0.5 * STATUS_PERIOD_S:   # (a restart goes back)
-            return
-        self._status_t = t
         self.log_link_change(t)
         counters = self.link.counters()
         msg = LinkStatus()
