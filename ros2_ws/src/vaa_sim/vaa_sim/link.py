@@ -122,6 +122,7 @@ class PeriodicSchedule:
     """
 
     def __init__(self, period_s: float, tick_s: float) -> None:
+        """Report every ``period_s`` (s), polled every ``tick_s`` (s), 0 < tick <= period."""
         if not 0.0 < tick_s <= period_s:
             raise LinkError(f'need 0 < tick ({tick_s}) <= period ({period_s})')
         self.period_s = period_s
