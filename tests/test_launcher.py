@@ -537,6 +537,38 @@ def test_a_process_group_runs_two_nodes_in_one_process_with_their_own_names_and_
     assert 'Traceback' not in text
 
 
+def probe_clocks(text: str) -> dict[str, list[float]]:
+    """``probe NAME clock T`` lines: NAME -> the times its clock read."""
+    out: dict[str, list[float]] = {}
+    for line in text.splitlines():
+        if ']: probe ' in line and ' clock ' in line:
+            name, _, value = line.split(']: probe ', 1)[1].split()[:3]
+            out.setdefault(name, []).append(float(value))
+    return out
+
+
+def test_the_sim_time_nodes_of_a_group_share_one_clock_subscription_and_all_follow_it(
+        probe_env, tmp_path):
+    timed = {'use_sim_time': True, 'clock_log': 0.5}
+    graph = write_graph(tmp_path, probe('alpha', '/uav', **timed), probe('beta', '/gs', **timed))
+    proc = start_launcher(graph, probe_env, tmp_path)
+    err = tmp_path / 'launch.err'
+    try:
+        wait_for(lambda: len(ready_pids(err.read_text())) == 2, 30, 'both probes')
+        driver = subprocess.run([sys.executable, str(NODES / 'sim_clock.py'), '--duration', '2'],
+                                env=probe_env, capture_output=True, text=True, timeout=60,
+                                check=False)
+        assert driver.returncode == 0, driver.stderr
+        record = json.loads(driver.stdout.strip().splitlines()[-1])
+    finally:
+        proc.send_signal(signal.SIGINT)
+        finish(proc)
+    clocks = probe_clocks(err.read_text())
+    assert record['subscribers'] == 1              # one for the process, not one per node
+    for name in ('alpha', 'beta'):                 # and both clocks run on /clock
+        assert clocks.get(name) and 100.5 <= max(clocks[name]) <= record['last'] + 1e-6, clocks
+
+
 def test_the_container_exits_0_on_sigint_and_2_on_a_parameter_error(probe_env):
     def container(*nodes: list[str]) -> subprocess.Popen:
         argv = [sys.executable, '-m', 'vaa_common.ros_container', '--process', 'pair']

@@ -7,7 +7,9 @@ container find it like any project node. Parameters:
 
 - ``value`` (int): read back with ``ros2 param get``;
 - ``fail_at_start`` (bool): raise RuntimeError while the node is built;
-- ``fail_after`` (s, 0 = never): raise RuntimeError in a timer callback then.
+- ``fail_after`` (s, 0 = never): raise RuntimeError in a timer callback then;
+- ``clock_log`` (s, 0 = never): log ``probe NAME clock T`` (T: the node clock
+  in seconds) from a timer of that period on the node clock.
 
 Logs ``probe NAME ready in pid PID`` once built.
 """
@@ -29,12 +31,20 @@ class ProbeNode(Node):
         self.value = self.declare_parameter('value', 0).value
         fail_at_start = self.declare_parameter('fail_at_start', False).value
         fail_after = self.declare_parameter('fail_after', 0.0).value
+        clock_log = self.declare_parameter('clock_log', 0.0).value
+        if clock_log > 0.0:
+            self.clock_timer = self.create_timer(clock_log, self.log_clock)
         if fail_at_start:
             raise RuntimeError(f'{self.get_name()}: probe failure at construction')
         if fail_after > 0.0:
             self.fail_timer = self.create_timer(fail_after, self.fail)
         self.get_logger().info(f'probe {self.get_name()} ready in pid {os.getpid()}, '
                                f'value {self.value}')
+
+    def log_clock(self) -> None:
+        """The timer callback that says what time the node's clock reads."""
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self.get_logger().info(f'probe {self.get_name()} clock {now:.3f}')
 
     def fail(self) -> None:
         """The timer callback that raises."""

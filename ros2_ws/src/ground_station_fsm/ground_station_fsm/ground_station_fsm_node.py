@@ -63,6 +63,7 @@ from rclpy.serialization import deserialize_message
 
 from ground_station_fsm import states as st
 from ground_station_fsm import terminal as term
+from ground_station_fsm.conversions import SetpointEncoder
 from ground_station_fsm.machine import (
     PARAMETERS,
     FsmOutput,
@@ -162,6 +163,7 @@ class GroundStationFsmNode(Node):
             self._load_waypoints()          # a bad file at start: exit 2
 
         self.setpoint_pub = self.create_publisher(TrajectorySetpoint, '/gs/setpoint', CONTROL)
+        self._setpoint_encoder = SetpointEncoder()   # publishes bytes: no message build
         self.command_pub = self.create_publisher(VehicleCommand, '/gs/command', CONTROL)
         self.state_pub = self.create_publisher(FsmState, '/gs/fsm/state', LATCHED)
         self.create_subscription(FsmCommand, '/gs/fsm/command', self.fsm_command_callback,
@@ -531,13 +533,13 @@ class GroundStationFsmNode(Node):
         self._snapshot = (out.state, out.name, self.machine.vehicle_airborne())
         self._ready = self.machine.takeoff_ready(now)
         self._steps += 1                    # the snapshot now reflects every handled line
-        stamp = self.get_clock().now().to_msg()
+        stamp_ns = self.get_clock().now().nanoseconds
         for command in out.commands:
             self.command_pub.publish(VehicleCommand(command=COMMAND_CODES[command],
                                                     source=NODE_NAME))
             self.get_logger().debug(f'sent {command}')
         if out.setpoint is not None:
-            self.setpoint_pub.publish(self._setpoint_msg(out.setpoint, stamp))
+            self.setpoint_pub.publish(self._setpoint_encoder.encode(out.setpoint, stamp_ns))
         for notice in out.notices:
             self._say(notice)
         if out.changed:
@@ -571,18 +573,6 @@ class GroundStationFsmNode(Node):
         """The 1 Hz repeat of /gs/fsm/state."""
         if self._last_output is not None:
             self._publish_state(self._last_output)
-
-    @staticmethod
-    def _setpoint_msg(sp: Setpoint, stamp) -> TrajectorySetpoint:
-        msg = TrajectorySetpoint(mode=sp.mode, frame=sp.frame, yaw_mode=sp.yaw_mode,
-                                 yaw=float(sp.yaw), yaw_rate=float(sp.yaw_rate))
-        msg.header.stamp = stamp
-        msg.header.frame_id = 'ned'
-        msg.position.x, msg.position.y, msg.position.z = sp.position
-        msg.velocity = Vector3(x=sp.velocity[0], y=sp.velocity[1], z=sp.velocity[2])
-        msg.acceleration = Vector3(x=sp.acceleration[0], y=sp.acceleration[1],
-                                   z=sp.acceleration[2])
-        return msg
 
     def _publish_state(self, out: FsmOutput) -> None:
         msg = FsmState(state=out.state, name=out.name, accepted_from=out.accepted_from,

@@ -21,6 +21,10 @@ module of the console script's entry point (``sim = vaa_sim.sim_node:main``
 ``config_errors=`` that the module's ``main`` passes to
 ``vaa_common.ros_node.run_node`` (read from the source, not run).
 
+Nodes on ``use_sim_time`` share one ``/clock`` subscription: rclpy gives
+every node its own, so a group of three would run three Python callbacks per
+``/clock`` message where one does (:func:`share_sim_clock`).
+
 Exit codes follow ``run_node``: 0 after SIGINT or an external shutdown (or
 the largest integer ``exit_code`` attribute of the nodes, if one is set);
 2 for a parameter error while a node is built (logged as fatal by that
@@ -213,6 +217,27 @@ def failing_node(tb: TracebackType | None, nodes: Sequence[tuple[NodeEntry, Any]
     return found
 
 
+def share_sim_clock(nodes: Sequence[Any]) -> int:
+    """Drive the clocks of the group's sim-time nodes from one ``/clock`` subscription.
+
+    The first node with ``use_sim_time`` keeps its time source (and its
+    subscription); every other one drops its subscription and has its clock
+    attached to that time source, so each ``/clock`` message sets all their
+    clocks (and fires their timers) in one callback. Uses rclpy's
+    ``Node._time_source`` (rclpy 7.1: ``TimeSource.detach_node`` and
+    ``attach_clock``). A later change of ``use_sim_time`` on a node other than
+    the first no longer reaches its clock. Returns how many subscriptions went.
+    """
+    on_sim_time = [n for n in nodes if n.get_parameter('use_sim_time').value]
+    if len(on_sim_time) < 2:
+        return 0
+    shared = on_sim_time[0]._time_source
+    for node in on_sim_time[1:]:
+        node._time_source.detach_node()
+        shared.attach_clock(node.get_clock())
+    return len(on_sim_time) - 1
+
+
 def _report(process: str, node: str | None, error: BaseException) -> None:
     traceback.print_exception(error, file=sys.stderr)
     line = traceback.format_exception_only(error)[-1].strip()
@@ -257,6 +282,7 @@ def run(opts: Options) -> int:
                 _report(opts.process, entry.name, error)
                 return 1
             built.append((entry, node))
+        share_sim_clock([node for _, node in built])
         try:
             executor = ros_node.make_executor()
         except ValueError as error:         # VAA_EXECUTOR=typo
