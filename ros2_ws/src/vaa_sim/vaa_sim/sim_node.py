@@ -76,6 +76,8 @@ from vaa_sim.simulation import Simulation
 LOW_RATE_TRUTH_HZ = 20.0
 #: [s] of simulated time between /sim/status messages
 STATUS_PERIOD = 0.5
+#: [s] of simulated time between asks for the subscribers of the truth streams
+LISTENERS_PERIOD = 0.25
 
 
 def _float_param(description: str, low: float, high: float) -> ParameterDescriptor:
@@ -163,6 +165,8 @@ class SimNode(Node):
         self._lock = threading.Lock()
         self._answer = threading.Event()
         self._status_next = 0.0
+        self._listeners_next = 0.0
+        self._listener_counts: dict[str, int] = {}
         self._wall0 = time.monotonic()
         self._running = True
         self._thread = threading.Thread(target=self.loop, name='sim-physics', daemon=True)
@@ -252,7 +256,9 @@ class SimNode(Node):
         self._wall0 = wall0 = time.monotonic()
         behind_warned = False
         imu_count = 0
-        while self._running and rclpy.ok():
+        # rclpy.ok() takes a lock: asked once per IMU period, not per 1 kHz step (it was
+        # 6 % of the vehicle process's samples); destroy_node clears _running at once.
+        while self._running:
             now = time.monotonic()
             target = (now - wall0) * self.rtf
             if target < sim.t:                          # ahead of the wall clock: wait
@@ -288,13 +294,13 @@ class SimNode(Node):
                 # The truth streams are for evaluation: encoded and sent only while
                 # somebody listens (a recorder, a tool); the referee reads the truth itself.
                 low = imu_count % self._low_rate_every == 0
-                if (pubs['truth'].get_subscription_count()
-                        or (low and pubs['truth_low'].get_subscription_count())):
+                listeners = self._listeners(sim.t)
+                if listeners['truth'] or (low and listeners['truth_low']):
                     data = enc.truth(truth, t)
                     pubs['truth'].publish(data)
                     if low:
                         pubs['truth_low'].publish(data)
-                if pubs['odom'].get_subscription_count():
+                if listeners['odom']:
                     pubs['odom'].publish(enc.truth_odom(truth, t))
             if out.mag is not None:
                 pubs['mag'].publish(enc.mag(out.mag[1], t))
@@ -308,11 +314,25 @@ class SimNode(Node):
                 pubs['mocap'].publish(enc.mocap(sample, self.epoch + sample.t))
             if out.imu is not None:
                 imu_count += 1
+                if not rclpy.ok():
+                    break
                 if sim.t >= self._status_next:
                     self._status_next = sim.t + STATUS_PERIOD
                     self.publish_status(stamp_ns)
                 if periods.lockstep and periods.engaged:
                     self._wait_for_command(stamp_ns)
+
+    def _listeners(self, sim_t: float) -> dict[str, int]:
+        """Subscription counts of the evaluation streams, asked every LISTENERS_PERIOD.
+
+        Asking rcl per truth sample was 1.5 % of the vehicle process; a recorder
+        that joins is served from the next refresh on.
+        """
+        if sim_t >= self._listeners_next:
+            self._listeners_next = sim_t + LISTENERS_PERIOD
+            self._listener_counts = {name: self.pubs[name].get_subscription_count()
+                                     for name in ('truth', 'truth_low', 'odom')}
+        return self._listener_counts
 
     def publish_status(self, stamp_ns: int) -> None:
         """/sim/status: mode, real-time factor, missed periods, latency, the referee."""
