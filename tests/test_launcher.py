@@ -569,6 +569,46 @@ def test_the_sim_time_nodes_of_a_group_share_one_clock_subscription_and_all_foll
         assert clocks.get(name) and 100.5 <= max(clocks[name]) <= record['last'] + 1e-6, clocks
 
 
+def heard(text: str, name: str) -> int:
+    """The last ``probe NAME heard N`` count."""
+    counts = [int(line.rsplit(' ', 1)[1]) for line in text.splitlines()
+              if f']: probe {name} heard ' in line]
+    return counts[-1] if counts else 0
+
+
+def test_a_topic_published_and_heard_in_one_group_is_delivered_directly_and_still_on_dds(
+        probe_env, tmp_path):
+    graph = write_graph(tmp_path, probe('alpha', '/uav', talk='/probe/count'),
+                        probe('beta', '/gs', listen='/probe/count'))
+    proc = start_launcher(graph, probe_env, tmp_path)
+    err = tmp_path / 'launch.err'
+    try:
+        wait_for(lambda: heard(err.read_text(), 'beta') >= 50, 30, 'beta to hear 50 counts')
+        echo = subprocess.run(['ros2', 'topic', 'echo', '--once', '/probe/count',
+                               'std_msgs/msg/Int32'], env=probe_env, capture_output=True,
+                              text=True, timeout=60, check=False)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        finish(proc)
+    text = err.read_text()
+    assert '/probe/count reaches beta by a direct call (in-process)' in text
+    assert echo.returncode == 0 and echo.stdout.startswith('data: '), echo.stderr  # DDS too
+    assert 'Traceback' not in text
+
+
+def test_a_listener_moved_out_of_the_group_hears_the_topic_over_dds(probe_env, tmp_path):
+    graph = write_graph(tmp_path, probe('alpha', '/uav', talk='/probe/count'),
+                        probe('beta', '/gs', listen='/probe/count'))
+    proc = start_launcher(graph, probe_env, tmp_path, '--own-process', 'beta')
+    err = tmp_path / 'launch.err'
+    try:
+        wait_for(lambda: heard(err.read_text(), 'beta') >= 50, 30, 'beta to hear 50 counts')
+    finally:
+        proc.send_signal(signal.SIGINT)
+        finish(proc)
+    assert 'by a direct call' not in err.read_text()
+
+
 def test_the_container_exits_0_on_sigint_and_2_on_a_parameter_error(probe_env):
     def container(*nodes: list[str]) -> subprocess.Popen:
         argv = [sys.executable, '-m', 'vaa_common.ros_container', '--process', 'pair']

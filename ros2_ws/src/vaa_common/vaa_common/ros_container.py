@@ -251,7 +251,7 @@ def run(opts: Options) -> int:
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
-    from vaa_common import ros_node
+    from vaa_common import ros_local, ros_node
 
     still_running = ros_node._still_running
     classes = []
@@ -267,6 +267,7 @@ def run(opts: Options) -> int:
     built: list[tuple[NodeEntry, Any]] = []
     code = 0
     executor = None
+    ros_local.begin_group()
     try:
         for entry, (cls, config_errors) in zip(opts.nodes, classes, strict=True):
             try:
@@ -282,6 +283,9 @@ def run(opts: Options) -> int:
                 _report(opts.process, entry.name, error)
                 return 1
             built.append((entry, node))
+        for subscriber, topic in ros_local.end_group():
+            rclpy.logging.get_logger(opts.process).info(
+                f'{topic} reaches {subscriber} by a direct call (in-process)')
         share_sim_clock([node for _, node in built])
         try:
             executor = ros_node.make_executor()
@@ -304,6 +308,7 @@ def run(opts: Options) -> int:
                 _report(opts.process, entry.name if entry else None, error)
                 return 1
     finally:
+        ros_local.end_group()        # (a no-op unless a node failed while being built)
         with ros_node.teardown_watchdog():
             try:
                 if executor is not None:

@@ -32,6 +32,7 @@ from sensor_msgs.msg import Imu
 
 from vaa_common.frames import flu_to_frd
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.ros_local import CachedCount, LocalPublisher, create_local_subscription
 from vaa_common.ros_node import run_node
 from vaa_common.ros_raw import ImuDecoder
 from vaa_controller.fallback import AttitudeOnlyLanding
@@ -89,15 +90,17 @@ class McAttVelControllerNode(Node):
             f'velocity law {params.velocity_law}, mass {params.mass} kg, tilt limit '
             f'{params.tilt_max_deg} deg, setpoint hold/land after '
             f'{params.setpoint_hold_timeout}/{params.setpoint_land_timeout} s')
-        self.act_pub = self.create_publisher(ActuatorCommand, '/uav/actuators', CONTROL)
+        # in a process group the simulator gets the command by a direct call (ros_local)
+        self.act_pub = LocalPublisher(self, ActuatorCommand, '/uav/actuators', CONTROL)
         self.att_pub = self.create_publisher(AttitudeSetpoint, '/uav/control/attitude_setpoint',
                                              CONTROL)
+        self._att_heard = CachedCount(self.att_pub)
         self.status_pub = self.create_publisher(ControllerStatus, '/uav/control/status', CONTROL)
         # The 200 Hz streams come raw and are decoded by ros_io (no rclpy message objects).
         self._decode_state, self._decode_imu = StateDecoder(), ImuDecoder()
         self._encode = CommandEncoder()
-        self.create_subscription(EstimatorState, '/uav/estimator/state', self.state_callback,
-                                 CONTROL, raw=True)
+        create_local_subscription(self, EstimatorState, '/uav/estimator/state',
+                                  self.state_callback, CONTROL)
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
         self.create_subscription(VehicleCommand, '/uav/command', self.command_callback, CONTROL)
@@ -263,7 +266,7 @@ class McAttVelControllerNode(Node):
                                          msg.velocity_body, msg.position_world)
         self._last = out
         self._publish_motors(stamp_ns, out.motor_thrust, True)
-        if self.att_pub.get_subscription_count():      # observability only: when heard
+        if self._att_heard.get():                      # observability only: when heard
             self.att_pub.publish(self._encode.attitude(stamp_ns, out.q_d, out.thrust))
 
     def _in_land(self) -> bool:

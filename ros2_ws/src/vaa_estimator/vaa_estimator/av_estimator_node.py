@@ -26,6 +26,7 @@ from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.frames import flu_to_frd
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.ros_local import CachedCount, LocalPublisher
 from vaa_common.ros_node import run_node
 from vaa_common.ros_raw import ImuDecoder
 from vaa_estimator import ros_state
@@ -68,8 +69,10 @@ class AvEstimatorNode(Node):
         self._telemetry_next = -math.inf
         self.core = AvEstimator(params)
         self.encoder = ros_state.EstimatorEncoder()
-        self.state_pub = self.create_publisher(EstimatorState, '/uav/estimator/state', CONTROL)
+        # in a process group the controller gets the state by a direct call (ros_local)
+        self.state_pub = LocalPublisher(self, EstimatorState, '/uav/estimator/state', CONTROL)
         self.odom_pub = self.create_publisher(Odometry, '/uav/estimator/odom', CONTROL)
+        self._odom_heard = CachedCount(self.odom_pub)
         self.telemetry_pub = self.create_publisher(EstimatorState, '/uav/estimator/telemetry',
                                                    CONTROL)
         self._decode_imu = ImuDecoder()        # /uav/imu comes raw (vaa_common.ros_raw)
@@ -99,7 +102,7 @@ class AvEstimatorNode(Node):
                 f'{b[0]:+.3f} {b[1]:+.3f} {b[2]:+.3f} m/s^2)')
         state = self.encoder.state(out)
         self.state_pub.publish(state)
-        if self.odom_pub.get_subscription_count():     # for tools: encoded only when heard
+        if self._odom_heard.get():                     # for tools: encoded only when heard
             self.odom_pub.publish(self.encoder.odom(out))
         if out.t >= self._telemetry_next:
             # next due time from the sample's own stamp: 20 Hz of simulated (or real) time

@@ -56,6 +56,7 @@ from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_cdr import CdrUnpacker
+from vaa_common.ros_local import create_local_subscription
 from vaa_common.ros_node import run_node
 from vaa_msgs.msg import (
     ActuatorCommand,
@@ -154,8 +155,9 @@ class SimNode(Node):
                           if self.get_parameter('publish_clock').value else None)
         self.status_pub = self.create_publisher(SimStatus, '/sim/status', CONTROL)
         self._actuators = CdrUnpacker(ActuatorCommand)   # /uav/actuators comes raw
-        self.create_subscription(ActuatorCommand, '/uav/actuators', self.actuator_callback,
-                                 CONTROL, raw=True)
+        # in a process group the controller calls actuator_callback directly (ros_local)
+        create_local_subscription(self, ActuatorCommand, '/uav/actuators',
+                                  self.actuator_callback, CONTROL)
         self.create_subscription(RcInput, '/sim/rc/set', self.rc_callback, CONTROL)
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
