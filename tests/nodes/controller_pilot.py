@@ -19,7 +19,7 @@ import time
 
 import rclpy
 from background_spin import spin_in_background
-from pilot_common import SimTime, status_tracker, tilt_deg
+from pilot_common import SimTime, status_tracker, tilt_deg, wait_until
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -80,9 +80,7 @@ def main() -> None:
 
     node.create_subscription(ActuatorCommand, '/uav/actuators', on_actuators, CONTROL)
     stop_spinning = spin_in_background(node)
-    deadline = time.monotonic() + 60.0      # wall time: bounds a hang only
-    while not seen['initialized'] and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_until(lambda: seen['initialized'], 120.0, 'initialised estimate')
 
     def hold_setpoint() -> None:
         sp = TrajectorySetpoint(mode=TrajectorySetpoint.MODE_POSITION,
@@ -91,14 +89,14 @@ def main() -> None:
         sp_pub.publish(sp)
 
     # ARM (repeated every 0.5 s until the controller reports armed, as a ground station does)
-    deadline = time.monotonic() + 30.0
-    next_arm = time.monotonic() + 0.3
-    while seen['armed'] is not True and time.monotonic() < deadline:
+    next_arm = [time.monotonic() + 0.3]
+
+    def hold_and_arm() -> None:
         hold_setpoint()
-        if time.monotonic() >= next_arm:
+        if time.monotonic() >= next_arm[0]:
             cmd_pub.publish(VehicleCommand(command=VehicleCommand.ARM, source='pilot'))
-            next_arm += 0.5
-        time.sleep(0.05)
+            next_arm[0] += 0.5
+    wait_until(lambda: seen['armed'] is True, 120.0, 'armed status', hold_and_arm, 0.05)
     print('ARM sent', flush=True)
     marked = args.mark is None
     for flown in sim.during(args.fly):

@@ -26,6 +26,23 @@ def status_tracker(seen: dict) -> Callable[[ControllerStatus], None]:
     return on_status
 
 
+def wait_until(done: Callable[[], bool], wall_limit: float, what: str,
+               every: Callable[[], None] | None = None, period: float = 0.02) -> None:
+    """Call ``every`` each ``period`` s until ``done()``; exit 1 naming ``what`` if too late.
+
+    The wall limit only bounds a hang: on a busy machine the lockstep graph is
+    slow, so it is generous, and a pilot that gives up says why instead of
+    flying on without what it waited for.
+    """
+    deadline = time.monotonic() + wall_limit
+    while not done():
+        if time.monotonic() > deadline:
+            raise SystemExit(f'pilot: no {what} within {wall_limit:g} s of wall time')
+        if every is not None:
+            every()
+        time.sleep(period)
+
+
 class SimTime:
     """Simulated time, from the header stamps of /sim/truth (the live sim is the clock).
 

@@ -22,7 +22,7 @@ import time
 
 import rclpy
 from background_spin import spin_in_background
-from pilot_common import SimTime, status_tracker, tilt_deg
+from pilot_common import SimTime, status_tracker, tilt_deg, wait_until
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL
@@ -82,18 +82,25 @@ def main() -> None:
         stick = 0.6 * (1.0 - seen['alt']) - 0.5 * seen['vz_up']
         return max(-0.6, min(0.6, stick))
 
-    deadline = time.monotonic() + 60.0      # wall time: bounds a hang only
-    while not seen['initialized'] and time.monotonic() < deadline:
-        send(0.0, 0.0, -1.0, ATTITUDE_STICKS)
-        time.sleep(0.02)
-    deadline = time.monotonic() + 30.0
-    next_arm = time.monotonic() + 0.3
-    while seen['armed'] is not True and time.monotonic() < deadline:
+    def idle_sticks() -> None:
         send(0.0, 0.0, -1.0, ATTITUDE_STICKS)       # throttle idle: ARM needs it low
-        if time.monotonic() >= next_arm:
+
+    wait_until(lambda: seen['initialized'], 120.0, 'initialised estimate', idle_sticks)
+    # Until the estimate is good the controller reports (LAND, ESTIMATOR_INVALID) even on
+    # the ground; a pilot arms once it shows MANUAL without a failsafe, and the flight's
+    # status sequence starts there (on a busy machine the pilot may start first).
+    manual = [[ControllerStatus.MODE_MANUAL, ControllerStatus.FAILSAFE_NONE]]
+    wait_until(lambda: seen['status'][-1:] == manual, 60.0,
+               'MANUAL status without a failsafe', idle_sticks)
+    del seen['status'][:-1]            # in place: the spin thread appends to this list
+    next_arm = [time.monotonic() + 0.3]
+
+    def idle_and_arm() -> None:
+        idle_sticks()
+        if time.monotonic() >= next_arm[0]:
             cmd_pub.publish(VehicleCommand(command=VehicleCommand.ARM, source='rc_pilot'))
-            next_arm += 0.5
-        time.sleep(0.02)
+            next_arm[0] += 0.5
+    wait_until(lambda: seen['armed'] is True, 120.0, 'armed status', idle_and_arm)
     seen['max_manual_tilt_deg'] = 0.0
     for _ in sim.during(args.attitude, period=0.02):
         send(0.0, 0.0, throttle_for_1m(), ATTITUDE_STICKS)
