@@ -63,8 +63,11 @@ for i in $(seq 1 "$flights"); do
   timing=$(grep -o 'sim: lockstep: .*\|sim: realtime: .*' "$out/log$i.txt" | tail -1)
   line="flight $i ($label): exit $rc, ${wall} s wall | $verdict | $referee | $timing"
   echo "$line" | tee -a "$out/summary.txt"
+  # safe: exit 0, the referee's "safe flight", and the flight check's "ok" when it ran
+  checked_ok=1
+  [[ -f "$check" && "$verdict" != "flight check: ok:"* ]] && checked_ok=0
   if [[ $rc == 0 && "$referee" == *"safe flight"* && "$referee" != *UNSAFE* \
-        && "$verdict" != *UNSAFE* ]]; then
+        && $checked_ok == 1 ]]; then
     good=$((good + 1))
   fi
 done

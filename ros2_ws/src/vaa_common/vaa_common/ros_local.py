@@ -87,10 +87,6 @@ class LocalPublisher:
         if self._outside.get():
             self.dds.publish(data)
 
-    def get_subscription_count(self) -> int:
-        """Subscribers in the group plus those on DDS (asked now)."""
-        return len(self.local) + self.dds.get_subscription_count()
-
 
 class _Pending:
     """A subscription waiting for the group to be complete."""
@@ -101,10 +97,10 @@ class _Pending:
         self.callback, self.qos = callback, qos
         self.local_from: LocalPublisher | None = None
 
-    def resolve(self, publishers: list[LocalPublisher]) -> None:
-        name = self.node.resolve_topic_name(self.topic)
-        for pub in publishers:
-            if pub.topic == name and pub.msg_type is self.msg_type:
+    def resolve(self, publishers: dict[str, list[LocalPublisher]]) -> None:
+        """Attach to the group's publisher of the topic, or else subscribe on DDS."""
+        for pub in publishers.get(self.node.resolve_topic_name(self.topic), []):
+            if pub.msg_type is self.msg_type:
                 pub.local.append(self.callback)
                 self.local_from = pub
                 return
@@ -129,7 +125,7 @@ def create_local_subscription(node: Any, msg_type: Any, topic: str,
     """
     pending = _Pending(node, msg_type, topic, callback, qos)
     if _group is None:
-        pending.resolve([])
+        pending.resolve({})
     else:
         _group.pending.append(pending)
 
@@ -148,7 +144,7 @@ def end_group() -> list[tuple[str, str]]:
         return []
     direct = []
     for pending in group.pending:
-        pending.resolve([p for pubs in group.publishers.values() for p in pubs])
+        pending.resolve(group.publishers)
         if pending.local_from is not None:
             direct.append((pending.node.get_name(), pending.local_from.topic))
     return direct

@@ -56,7 +56,7 @@ from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_cdr import CdrUnpacker
-from vaa_common.ros_local import create_local_subscription
+from vaa_common.ros_local import CachedCount, create_local_subscription
 from vaa_common.ros_node import run_node
 from vaa_msgs.msg import (
     ActuatorCommand,
@@ -77,8 +77,6 @@ from vaa_sim.simulation import Simulation
 LOW_RATE_TRUTH_HZ = 20.0
 #: [s] of simulated time between /sim/status messages
 STATUS_PERIOD = 0.5
-#: [s] of simulated time between asks for the subscribers of the truth streams
-LISTENERS_PERIOD = 0.25
 
 
 def _float_param(description: str, low: float, high: float) -> ParameterDescriptor:
@@ -167,8 +165,10 @@ class SimNode(Node):
         self._lock = threading.Lock()
         self._answer = threading.Event()
         self._status_next = 0.0
-        self._listeners_next = 0.0
-        self._listener_counts: dict[str, int] = {}
+        # who listens to the evaluation streams, asked every 0.5 s (asking rcl per
+        # truth sample was 1.5 % of the vehicle process)
+        self._heard = {name: CachedCount(self.pubs[name])
+                       for name in ('truth', 'truth_low', 'odom')}
         self._wall0 = time.monotonic()
         self._running = True
         self._thread = threading.Thread(target=self.loop, name='sim-physics', daemon=True)
@@ -296,13 +296,15 @@ class SimNode(Node):
                 # The truth streams are for evaluation: encoded and sent only while
                 # somebody listens (a recorder, a tool); the referee reads the truth itself.
                 low = imu_count % self._low_rate_every == 0
-                listeners = self._listeners(sim.t)
-                if listeners['truth'] or (low and listeners['truth_low']):
+                heard = self._heard
+                to_truth, to_low = heard['truth'].get(), low and heard['truth_low'].get()
+                if to_truth or to_low:
                     data = enc.truth(truth, t)
-                    pubs['truth'].publish(data)
-                    if low:
+                    if to_truth:
+                        pubs['truth'].publish(data)
+                    if to_low:
                         pubs['truth_low'].publish(data)
-                if listeners['odom']:
+                if heard['odom'].get():
                     pubs['odom'].publish(enc.truth_odom(truth, t))
             if out.mag is not None:
                 pubs['mag'].publish(enc.mag(out.mag[1], t))
@@ -323,18 +325,6 @@ class SimNode(Node):
                     self.publish_status(stamp_ns)
                 if periods.lockstep and periods.engaged:
                     self._wait_for_command(stamp_ns)
-
-    def _listeners(self, sim_t: float) -> dict[str, int]:
-        """Subscription counts of the evaluation streams, asked every LISTENERS_PERIOD.
-
-        Asking rcl per truth sample was 1.5 % of the vehicle process; a recorder
-        that joins is served from the next refresh on.
-        """
-        if sim_t >= self._listeners_next:
-            self._listeners_next = sim_t + LISTENERS_PERIOD
-            self._listener_counts = {name: self.pubs[name].get_subscription_count()
-                                     for name in ('truth', 'truth_low', 'odom')}
-        return self._listener_counts
 
     def publish_status(self, stamp_ns: int) -> None:
         """/sim/status: mode, real-time factor, missed periods, latency, the referee."""
