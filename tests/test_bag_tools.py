@@ -70,6 +70,17 @@ class Output:
                     return None
                 self._cv.wait(remaining)
 
+    def wait_for_text(self, text: str, timeout: float) -> bool:
+        """Whether a line containing ``text`` came within ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        with self._cv:
+            while not any(text in line for line in self.lines):
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._cv.wait(remaining)
+            return True
+
     def text(self) -> str:
         self._thread.join(timeout=5)
         return '\n'.join(self.lines)
@@ -366,6 +377,40 @@ def stream_messages(path: Path) -> tuple[int, bool]:
         except Exception:  # the truncated end
             return count, False
     return count, True
+
+
+def test_a_second_publisher_joining_a_recorded_topic_is_not_taken_for_lost_messages(
+        bag_env, tmp_path):
+    # Two publishers interleave their own sequence numbers: the recorder must stop comparing
+    # them the moment the second one is matched, not at its next once-a-second check (the
+    # recorded /rosout of a graph showed 41 "publisher sequence gaps" that were no loss).
+    bag = tmp_path / 'two'
+    recorder = Proc(bag_cli('record', '-o', str(bag), '--topics', '/two_talkers'), bag_env)
+    pub = [sys.executable, '-m', 'vaa_tools.cli_ros2', 'topic', 'pub', '-r', '100',
+           '/two_talkers', 'std_msgs/msg/String']
+    first = second = None
+    try:
+        first = Proc([*pub, 'data: first'], bag_env)
+        subscribed = recorder.err.wait_for_text("Subscribed to topic '/two_talkers'", 60)
+        assert subscribed, recorder.describe()
+        time.sleep(1.0)
+        second = Proc([*pub, 'data: second'], bag_env)
+        time.sleep(3.0)
+        second.finish()
+        first.finish()
+        time.sleep(0.5)
+        assert recorder.finish() == 0, recorder.describe()
+    finally:
+        recorder.finish()
+        for proc in (first, second):
+            if proc is not None:
+                proc.finish()
+    out = recorder.out.text()
+    match = re.search(r'/two_talkers: received (\d+), written (\d+), lost (\d+)', out)
+    assert match, recorder.describe()
+    received, written, lost = map(int, match.groups())
+    assert received > 300 and written == received, out
+    assert lost == 0 and 'publisher sequence gaps 0' in out, out
 
 
 def test_a_sigkilled_recorder_leaves_readable_chunks_and_repair_regenerates_metadata(

@@ -99,6 +99,25 @@ def test_a_child_born_in_the_window_counts_from_zero_and_one_gone_keeps_its_last
     assert cores['sim'] == pytest.approx((1.0 + 0.4) / 2.0)
 
 
+def test_the_fsm_lines_that_open_and_close_the_figure_eight_are_recognised():
+    assert gb.figure8_marker('accepted 7 figure8 (terminal): one figure-eight (default') \
+        == 'start'
+    assert gb.figure8_marker('figure8 done: hovering (2)') == 'end'
+    assert gb.figure8_marker('accepted 1 takeoff (terminal): arm, climb') is None
+    assert gb.figure8_marker('[status_line]  [status] fsm 7 figure8 | armed') is None
+
+
+def test_the_figure_eight_window_is_the_samples_between_its_two_lines():
+    samples = [Sample(float(t), {1: t * 0.5}, {1: 'sim'}) for t in range(10)]
+    inside = gb.phase_samples(samples, 3, 7)       # start seen before sample 3, end before 7
+    assert [s.t for s in inside] == [3.0, 4.0, 5.0, 6.0]
+    cores, window = gb.cores_per_name(inside)
+    assert window == pytest.approx(3.0) and cores['sim'] == pytest.approx(0.5)
+    assert gb.phase_samples(samples, 3, None) == []        # never ended
+    assert gb.phase_samples(samples, None, 7) == []        # never began
+    assert gb.phase_samples(samples, 5, 6) == []           # one sample: no window
+
+
 def test_fewer_than_two_samples_give_no_measurement():
     assert gb.cores_per_name([]) == ({}, 0.0)
     assert gb.cores_per_name([Sample(0.0, {1: 1.0}, {1: 'sim'})]) == ({}, 0.0)
@@ -178,7 +197,7 @@ def test_the_markdown_report_has_the_machine_a_row_per_flight_and_nan_as_n_a():
     text = gb.markdown_report(flights, machine, 'vaa bench graph --no-hog')
     assert 'AMD EPYC, 2 cores' in text and 'rclpy 7.1.5' in text and '2025-01-01' in text
     rows = [line for line in text.splitlines() if line.startswith('| default-idle')]
-    assert len(rows) == 4                        # flights table and cores-per-process table
+    assert len(rows) == 6        # flights table, cores per process: whole flight, figure-eight
     assert '| 0.990 |' in rows[0] and 'n/a' in rows[0]
     assert 'stats: no file \\| really' in rows[1]
     assert '| 0.45 |' in rows[0] and '| 0.65 | 0.45 | 0.20 |' in rows[1]
@@ -193,7 +212,8 @@ def test_the_json_report_writes_nan_as_null():
 def test_repeats_are_summarised_by_their_median():
     flights = [_flight('a', real_time_factor=r) for r in (0.9, 1.0, 0.5)]
     rows = gb.summary_rows(flights)
-    assert rows[1][:3] == ['default', 'idle', '3'] and rows[1][5] == '0.900'
+    assert rows[0][7] == 'RTF'
+    assert rows[1][:3] == ['default', 'idle', '3'] and rows[1][7] == '0.900'
 
 
 def test_configurations_are_checked_and_the_free_running_ones_change_the_parameters(tmp_path):

@@ -27,6 +27,10 @@ Per flight:
   over the window from "every process started" to the last sample in which
   all were still alive (the first one to end, or the launcher's "stopping
   the graph", ends it); the total, and the total without the recorder;
+  again over the figure-eight alone (``f8`` columns: from the first sample
+  after the FSM's ``accepted 7 figure8`` line to the last before its
+  ``figure8 done``), the steady flight without the processes' start-up
+  (importing rclpy and numpy costs each process about a second of CPU);
 * from the simulator's stats file (its parameter ``stats_file``, written at
   exit): mode, real-time factor, IMU-to-actuator latency p50/p99/max,
   control periods missed, actuator gap p99, horizontal tracking RMS, worst
@@ -105,6 +109,9 @@ _BOOL_FIELDS = ('unsafe',)
 _STARTED = re.compile(r'^\[launch\]\s+(?P<name>\S+): started(?: \(restart \d+\))?, '
                       r'pid (?P<pid>\d+)\s*$')
 _STOPPING = re.compile(r'^\[launch\]\s+stopping the graph')
+#: The FSM's lines that open and close the figure-eight (the "during the figure-eight" window).
+_FIGURE8_START = re.compile(r'^accepted 7 figure8 \(')
+_FIGURE8_END = re.compile(r'^figure8 done')
 _STOPPED = re.compile(r'^\[launch\]\s+stopped after [\d.]+ s, exit code \d+: (?P<why>.+)$')
 _KEPT = re.compile(r'^# parameter files written to (?P<dir>.+) \(kept\)\s*$')
 _PR_SET_PDEATHSIG = 1
@@ -124,6 +131,27 @@ def parse_started(line: str) -> tuple[str, int] | None:
 def is_stopping(line: str) -> bool:
     """Whether a launcher line says the graph is being stopped."""
     return bool(_STOPPING.match(line))
+
+
+def figure8_marker(line: str) -> str | None:
+    """``'start'`` / ``'end'`` for the FSM's figure-eight lines (accepted, done), else None."""
+    if _FIGURE8_START.match(line):
+        return 'start'
+    if _FIGURE8_END.match(line):
+        return 'end'
+    return None
+
+
+def phase_samples(samples: Sequence[Sample], start: int | None, end: int | None
+                  ) -> list[Sample]:
+    """The samples of a phase; [] when it did not both begin and end.
+
+    From index ``start`` (the first sample taken after the phase began) to
+    the last one before index ``end`` (the first one after it ended).
+    """
+    if start is None or end is None or end - start < 2:
+        return []
+    return list(samples[start:end])
 
 
 def failure_reason(line: str) -> str | None:
@@ -324,6 +352,10 @@ class Flight:
     cores: dict[str, float] = field(default_factory=dict)
     cores_total: float = NAN
     cores_without_recorder: float = NAN
+    figure8_window_s: float = NAN              # the window of the figure-eight alone
+    figure8_cores: dict[str, float] = field(default_factory=dict)
+    figure8_cores_total: float = NAN
+    figure8_cores_without_recorder: float = NAN
     stats: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     directory: str = ''
@@ -343,6 +375,8 @@ COLUMNS: tuple[tuple[str, Any], ...] = (
     ('cores', lambda f: _num(f.cores_total)),
     ('w/o rec', lambda f: _num(f.cores_without_recorder)),
     ('recorder', lambda f: _num(f.cores.get(RECORDER)) if f.record else '-'),
+    ('f8 cores', lambda f: _num(f.figure8_cores_total)),
+    ('f8 w/o rec', lambda f: _num(f.figure8_cores_without_recorder)),
     ('mode', lambda f: f.stats.get('mode') or 'n/a'),
     ('RTF', lambda f: _num(f.stats.get('real_time_factor'), 3)),
     ('lat p50 ms', lambda f: _num(f.stats.get('latency_ms.p50'), 1)),
@@ -388,18 +422,25 @@ def markdown_table(rows: Sequence[Sequence[str]]) -> str:
     return '\n'.join(lines)
 
 
-def process_rows(flights: Sequence[Flight]) -> list[list[str]]:
-    """Cores per process name: a row per flight, a column per name (the launcher first)."""
+def process_rows(flights: Sequence[Flight], figure8: bool = False) -> list[list[str]]:
+    """Cores per process name: a row per flight, a column per name (the launcher first).
+
+    ``figure8``: over the figure-eight window instead of the whole flight.
+    """
+    def cores(f: Flight) -> dict[str, float]:
+        return f.figure8_cores if figure8 else f.cores
+
     names: list[str] = []
     for f in flights:
-        for n in f.cores:
+        for n in cores(f):
             if n not in names:
                 names.append(n)
     names.sort(key=lambda n: (n != LAUNCHER, n == RECORDER, n))
     rows = [['flight', *names, 'total']]
     for f in flights:
-        rows.append([f.label, *(_num(f.cores.get(n)) if n in f.cores else '-' for n in names),
-                     _num(f.cores_total)])
+        c = cores(f)
+        rows.append([f.label, *(_num(c.get(n)) if n in c else '-' for n in names),
+                     _num(f.figure8_cores_total if figure8 else f.cores_total)])
     return rows
 
 
@@ -409,7 +450,8 @@ def summary_rows(flights: Sequence[Flight]) -> list[list[str]]:
     for f in flights:
         if (f.config, f.load, f.record) not in keys:
             keys.append((f.config, f.load, f.record))
-    rows = [['config', 'load', 'runs', 'cores', 'w/o rec', 'RTF', 'lat p50 ms', 'lat p99 ms',
+    rows = [['config', 'load', 'runs', 'cores', 'w/o rec', 'f8 cores', 'f8 w/o rec',
+             'RTF', 'lat p50 ms', 'lat p99 ms',
              'lat max ms', 'missed', 'gap p99 ms', 'RMS m']]
 
     def med(values: list[float]) -> float:
@@ -423,6 +465,8 @@ def summary_rows(flights: Sequence[Flight]) -> list[list[str]]:
         rows.append([config + (' +record' if record else ''), load, str(len(group)),
                      _num(med([f.cores_total for f in group])),
                      _num(med([f.cores_without_recorder for f in group])),
+                     _num(med([f.figure8_cores_total for f in group])),
+                     _num(med([f.figure8_cores_without_recorder for f in group])),
                      _num(med([x.get('real_time_factor', NAN) for x in s]), 3),
                      *(_num(med([x.get(k, NAN) for x in s]), 1)
                        for k in ('latency_ms.p50', 'latency_ms.p99', 'latency_ms.max')),
@@ -478,7 +522,9 @@ def markdown_report(flights: Sequence[Flight], machine: Mapping[str, Any],
               f"- date {machine.get('date')}, commit {machine.get('commit') or 'unknown'}, "
               f"load average at start {machine.get('load_average')}", '',
               '## Flights', '', markdown_table(table_rows(flights)), '',
-              '## CPU per process [cores]', '', markdown_table(process_rows(flights)), '']
+              '## CPU per process [cores]', '', markdown_table(process_rows(flights)), '',
+              '## CPU per process during the figure-eight [cores]', '',
+              markdown_table(process_rows(flights, figure8=True)), '']
     if len({(f.config, f.load, f.record) for f in flights}) < len(flights):
         lines += ['## Medians over the repeats', '', markdown_table(summary_rows(flights)), '']
     return '\n'.join(lines)
@@ -579,7 +625,7 @@ def _reader(stream: Any, log: Any, lines: queue.Queue) -> None:
         text = raw.decode('utf-8', 'replace').rstrip('\r\n')
         log.write(text + '\n')
         log.flush()
-        if text.startswith('[launch]'):
+        if text.startswith('[launch]') or figure8_marker(text):
             lines.put(text)
     stream.close()
     lines.put(None)
@@ -662,7 +708,7 @@ def fly(flight: Flight, directory: Path, domain: int, duration: float, warmup: f
         reader = threading.Thread(target=_reader, args=(proc.stdout, log, lines), daemon=True)
         reader.start()
         try:
-            samples = _watch(proc, lines, expected, duration + 60.0, warmup, flight)
+            samples, figure8 = _watch(proc, lines, expected, duration + 60.0, warmup, flight)
             try:
                 flight.launcher_rc = proc.wait(timeout=120.0)
             except subprocess.TimeoutExpired:
@@ -688,6 +734,13 @@ def fly(flight: Flight, directory: Path, domain: int, duration: float, warmup: f
         flight.cores_total, flight.cores_without_recorder = totals(cores)
     else:
         flight.notes.append('no measurement window: ' + _tail(log_path))
+    cores, window = cores_per_name(figure8)
+    if cores:
+        flight.figure8_cores = dict(sorted(cores.items()))
+        flight.figure8_window_s = window
+        flight.figure8_cores_total, flight.figure8_cores_without_recorder = totals(cores)
+    elif flight.ran:
+        flight.notes.append('no figure-eight window (its FSM lines were not seen)')
     stats, notes = read_stats(stats_file)
     flight.stats = stats
     flight.notes += notes
@@ -702,9 +755,13 @@ def fly(flight: Flight, directory: Path, domain: int, duration: float, warmup: f
 
 
 def _watch(proc: subprocess.Popen, lines: queue.Queue, expected: int, limit: float,
-           warmup: float, flight: Flight) -> list[Sample]:
-    """Follow the launcher's lines and sample the CPU of its processes; the window's samples."""
+           warmup: float, flight: Flight) -> tuple[list[Sample], list[Sample]]:
+    """Follow the launcher's lines and sample the CPU of its processes.
+
+    Returns the samples of the whole window and those of the figure-eight.
+    """
     tracked: dict[int, str] = {proc.pid: LAUNCHER}
+    marks: dict[str, int] = {}
     started = 0
     stopping = False
     begin_at: float | None = None
@@ -727,19 +784,24 @@ def _watch(proc: subprocess.Popen, lines: queue.Queue, expected: int, limit: flo
                 started += 1
             elif is_stopping(line):
                 stopping = True
+            else:
+                mark = figure8_marker(line)
+                if mark is not None and mark not in marks:
+                    marks[mark] = len(samples)
         if begin_at is None and started >= expected and not stopping:
             begin_at = time.monotonic() + warmup
         if stopping or eof or proc.poll() is not None:
-            return samples
+            break
         if time.monotonic() > deadline:
             flight.notes.append(f'no end after {limit:.0f} s; stopped by the bench')
-            return samples
+            break
         if begin_at is not None and time.monotonic() >= begin_at:
             sample, complete = take_sample(tracked)
             if not complete:
-                return samples             # the last sample in which all were alive
+                break                      # the last sample in which all were alive
             samples.append(sample)
         time.sleep(SAMPLE_PERIOD if begin_at is not None else 0.05)
+    return samples, phase_samples(samples, marks.get('start'), marks.get('end'))
 
 
 def _raise_interrupted(signum: int, frame: Any) -> None:

@@ -9,12 +9,21 @@ How it works, and why:
   all publishers and their type hash are recorded per topic.
 * Subscription QoS: best effort if any publisher is best effort, transient
   local only if all are, keep last 5000 (a deep reader queue: 1 s at 5 kHz).
-* Callbacks get CDR ``bytes`` and the middleware's ``MessageInfo``
-  (receive time -> MCAP log_time, source time -> publish_time). Each
-  callback waits 2 ms, then takes everything else waiting in its
-  subscription: one executor round per batch, not per message (per
-  message, Python's executor costs most of a core at 5 kHz). It only
-  appends to a queue: the DDS thread never waits for the disk.
+* Receiving: the recorded topics are subscribed by a second, hidden node
+  (``_NAME_rx``) that no executor spins. A receiver thread waits on their
+  subscriptions and QoS events in one rcl wait set of its own, then waits
+  ``_BATCH_WAIT`` (4 ms) and takes everything waiting in every ready
+  subscription: one wake-up per batch of messages, and none of the
+  executor's per-callback machinery (tasks, handlers, waitables rebuilt in
+  Python). Measured on the 2-core build machine, 7 topics at 200 Hz: the
+  recorder used 19-22 % of a core with per-subscription callbacks in the
+  SingleThreadedExecutor and 15 % with this receiver (rclpy 7.1.6's
+  events executor also gets 15 %, but it fails on a callback that asks
+  for the message info, which the loss accounting needs). Each message is taken as CDR ``bytes`` with the
+  middleware's message info (receive time -> MCAP log_time, source time
+  -> publish_time) and only appended to a queue: the receiver never waits
+  for the disk. The recorder node itself (discovery and publisher timers,
+  parameters, ``/clock``) spins in an ordinary executor.
 * A writer thread owns the :class:`vaa_common.bag.BagWriter`: every 10 ms it
   writes all that is queued (splitting as configured), and it closes the
   open chunk every ``--flush-interval`` so a SIGKILL loses at most that much.
@@ -22,7 +31,9 @@ How it works, and why:
   full queue (``--max-cache-size``), reported lost by the middleware (the
   message-lost QoS event), and gaps in the publisher's publication sequence
   numbers (single-publisher topics: this also catches what a reader history
-  overwrote, which Fast DDS does not report). Losses are warned about within
+  overwrote, which Fast DDS does not report; the matched publishers are
+  counted at every take, so a second publisher joining is never taken for
+  a gap). Losses are warned about within
   a second and summed up at the end.
 * SIGINT / SIGTERM: stop the executor, take what is still waiting in the
   subscriptions, write everything queued, close the bag, print the summary.
@@ -49,6 +60,7 @@ import yaml
 from rclpy._rclpy_pybind11 import InvalidHandle
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -71,8 +83,10 @@ from vaa_tools.cli_bag.stopping import StopFlag
 DRAIN_LIMIT = 1000
 #: The writer thread wakes up this often [s] and writes everything queued.
 _WRITER_PERIOD = 0.01
-#: A callback waits this long [s] before taking what else is waiting in its subscription.
-_BATCH_WAIT = 0.002
+#: After a wake-up the receiver waits this long [s] before taking what is waiting.
+_BATCH_WAIT = 0.004
+#: The receiver's longest wait [s]: how soon it sees new subscriptions and a stop.
+_RECEIVE_TIMEOUT = 0.1
 _HASH = re.compile(r'^RIHS01_[0-9a-f]{64}$')
 _ZERO_HASH = 'RIHS01_' + '0' * 64
 _STOP = object()
@@ -110,6 +124,10 @@ def offered_profile(qos: QoSProfile) -> QosProfile:
         liveliness=policy('liveliness', qos.liveliness),
         liveliness_lease_duration_ns=duration(qos.liveliness_lease_duration),
         avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions))
+
+
+def _never_called(data: bytes) -> None:
+    """The callback of a recorded topic's subscription: nothing spins its node."""
 
 
 def message_class(type_name: str) -> type:
@@ -165,9 +183,16 @@ class Recorder:
         self.bytes_out = 0    # only the writer thread adds
         self.error: str | None = None
         self._reported: dict[str, int] = {}
+        # The recorded topics' subscriptions belong to a node no executor spins: the
+        # receiver thread takes their messages (see the module docstring).
+        self.rx_node = Node(f'_{node.get_name()}_rx', namespace=node.get_namespace(),
+                            context=node.context)
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(node)
         self._spin_thread = threading.Thread(target=self._spin, name='bag-spin', daemon=True)
+        self._receiving = True
+        self._receiver = threading.Thread(target=self._receive_loop, name='bag-receive',
+                                          daemon=True)
         self._writer = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
         self._discovery_timer = node.create_timer(max(polling_interval, 0.01), self._discover)
         self._discovery = discovery
@@ -178,6 +203,7 @@ class Recorder:
     def start(self) -> None:
         """Start the writer thread and spin the node in a background thread."""
         self._writer.start()
+        self._receiver.start()
         self._spin_thread.start()
         self.log.info('Listening for topics...')
         self.log.info('Recording...')
@@ -193,6 +219,8 @@ class Recorder:
         """Stop receiving, write everything received, close the bag."""
         self._executor.shutdown(timeout_sec=5.0)
         self._spin_thread.join(timeout=5.0)
+        self._receiving = False
+        self._receiver.join(timeout=5.0)
         for entry in list(self.topics.values()):
             self._drain(entry, limit=None)
         self.queue.put(_STOP)
@@ -257,8 +285,9 @@ class Recorder:
         events = SubscriptionEventCallbacks(
             message_lost=functools.partial(self._on_lost, entry),
             incompatible_qos=functools.partial(self._on_incompatible, entry))
-        entry.subscription = self.node.create_subscription(
-            cls, name, self._callback(entry), qos, raw=True, event_callbacks=events)
+        # The callback is never called: nothing spins rx_node; the receiver takes the messages.
+        entry.subscription = self.rx_node.create_subscription(
+            cls, name, _never_called, qos, raw=True, event_callbacks=events)
         self.log.info(f"Subscribed to topic '{name}'")
 
     def _register(self, entry: _Subscribed, offered: list[QosProfile],
@@ -318,23 +347,63 @@ class Recorder:
         if sub is None:
             return
         taken_count = 0
-        while limit is None or taken_count < limit:
-            try:
-                with sub.handle:
+        try:
+            with sub.handle:
+                publishers = sub.handle.get_publisher_count()
+                if publishers != entry.publishers:   # sequence numbers of one publisher only
+                    entry.publishers = publishers
+                    entry.tracker.reset(publishers == 1)
+                while limit is None or taken_count < limit:
                     taken = sub.handle.take_message(sub.msg_type, True)
-            except (InvalidHandle, RuntimeError):
-                return
-            if taken is None:
-                return
-            self._accept(entry, taken[0], taken[1])
-            taken_count += 1
+                    if taken is None:
+                        return
+                    self._accept(entry, taken[0], taken[1])
+                    taken_count += 1
+        except (InvalidHandle, RuntimeError):
+            return
 
-    def _callback(self, entry: _Subscribed):
-        def on_message(data: bytes, info: dict) -> None:
-            self._accept(entry, data, info)
-            time.sleep(_BATCH_WAIT)   # let a few more arrive: one executor round for several
-            self._drain(entry, DRAIN_LIMIT)
-        return on_message
+    def _receive_loop(self) -> None:
+        """Receiver thread: wait on every recorded subscription and its QoS events, take.
+
+        The wait set is rebuilt only when a topic was subscribed meanwhile.
+        """
+        context = self.node.context
+        entries: list[_Subscribed] = []
+        handlers: list[Any] = []
+        wait_set = None
+        try:
+            while self._receiving and context.ok():
+                if len(entries) != len(self.topics):
+                    entries = [e for e in list(self.topics.values())
+                               if e.subscription is not None]
+                    handlers = [(e, h) for e in entries for h in e.subscription.event_handlers]
+                    with context.handle:
+                        wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, len(handlers),
+                                                  context.handle)
+                if wait_set is None or not entries:
+                    time.sleep(_RECEIVE_TIMEOUT)
+                    continue
+                wait_set.clear_entities()
+                for entry in entries:
+                    wait_set.add_subscription(entry.subscription.handle)
+                for _, handler in handlers:
+                    handler.add_to_wait_set(wait_set)
+                wait_set.wait(int(_RECEIVE_TIMEOUT * 1e9))
+                ready = set(wait_set.get_ready_entities('subscription'))
+                events = [(e, h) for e, h in handlers if h.is_ready(wait_set)]
+                for _, handler in events:
+                    data = handler.take_data()
+                    if data is not None:
+                        handler.callback(data)
+                if not ready:
+                    continue
+                time.sleep(_BATCH_WAIT)   # let a few more arrive: one wake-up for several
+                for entry in entries:
+                    if entry.subscription.handle.pointer in ready:
+                        self._drain(entry, DRAIN_LIMIT)
+        except Exception as exc:  # a shut-down context ends the wait with varied types
+            if rclpy.ok() and self._receiving:
+                self.error = f'receiver stopped: {exc}'
 
     # --- writing ----------------------------------------------------------------------------
 
@@ -507,6 +576,7 @@ def run(args: argparse.Namespace) -> int:
         print('\n'.join(recorder.summary()), flush=True)
         error = recorder.error
         with teardown_watchdog():             # the bag is closed by now
+            recorder.rx_node.destroy_node()
             node.destroy_node()
             rclpy.try_shutdown()
     finally:
