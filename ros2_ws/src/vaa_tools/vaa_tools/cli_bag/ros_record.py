@@ -19,11 +19,12 @@ How it works, and why:
   recorder used 19-22 % of a core with per-subscription callbacks in the
   SingleThreadedExecutor and 15 % with this receiver (rclpy 7.1.6's
   events executor also gets 15 %, but it fails on a callback that asks
-  for the message info, which the loss accounting needs). Each message is taken as CDR ``bytes`` with the
-  middleware's message info (receive time -> MCAP log_time, source time
-  -> publish_time) and only appended to a queue: the receiver never waits
-  for the disk. The recorder node itself (discovery and publisher timers,
-  parameters, ``/clock``) spins in an ordinary executor.
+  for the message info, which the loss accounting needs). Each message
+  is taken as CDR ``bytes`` with the middleware's message info (receive
+  time -> MCAP log_time, source time -> publish_time) and only appended
+  to a queue: the receiver never waits for the disk. The recorder node
+  itself (discovery and publisher timers, parameters, ``/clock``) spins
+  in an ordinary executor.
 * A writer thread owns the :class:`vaa_common.bag.BagWriter`: every 10 ms it
   writes all that is queued (splitting as configured), and it closes the
   open chunk every ``--flush-interval`` so a SIGKILL loses at most that much.
