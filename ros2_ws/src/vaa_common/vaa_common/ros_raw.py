@@ -1,10 +1,12 @@
-"""Raw (serialized) 200 Hz sensor messages decoded without rclpy message objects.
+"""Raw (serialized) sensor messages decoded without rclpy message objects.
 
 rclpy's conversion of a ``sensor_msgs/Imu`` into Python objects costs about
 40 us (``timeit`` on the build machine); :class:`ImuDecoder` reads the few
 fields a filter needs with :class:`vaa_common.ros_cdr.CdrUnpacker` in a few
-microseconds. Used by the estimator and the controller, which subscribe
-``/uav/imu`` with ``raw=True``. Frames stay as in the message (FLU); stamps
+microseconds. Used by the estimator and the controller, which take
+``/uav/imu`` (and the estimator ``/uav/mag``) serialized: from a raw DDS
+subscription, or in a process group by a direct call from the simulator
+(:mod:`vaa_common.ros_local`). Frames stay as in the message (FLU); stamps
 are integer nanoseconds and float seconds.
 """
 
@@ -43,3 +45,27 @@ class ImuDecoder:
         ns = v[self._sec] * 1_000_000_000 + v[self._nsec]
         return ImuSample(ns, ns * 1e-9, tuple(v[i] for i in self._w),
                          tuple(v[i] for i in self._a))
+
+
+class MagSample(NamedTuple):
+    """A sensor_msgs/MagneticField as it came (FLU)."""
+
+    stamp_ns: int
+    t: float                   # [s]
+    field_flu: Vec             # [T]
+
+
+class MagDecoder:
+    """sensor_msgs/MagneticField bytes -> :class:`MagSample`."""
+
+    def __init__(self) -> None:
+        """Compile the layout."""
+        u = self._u = CdrUnpacker('sensor_msgs/msg/MagneticField')
+        self._sec, self._nsec = indices(u, 'header.stamp.sec', 'header.stamp.nanosec')
+        self._m = indices(u, 'magnetic_field.x', 'magnetic_field.y', 'magnetic_field.z')
+
+    def __call__(self, data: bytes) -> MagSample:
+        """Decode one message."""
+        v = self._u.unpack(data)
+        ns = v[self._sec] * 1_000_000_000 + v[self._nsec]
+        return MagSample(ns, ns * 1e-9, tuple(v[i] for i in self._m))

@@ -38,7 +38,7 @@ from vaa_common.ros_raw import ImuDecoder
 from vaa_controller.fallback import AttitudeOnlyLanding
 from vaa_controller.flight_controller import FlightController, Setpoint
 from vaa_controller.params import RANGES, ControllerParams
-from vaa_controller.ros_io import CommandEncoder, EstimatorSample, StateDecoder
+from vaa_controller.ros_io import CommandEncoder, EstimatorSample, RcDecoder, StateDecoder
 from vaa_controller.supervisor import MODE_LAND, Supervisor
 from vaa_controller.velocity_controller import GRAVITY
 from vaa_msgs.msg import (
@@ -97,15 +97,18 @@ class McAttVelControllerNode(Node):
         self._att_heard = CachedCount(self.att_pub)
         self.status_pub = self.create_publisher(ControllerStatus, '/uav/control/status', CONTROL)
         # The 200 Hz streams come raw and are decoded by ros_io (no rclpy message objects).
+        # In a process group with the simulator and the estimator, the IMU, the RC and the
+        # estimate come by a direct call (ros_local), else from raw DDS subscriptions.
         self._decode_state, self._decode_imu = StateDecoder(), ImuDecoder()
+        self._decode_rc = RcDecoder()
         self._encode = CommandEncoder()
         create_local_subscription(self, EstimatorState, '/uav/estimator/state',
                                   self.state_callback, CONTROL)
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
         self.create_subscription(VehicleCommand, '/uav/command', self.command_callback, CONTROL)
-        self.create_subscription(RcInput, '/uav/rc', self.rc_callback, SENSOR)
-        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR, raw=True)
+        create_local_subscription(self, RcInput, '/uav/rc', self.rc_callback, SENSOR)
+        create_local_subscription(self, Imu, '/uav/imu', self.imu_callback, SENSOR)
         self._imu_t: float | None = None
         self._state_t = -math.inf
         self._on_imu = False
@@ -195,9 +198,10 @@ class McAttVelControllerNode(Node):
         if not self.supervisor.setpoint(self._now(), sp):
             self.get_logger().warning(self.supervisor.message, throttle_duration_sec=1.0)
 
-    def rc_callback(self, msg: RcInput) -> None:
+    def rc_callback(self, data: bytes) -> None:
         """Keep the latest RC sample (manual mode, arming throttle check)."""
-        self.supervisor.rc(self._now(), list(msg.channels), bool(msg.valid))
+        channels, valid = self._decode_rc(data)
+        self.supervisor.rc(self._now(), channels, valid)
 
     def command_callback(self, msg: VehicleCommand) -> None:
         """ARM / DISARM / KILL."""

@@ -62,6 +62,21 @@ class StateDecoder:
                                int(v[self._resets]))
 
 
+class RcDecoder:
+    """vaa_msgs/RcInput bytes -> (channels, valid)."""
+
+    def __init__(self) -> None:
+        """Compile the layout."""
+        u = self._u = CdrUnpacker('vaa_msgs/msg/RcInput')
+        self._ch = indices(u, *(f'channels[{k}]' for k in range(8)))
+        (self._valid,) = indices(u, 'valid')
+
+    def __call__(self, data: bytes) -> tuple[list[float], bool]:
+        """Decode one message."""
+        v = self._u.unpack(data)
+        return [v[i] for i in self._ch], bool(v[self._valid])
+
+
 class CommandEncoder:
     """ActuatorCommand and AttitudeSetpoint bytes (header.frame_id empty)."""
 

@@ -26,9 +26,9 @@ from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.frames import flu_to_frd
 from vaa_common.qos import CONTROL, SENSOR
-from vaa_common.ros_local import CachedCount, LocalPublisher
+from vaa_common.ros_local import CachedCount, LocalPublisher, create_local_subscription
 from vaa_common.ros_node import run_node
-from vaa_common.ros_raw import ImuDecoder
+from vaa_common.ros_raw import ImuDecoder, MagDecoder
 from vaa_estimator import ros_state
 from vaa_estimator.av_estimator import AvEstimator
 from vaa_estimator.params import RANGES, EstimatorParameterError, EstimatorParams
@@ -75,10 +75,14 @@ class AvEstimatorNode(Node):
         self._odom_heard = CachedCount(self.odom_pub)
         self.telemetry_pub = self.create_publisher(EstimatorState, '/uav/estimator/telemetry',
                                                    CONTROL)
-        self._decode_imu = ImuDecoder()        # /uav/imu comes raw (vaa_common.ros_raw)
-        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR, raw=True)
-        self.create_subscription(MagneticField, '/uav/mag', self.mag_callback, SENSOR)
-        self.create_subscription(EscStatus, '/uav/esc', self.esc_callback, SENSOR)
+        # The sensors come serialized (vaa_common.ros_raw): from raw DDS subscriptions, or in
+        # a process group with the simulator by a direct call from it (ros_local).
+        self._decode_imu = ImuDecoder()
+        self._decode_mag = MagDecoder()
+        self._decode_esc = ros_state.EscDecoder()
+        create_local_subscription(self, Imu, '/uav/imu', self.imu_callback, SENSOR)
+        create_local_subscription(self, MagneticField, '/uav/mag', self.mag_callback, SENSOR)
+        create_local_subscription(self, EscStatus, '/uav/esc', self.esc_callback, SENSOR)
         self.create_subscription(VelocityMeasurement, '/uav/velocity/measured',
                                  self.velocity_callback, CONTROL)
         self._initialized = False
@@ -111,15 +115,16 @@ class AvEstimatorNode(Node):
                                     ) + self._telemetry_period
             self.telemetry_pub.publish(state)
 
-    def mag_callback(self, msg: MagneticField) -> None:
+    def mag_callback(self, data: bytes) -> None:
         """Store the magnetometer sample."""
-        if not self.core.mag(*ros_state.mag_sample(msg)):
+        mag = self._decode_mag(data)
+        if not self.core.mag(mag.t, tuple(flu_to_frd(mag.field_flu))):
             self.get_logger().warning('rejected a non-finite magnetometer sample',
                                       throttle_duration_sec=2.0)
 
-    def esc_callback(self, msg: EscStatus) -> None:
+    def esc_callback(self, data: bytes) -> None:
         """Store the ESC currents (magnetometer compensation, ground detection)."""
-        self.core.esc(*ros_state.esc_sample(msg))
+        self.core.esc(*self._decode_esc(data))
 
     def velocity_callback(self, msg: VelocityMeasurement) -> None:
         """Store the inertial velocity measurement."""

@@ -14,7 +14,7 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.frames import flu_to_frd, frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
-from vaa_common.ros_cdr import CdrPacker, stamp_parts
+from vaa_common.ros_cdr import CdrPacker, CdrUnpacker, indices, stamp_parts
 from vaa_estimator import so3
 from vaa_estimator.av_estimator import EstimatorOutput, VelocityInput
 from vaa_msgs.msg import EscStatus, VelocityMeasurement
@@ -41,6 +41,21 @@ def mag_sample(msg: MagneticField) -> tuple[float, tuple]:
 def esc_sample(msg: EscStatus) -> tuple[float, tuple]:
     """(t, currents [A]) of a vaa_msgs/EscStatus."""
     return seconds(msg.header.stamp), tuple(msg.current)
+
+
+class EscDecoder:
+    """vaa_msgs/EscStatus bytes -> (t [s], currents [A] per motor), as :func:`esc_sample`."""
+
+    def __init__(self) -> None:
+        """Compile the layout."""
+        u = self._u = CdrUnpacker('vaa_msgs/msg/EscStatus')
+        self._sec, self._nsec = indices(u, 'header.stamp.sec', 'header.stamp.nanosec')
+        self._i = indices(u, *(f'current[{k}]' for k in range(4)))
+
+    def __call__(self, data: bytes) -> tuple[float, tuple]:
+        """Decode one message."""
+        v = self._u.unpack(data)
+        return v[self._sec] + v[self._nsec] * 1e-9, tuple(v[i] for i in self._i)
 
 
 def velocity_input(msg: VelocityMeasurement) -> VelocityInput:
