@@ -10,16 +10,17 @@ How it works, and why:
 * Subscription QoS: best effort if any publisher is best effort, transient
   local only if all are, keep last 5000 (a deep reader queue: 1 s at 5 kHz).
 * Receiving: the recorded topics are subscribed by a second, hidden node
-  (``_NAME_rx``) that no executor spins. A receiver thread waits on their
-  subscriptions and QoS events in one rcl wait set of its own, then waits
-  ``_BATCH_WAIT`` (4 ms) and takes everything waiting in every ready
-  subscription: one wake-up per batch of messages, and none of the
-  executor's per-callback machinery (tasks, handlers, waitables rebuilt in
-  Python). Measured on the 2-core build machine, 7 topics at 200 Hz: the
-  recorder used 19-22 % of a core with per-subscription callbacks in the
-  SingleThreadedExecutor and 15 % with this receiver (rclpy 7.1.6's
-  events executor also gets 15 %, but it fails on a callback that asks
-  for the message info, which the loss accounting needs). Each message
+  (``_NAME_rx``) that no executor spins. A receiver thread takes, every
+  ``_POLL_PERIOD`` (10 ms), everything waiting in every subscription (the
+  readers keep up to 5000 messages each), and looks at their QoS events
+  once a second: no per-message wake-up, no wait set (rmw_fastrtps builds
+  and tears one down per wait, per entity), none of the executor's
+  per-callback machinery. Measured on the 2-core build machine, 7 topics
+  at 200 Hz: the recorder used 19-22 % of a core with per-subscription
+  callbacks in the SingleThreadedExecutor, 15 % waiting on a wait set of
+  its own, and 9 % polling (rclpy 7.1.6's events executor gets
+  15 %, but it fails on a callback that asks for the message info, which
+  the loss accounting needs). Each message
   is taken as CDR ``bytes`` with the middleware's message info (receive
   time -> MCAP log_time, source time -> publish_time) and only appended
   to a queue: the receiver never waits for the disk. The recorder node
@@ -84,10 +85,10 @@ from vaa_tools.cli_bag.stopping import StopFlag
 DRAIN_LIMIT = 1000
 #: The writer thread wakes up this often [s] and writes everything queued.
 _WRITER_PERIOD = 0.01
-#: After a wake-up the receiver waits this long [s] before taking what is waiting.
-_BATCH_WAIT = 0.004
-#: The receiver's longest wait [s]: how soon it sees new subscriptions and a stop.
-_RECEIVE_TIMEOUT = 0.1
+#: The receiver takes what waits in every subscription this often [s].
+_POLL_PERIOD = 0.01
+#: ... and looks at their QoS events (message lost, incompatible QoS) this often [s].
+_EVENT_PERIOD = 1.0
 _HASH = re.compile(r'^RIHS01_[0-9a-f]{64}$')
 _ZERO_HASH = 'RIHS01_' + '0' * 64
 _STOP = object()
@@ -135,6 +136,31 @@ def message_class(type_name: str) -> type:
     """Import the class of ``pkg/msg/Type`` (``ImportError``/``AttributeError`` if absent)."""
     package, kind, name = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+class _EventPoll:
+    """The QoS event handlers of the recorded subscriptions, in a wait set of their own."""
+
+    def __init__(self, context: Any, entries: list) -> None:
+        self.count = len(entries)
+        self.handlers = [h for e in entries if e.subscription is not None
+                         for h in e.subscription.event_handlers]
+        with context.handle:
+            self.wait_set = _rclpy.WaitSet(0, 0, 0, 0, 0, len(self.handlers), context.handle)
+
+    def poll(self) -> None:
+        """Take and handle every event that is ready now (no waiting)."""
+        if not self.handlers:
+            return
+        self.wait_set.clear_entities()
+        for handler in self.handlers:
+            handler.add_to_wait_set(self.wait_set)
+        self.wait_set.wait(0)
+        for handler in self.handlers:
+            if handler.is_ready(self.wait_set):
+                data = handler.take_data()
+                if data is not None:
+                    handler.callback(data)
 
 
 @dataclass
@@ -350,59 +376,45 @@ class Recorder:
         taken_count = 0
         try:
             with sub.handle:
-                publishers = sub.handle.get_publisher_count()
-                if publishers != entry.publishers:   # sequence numbers of one publisher only
-                    entry.publishers = publishers
-                    entry.tracker.reset(publishers == 1)
                 while limit is None or taken_count < limit:
                     taken = sub.handle.take_message(sub.msg_type, True)
                     if taken is None:
                         return
+                    if taken_count == 0:
+                        # Sequence numbers are compared only while one publisher is matched;
+                        # one that joined was matched before its first message arrived.
+                        publishers = sub.handle.get_publisher_count()
+                        if publishers != entry.publishers:
+                            entry.publishers = publishers
+                            entry.tracker.reset(publishers == 1)
                     self._accept(entry, taken[0], taken[1])
                     taken_count += 1
         except (InvalidHandle, RuntimeError):
             return
 
     def _receive_loop(self) -> None:
-        """Receiver thread: wait on every recorded subscription and its QoS events, take.
+        """Receiver thread: every ``_POLL_PERIOD`` take what waits in every subscription.
 
-        The wait set is rebuilt only when a topic was subscribed meanwhile.
+        No wait set for the messages: polling 30 subscriptions costs a few
+        microseconds each, less than an rmw wait over them and their QoS
+        events (which Fast DDS builds and tears down per wait). The QoS
+        events (message lost, incompatible QoS) are polled once a second.
         """
         context = self.node.context
-        entries: list[_Subscribed] = []
-        handlers: list[Any] = []
-        wait_set = None
+        next_events = time.monotonic() + _EVENT_PERIOD
+        events: _EventPoll | None = None
         try:
             while self._receiving and context.ok():
-                if len(entries) != len(self.topics):
-                    entries = [e for e in list(self.topics.values())
-                               if e.subscription is not None]
-                    handlers = [(e, h) for e in entries for h in e.subscription.event_handlers]
-                    with context.handle:
-                        wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, len(handlers),
-                                                  context.handle)
-                if wait_set is None or not entries:
-                    time.sleep(_RECEIVE_TIMEOUT)
-                    continue
-                wait_set.clear_entities()
+                time.sleep(_POLL_PERIOD)
+                entries = list(self.topics.values())
                 for entry in entries:
-                    wait_set.add_subscription(entry.subscription.handle)
-                for _, handler in handlers:
-                    handler.add_to_wait_set(wait_set)
-                wait_set.wait(int(_RECEIVE_TIMEOUT * 1e9))
-                ready = set(wait_set.get_ready_entities('subscription'))
-                events = [(e, h) for e, h in handlers if h.is_ready(wait_set)]
-                for _, handler in events:
-                    data = handler.take_data()
-                    if data is not None:
-                        handler.callback(data)
-                if not ready:
-                    continue
-                time.sleep(_BATCH_WAIT)   # let a few more arrive: one wake-up for several
-                for entry in entries:
-                    if entry.subscription.handle.pointer in ready:
-                        self._drain(entry, DRAIN_LIMIT)
-        except Exception as exc:  # a shut-down context ends the wait with varied types
+                    self._drain(entry, DRAIN_LIMIT)
+                if time.monotonic() >= next_events:
+                    next_events = time.monotonic() + _EVENT_PERIOD
+                    if events is None or events.count != len(entries):
+                        events = _EventPoll(context, entries)
+                    events.poll()
+        except Exception as exc:  # a shut-down context ends the loop with varied types
             if rclpy.ok() and self._receiving:
                 self.error = f'receiver stopped: {exc}'
 
