@@ -100,3 +100,44 @@ def test_samples_up_to_the_estimate_stamp_are_not_applied_twice():
             landing.seed((math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0),
                          (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), t=t_est)
     assert roll_deg(landing.q) == pytest.approx(math.degrees(0.5 * 0.3), abs=1e-6)
+
+
+def _rolling_samples(n):
+    """IMU samples of a vehicle that rolls, pitches and sinks (varied, so order matters)."""
+    return [(0.005, (0.5 + 0.01 * k, -0.2, 0.1 * math.sin(k / 7)),
+             (0.3, -0.1, -GRAVITY + 0.2 * math.cos(k / 5))) for k in range(n)]
+
+
+def test_the_state_read_after_queued_samples_equals_the_state_read_after_each_sample():
+    lazy, eager = AttitudeOnlyLanding(M, 0.5, 0.5, 41.0), AttitudeOnlyLanding(M, 0.5, 0.5, 41.0)
+    for landing in (lazy, eager):
+        landing.seed((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.1), (0.01, 0, 0), (0, 0.02, 0))
+    for dt, gyro, accel in _rolling_samples(150):   # more than MAX_QUEUED: a bound flush too
+        lazy.propagate(dt, gyro, accel)
+        eager.propagate(dt, gyro, accel)
+        _ = eager.q                                 # read every sample: integrated at once
+    np.testing.assert_allclose(lazy.q, eager.q, atol=1e-12)
+    assert lazy.v_z == pytest.approx(eager.v_z, abs=1e-12)
+    np.testing.assert_allclose(lazy.omega, eager.omega, atol=1e-12)
+    (q_lazy, thrust_lazy), (q_eager, thrust_eager) = lazy.command(0.005), eager.command(0.005)
+    np.testing.assert_allclose(q_lazy, q_eager, atol=1e-12)
+    assert thrust_lazy == pytest.approx(thrust_eager, abs=1e-9)
+
+
+def test_queued_samples_stay_bounded_while_no_one_reads_the_state():
+    from vaa_controller.fallback import MAX_QUEUED
+    landing = AttitudeOnlyLanding(M, 0.5, 0.5, 41.0)
+    landing.seed((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0))
+    for dt, gyro, accel in _rolling_samples(10 * MAX_QUEUED):
+        landing.propagate(dt, gyro, accel)
+        assert len(landing._queued) < MAX_QUEUED
+
+
+def test_an_estimate_supersedes_the_queued_samples_before_it():
+    landing = AttitudeOnlyLanding(M, 0.5, 0.5, 41.0)
+    landing.seed((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), t=0.0)
+    for k, (dt, gyro, accel) in enumerate(_rolling_samples(20), start=1):
+        landing.propagate(dt, gyro, accel, t=0.005 * k)
+    landing.seed((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), t=0.1)
+    np.testing.assert_allclose(landing.q, (1.0, 0.0, 0.0, 0.0), atol=1e-12)
+    assert landing.v_z == 0.0

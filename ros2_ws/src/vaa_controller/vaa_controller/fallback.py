@@ -26,12 +26,20 @@ the lab's 1.5 m takes, not for flying on. So that a drifting estimate cannot
 hover the vehicle forever, the descent speed asked for grows by ``ramp``
 (m/s per s) after ``ramp_after`` s.
 
-The dead reckoning runs on every IMU sample, also while the estimator is
+The dead reckoning takes every IMU sample, also while the estimator is
 fine, so that it is current when it takes over: the estimator is declared
 dead only ``estimator_timeout`` after its last estimate, and the vehicle
 moves meanwhile. Each estimate re-seeds it at the estimate's stamp, and the
 IMU samples stamped after it (kept for ``REPLAY_SAMPLES``) are applied
 again, since an estimate reaches the controller a few samples late.
+The samples are integrated lazily: :meth:`AttitudeOnlyLanding.propagate`
+only queues them, and reading the state (``q``, ``omega``, ``v_z``,
+``touched_down``, :meth:`~AttitudeOnlyLanding.command`,
+:meth:`~AttitudeOnlyLanding.landed`) integrates what is queued first, or
+the queue reaching ``MAX_QUEUED`` does. While estimates come, each seed
+drops the queue unread, so the integration (about 0.2 ms per sample in
+Python, ahead of the estimate's control step when the IMU callback runs
+first) is not paid in normal flight; the state read is the same.
 """
 
 from __future__ import annotations
@@ -46,6 +54,8 @@ from vaa_controller.velocity_controller import GRAVITY, rotation
 
 #: IMU samples kept to bring a late estimate up to date (2 s at 200 Hz).
 REPLAY_SAMPLES = 400
+#: Queued (not yet integrated) IMU samples at most: then they are integrated (memory bound).
+MAX_QUEUED = 64
 
 
 class AttitudeOnlyLanding:
@@ -64,13 +74,14 @@ class AttitudeOnlyLanding:
         self.ramp_after, self.ramp = ramp_after, ramp
         self._t = 0.0
         self.impact = 2.0 * GRAVITY
-        self.touched_down = False
+        self._touched_down = False
         self.seeded = False
-        self.q = np.array([1.0, 0.0, 0.0, 0.0])
-        self.v_z = 0.0
+        self._q = np.array([1.0, 0.0, 0.0, 0.0])
+        self._v_z = 0.0
         self.gyro_bias = np.zeros(3)
         self.accel_bias = np.zeros(3)
-        self.omega = np.zeros(3)
+        self._omega = np.zeros(3)
+        self._queued: list[tuple[float, np.ndarray, np.ndarray]] = []
         self.thrust = mass * GRAVITY
         self._integral = 0.0
         self._engaged = False
@@ -84,18 +95,43 @@ class AttitudeOnlyLanding:
         With the estimate's stamp ``t`` [s] (the clock of :meth:`propagate`'s
         ``t``), the IMU samples stamped after it are applied again.
         """
-        self.q = quat_canonical(q_ned_frd)
-        self.v_z = float(v_ned[2])
+        self._q = quat_canonical(q_ned_frd)
+        self._v_z = float(v_ned[2])
         self.gyro_bias = np.array(gyro_bias_frd, float)
         self.accel_bias = np.array(accel_bias_frd, float)
         self.seeded = True
         self._engaged = False
-        self.touched_down = False
+        self._touched_down = False
+        self._queued.clear()                   # superseded by the estimate
         if t is not None:
             while self._samples and self._samples[0][0] <= t:
                 self._samples.popleft()
             for _, dt, gyro, accel in self._samples:
                 self._integrate(dt, gyro, accel)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Dead-reckoned attitude q_ned_frd (w, x, y, z)."""
+        self._catch_up()
+        return self._q
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Bias-corrected body rate of the last sample [rad/s] FRD."""
+        self._catch_up()
+        return self._omega
+
+    @property
+    def v_z(self) -> float:
+        """Dead-reckoned vertical velocity [m/s] NED (down positive)."""
+        self._catch_up()
+        return self._v_z
+
+    @property
+    def touched_down(self) -> bool:
+        """Whether an engaged landing felt the touchdown impact."""
+        self._catch_up()
+        return self._touched_down
 
     def landed(self, hover_thrust: float) -> bool:
         """Whether the thrust is so low that the vehicle must be on the ground."""
@@ -105,27 +141,39 @@ class AttitudeOnlyLanding:
         """Advance the attitude and vertical velocity by one IMU sample of ``dt`` [s].
 
         ``t`` [s] is the sample's stamp; stamped samples are kept for :meth:`seed`.
+        The sample is integrated when the state is next read (module docstring).
         """
         gyro, accel = np.asarray(gyro_frd, float), np.asarray(accel_frd, float)
         if t is not None:
             self._samples.append((t, dt, gyro, accel))
-        self._integrate(dt, gyro, accel)
+        if not self.seeded or dt <= 0:
+            return                             # nothing to integrate it into
+        self._queued.append((dt, gyro, accel))
+        if len(self._queued) >= MAX_QUEUED:
+            self._catch_up()
+
+    def _catch_up(self) -> None:
+        """Integrate the queued samples in order."""
+        if self._queued:
+            queued, self._queued = self._queued, []
+            for dt, gyro, accel in queued:
+                self._integrate(dt, gyro, accel)
 
     def _integrate(self, dt: float, gyro_frd: np.ndarray, accel_frd: np.ndarray) -> None:
         if not self.seeded or dt <= 0:
             return
         w = gyro_frd - self.gyro_bias
-        self.omega = w
+        self._omega = w
         rate = math.sqrt(float(w @ w))         # (np.linalg.norm costs ~7 us on a 3-vector)
         angle = rate * dt
         if angle > 0.0:
             s = math.sin(angle / 2) / rate
             dq = np.array([math.cos(angle / 2), w[0] * s, w[1] * s, w[2] * s])
-            self.q = quat_canonical(quat_multiply(self.q, dq))
+            self._q = quat_canonical(quat_multiply(self._q, dq))
         f = accel_frd - self.accel_bias
-        self.v_z += dt * (float(rotation(self.q)[2, :] @ f) + GRAVITY)
+        self._v_z += dt * (float(rotation(self._q)[2, :] @ f) + GRAVITY)
         if self._engaged and math.sqrt(float(f @ f)) > self.impact:
-            self.touched_down = True
+            self._touched_down = True
 
     def command(self, dt: float) -> tuple[tuple[float, float, float, float], float]:
         """(level q_d at the current heading, collective thrust [N]) for this step."""
