@@ -165,6 +165,25 @@ def test_sequence_gaps_count_missing_numbers_and_ignore_restarts():
     assert counts.lost == 2 + 1 + 5   # the two transport counts may report the same samples
 
 
+def test_sequence_numbers_are_compared_again_only_after_the_publisher_count_settles_at_one():
+    from vaa_tools.cli_bag.selection import SETTLE_S
+    tracker = SequenceTracker()
+    tracker.start(1)                                  # one publisher when subscribed: at once
+    tracker.publishers_now(1, 0.0)
+    assert [tracker.observe(s) for s in (1, 2, 4)] == [0, 0, 1]
+    tracker.publishers_now(2, 1.0)                    # a second joins: numbers interleave
+    assert [tracker.observe(s) for s in (5, 1, 6, 2)] == [0, 0, 0, 0]
+    tracker.publishers_now(1, 2.0)                    # it left, its last messages still queued
+    assert [tracker.observe(s) for s in (3, 7)] == [0, 0]
+    tracker.publishers_now(1, 2.0 + SETTLE_S / 2)
+    assert tracker.observe(20) == 0                   # still settling
+    tracker.publishers_now(1, 2.0 + SETTLE_S)         # settled: a new baseline, then gaps count
+    assert [tracker.observe(s) for s in (21, 22, 25)] == [0, 0, 2]
+    tracker.start(0)
+    tracker.publishers_now(0, 5.0)
+    assert tracker.observe(30) == 0 and tracker.observe(40) == 0
+
+
 def test_the_stop_flag_is_set_by_a_signal_and_ends_a_wait_early():
     import signal
     import threading

@@ -34,9 +34,10 @@ How it works, and why:
   message-lost QoS event), and gaps in the publisher's publication sequence
   numbers (single-publisher topics: this also catches what a reader history
   overwrote, which Fast DDS does not report; the matched publishers are
-  counted at every take, so a second publisher joining is never taken for
-  a gap). Losses are warned about within
-  a second and summed up at the end.
+  counted at every take, and numbers are compared only once the count has
+  stayed at one for 0.5 s, so publishers joining and leaving are never
+  taken for gaps). Losses are warned about within a second and summed up
+  at the end.
 * SIGINT / SIGTERM: stop the executor, take what is still waiting in the
   subscriptions, write everything queued, close the bag, print the summary.
 """
@@ -172,7 +173,6 @@ class _Subscribed:
     reliable: bool
     counts: TopicCounts = field(default_factory=TopicCounts)
     tracker: SequenceTracker = field(default_factory=SequenceTracker)
-    publishers: int = 0
     subscription: Any = None
     warned_qos: bool = False
     broken: bool = False
@@ -305,8 +305,8 @@ class Recorder:
             durability=(DurabilityPolicy.TRANSIENT_LOCAL
                         if wanted['durability'] == 'transient_local'
                         else DurabilityPolicy.VOLATILE))
-        entry = _Subscribed(name, type_name, reliable, publishers=len(infos))
-        entry.tracker.reset(len(infos) == 1)
+        entry = _Subscribed(name, type_name, reliable)
+        entry.tracker.start(len(infos))
         self.topics[name] = entry
         self.queue.put((None, functools.partial(self._register, entry, offered, digest)))
         events = SubscriptionEventCallbacks(
@@ -327,15 +327,12 @@ class Recorder:
             self.log.error(f"Cannot record topic '{entry.name}': {exc}")
 
     def _check_publishers(self) -> None:
-        """Once a second: publisher changes (sequence tracking), QoS the recorder cannot hear."""
+        """Once a second: a best-effort publisher that a reliable recording cannot hear."""
         for entry in list(self.topics.values()):
             try:
                 infos = self.node.get_publishers_info_by_topic(entry.name)
             except Exception:  # the context is shutting down
                 return
-            if len(infos) != entry.publishers:
-                entry.publishers = len(infos)
-                entry.tracker.reset(len(infos) == 1)
             if entry.reliable and not entry.warned_qos and any(
                     i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
                 entry.warned_qos = True
@@ -381,12 +378,11 @@ class Recorder:
                     if taken is None:
                         return
                     if taken_count == 0:
-                        # Sequence numbers are compared only while one publisher is matched;
-                        # one that joined was matched before its first message arrived.
-                        publishers = sub.handle.get_publisher_count()
-                        if publishers != entry.publishers:
-                            entry.publishers = publishers
-                            entry.tracker.reset(publishers == 1)
+                        # Sequence numbers are compared only while one publisher is matched
+                        # (SequenceTracker); one that joined was matched before its first
+                        # message arrived.
+                        entry.tracker.publishers_now(sub.handle.get_publisher_count(),
+                                                     time.monotonic())
                     self._accept(entry, taken[0], taken[1])
                     taken_count += 1
         except (InvalidHandle, RuntimeError):

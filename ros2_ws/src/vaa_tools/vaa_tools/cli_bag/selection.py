@@ -205,23 +205,53 @@ class TopicCounts:
                 + max(self.rmw_lost, self.sequence_gaps))
 
 
+#: [s] a topic's publisher count must stay at one before sequence numbers are compared again
+SETTLE_S = 0.5
+
+
 class SequenceTracker:
     """Counts gaps in one publisher's publication sequence numbers.
 
-    Only meaningful while the topic has one publisher (several interleave
-    their own numbers): :meth:`reset` when that changes. A number lower than
-    the last means the publisher restarted: a new baseline, no gap.
+    Only meaningful while the topic has one publisher: several interleave
+    their own numbers, and the middleware's message info does not say whose
+    a message is. So comparing stops the moment the matched publisher count
+    changes, and starts again (from a new baseline) only when the count has
+    stayed at one for ``SETTLE_S``: a publisher that left may still have
+    messages queued in the reader. A number lower than the last means the
+    publisher restarted: a new baseline, no gap.
     """
 
     def __init__(self) -> None:
         """Start with no baseline."""
         self.last: int | None = None
         self.enabled = True
+        self.publishers: int | None = None
+        self._enable_at: float | None = None
+
+    def start(self, publishers: int) -> None:
+        """The count when the topic was subscribed: compare at once if it is one."""
+        self.publishers = publishers
+        self.last = None
+        self.enabled = publishers == 1
+        self._enable_at = None
 
     def reset(self, enabled: bool) -> None:
         """Forget the baseline; count gaps from now on only if ``enabled``."""
         self.last = None
         self.enabled = enabled
+        self._enable_at = None
+
+    def publishers_now(self, count: int, now: float) -> None:
+        """The matched publisher count at ``now`` [s, monotonic], before taking messages."""
+        if count != self.publishers:
+            self.publishers = count
+            self.last = None
+            self.enabled = False
+            self._enable_at = now + SETTLE_S if count == 1 else None
+        elif self._enable_at is not None and now >= self._enable_at:
+            self._enable_at = None
+            self.last = None
+            self.enabled = True
 
     def observe(self, sequence: int | None) -> int:
         """Take the next received number; return how many numbers were skipped before it."""
