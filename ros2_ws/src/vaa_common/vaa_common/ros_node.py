@@ -57,7 +57,7 @@ def spin(executor: Executor) -> None:
 
     The EventsExecutor of rclpy 7.1.6 holds the GIL inside its ``spin()``
     while it waits for events, so every other Python thread of the process
-    (then the simulator's physics thread; the FSM's terminal thread) and the
+    (the simulator's physics thread, the FSM's terminal thread) and the
     SIGINT handler stop running: this is why a plain swap broke the graph.
     Its ``spin_once(timeout)`` releases the GIL while it waits, so the events
     executor is spun in slices of at most ``SPIN_SLICE`` s instead.

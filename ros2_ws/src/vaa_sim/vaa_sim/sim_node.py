@@ -1,16 +1,10 @@
 """The live ``sim`` node: the simulated vehicle on ROS topics, in lockstep or in real time.
 
-Physics and sensors run in the executor's thread, one IMU period per call of
-a one-shot wall-clock timer that is re-armed for the next period's due time:
-the physics steps of a period run in a burst when its IMU sample is due
-(never ahead of ``real_time_factor`` x wall time), and every sensor sample
-is published, stamped with its simulation time, as the simulation reaches
-it. Why not a thread of its own (as before): in a process group
-(``process: vehicle``) the IMU, magnetometer, ESC and RC samples then reach
-the estimator and the controller by a direct call (:mod:`vaa_common.ros_local`)
-instead of a DDS hop inside the process, and no thread hand-off (GIL, event,
-wake-up) happens per period: the estimate, the control step and the
-actuator command all run inside the IMU's ``publish``.
+Physics and sensors run in a dedicated thread, not in an rclpy timer:
+sensor samples are produced on the simulation's exact schedule (200 Hz IMU
+= 200 samples per simulated second) and published as serialized messages
+the moment the simulation reaches them. Subscriptions (actuators, RC
+override, setpoints for the referee) run in the executor thread.
 
 **Lockstep** (``lockstep: true``, the default): after each IMU sample the
 physics waits for the flight stack's ActuatorCommand stamped with that
@@ -52,6 +46,7 @@ import threading
 import time
 
 import numpy as np
+import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -61,7 +56,7 @@ from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_cdr import CdrUnpacker
-from vaa_common.ros_local import CachedCount, LocalPublisher, create_local_subscription
+from vaa_common.ros_local import CachedCount, create_local_subscription
 from vaa_common.ros_node import run_node
 from vaa_msgs.msg import (
     ActuatorCommand,
@@ -82,8 +77,6 @@ from vaa_sim.simulation import Simulation
 LOW_RATE_TRUTH_HZ = 20.0
 #: [s] of simulated time between /sim/status messages
 STATUS_PERIOD = 0.5
-#: [s] of wall time a period may start before it is due (a timer that fires a little early)
-TIMER_SLACK = 0.0005
 
 
 def _float_param(description: str, low: float, high: float) -> ParameterDescriptor:
@@ -145,12 +138,11 @@ class SimNode(Node):
         self._clock_every = max(1, round(imu_rate / float(self.get_parameter('clock_rate').value)))
         self._low_rate_every = max(1, round(imu_rate / LOW_RATE_TRUTH_HZ))
 
-        # The vehicle's own sensors: a direct call to the group's subscribers (ros_local).
         self.pubs = {
-            'imu': LocalPublisher(self, Imu, '/uav/imu', SENSOR),
-            'mag': LocalPublisher(self, MagneticField, '/uav/mag', SENSOR),
-            'esc': LocalPublisher(self, EscStatus, '/uav/esc', SENSOR),
-            'rc': LocalPublisher(self, RcInput, '/uav/rc', SENSOR),
+            'imu': self.create_publisher(Imu, '/uav/imu', SENSOR),
+            'mag': self.create_publisher(MagneticField, '/uav/mag', SENSOR),
+            'esc': self.create_publisher(EscStatus, '/uav/esc', SENSOR),
+            'rc': self.create_publisher(RcInput, '/uav/rc', SENSOR),
             'mocap': self.create_publisher(PoseStamped, '/gs/mocap/pose', SENSOR),
             'truth': self.create_publisher(SimTruth, '/sim/truth', CONTROL),
             'truth_low': self.create_publisher(SimTruth, '/sim/truth/low_rate', CONTROL),
@@ -170,24 +162,17 @@ class SimNode(Node):
         self._command = [0.0, 0.0, 0.0, 0.0]
         self._armed = False
         self._command_sim_t = -1e9    # simulation time of the newest command's arrival
-        self._lock = threading.Lock()  # the status and the summary may be read from elsewhere
+        self._lock = threading.Lock()
+        self._answer = threading.Event()
         self._status_next = 0.0
         # who listens to the evaluation streams, asked every 0.5 s (asking rcl per
         # truth sample was 1.5 % of the vehicle process)
         self._heard = {name: CachedCount(self.pubs[name])
                        for name in ('truth', 'truth_low', 'odom')}
-        self._imu_period = 1.0 / imu_rate
-        self._next_imu_t = 0.0         # [s] simulated: the next IMU sample is due then
-        self._imu_count = 0
-        self._wall0 = time.monotonic()   # re-set when the first period runs
-        self._pace0 = self._wall0        # wall time of simulated time 0 (re-synced when behind)
-        self._started = False
-        self._behind_warned = False
-        self._waiting_for: int | None = None   # lockstep: the IMU stamp whose command is due
-        self._deadline = 0.0             # [s] monotonic: the lockstep wait ends then
-        self._in_period = False          # a period is running (a command now is a direct call)
+        self._wall0 = time.monotonic()
         self._running = True
-        self._timer = self.create_timer(0.001, self._tick)
+        self._thread = threading.Thread(target=self.loop, name='sim-physics', daemon=True)
+        self._thread.start()
         self.get_logger().info(
             f'sim: scenario {self.scenario.name}, seed {seed}, physics '
             f'{self.scenario.sim.physics_rate:.0f} Hz, IMU {imu_rate:.0f} Hz, '
@@ -210,8 +195,7 @@ class SimNode(Node):
         if engaged:
             self.get_logger().info(f'lockstep engaged at {self.sim.t:.3f} s: every control '
                                    'period now waits for its actuator command')
-        if self._waiting_for is not None and not self._in_period:
-            self._arm(0.0)         # the awaited command came over DDS: go on at once
+        self._answer.set()
 
     def rc_callback(self, msg: RcInput) -> None:
         """Set the virtual transmitter."""
@@ -226,72 +210,35 @@ class SimNode(Node):
         with self._lock:
             self.referee.setpoint(int(msg.mode), (p.x, p.y, p.z))
 
-    def _arm(self, delay: float) -> None:
-        """Call :meth:`_tick` again in ``delay`` s of wall time (0: after what is queued)."""
-        self._timer.timer_period_ns = max(1, math.ceil(delay * 1e9))
-        self._timer.reset()
+    def loop(self) -> None:
+        """Physics thread: step the simulation, in lockstep or paced by the wall clock.
 
-    def _tick(self) -> None:
-        """Timer: run the next IMU period when it is due; re-arm for what comes next.
-
-        Safe to call at any time: an early or repeated call only re-arms
-        (rclpy 7.1.6's events executor can dispatch a re-armed timer twice).
+        SIGINT shuts the context down from rclpy's signal thread while this
+        thread may be publishing; the publish then raises ("context is
+        invalid"), which ends the thread quietly instead of printing a
+        traceback. The same error with the context still ok is a real fault.
         """
-        if not self._running:
-            self._timer.cancel()
-            return
+        try:
+            self._loop()
+        except Exception:
+            if self._running and rclpy.ok():
+                raise
+
+    def _wait_for_command(self, stamp_ns: int) -> None:
+        """Lockstep: block until the command for ``stamp_ns`` arrives or the timeout expires."""
         periods = self.periods
-        if self._waiting_for is not None:                 # lockstep: the command is due
+        deadline = time.monotonic() + periods.timeout
+        while self._running and rclpy.ok():
+            self._answer.clear()
             with self._lock:
-                answered = periods.answered(self._waiting_for) or not periods.engaged
-            if not answered:
-                left = self._deadline - time.monotonic()
-                if left > 0.0:
-                    self._arm(left)
+                if periods.answered(stamp_ns) or not periods.engaged:
                     return
-                self._lockstep_timeout()
-            self._waiting_for = None
-        now = time.monotonic()
-        if not self._started:
-            self._start(now)
-        sim = self.sim
-        target = (now - self._pace0) * self.rtf
-        if target - sim.t > 0.25 or (periods.engaged and target - sim.t > 0.02):
-            # Behind: free-running slips (and says so once); lockstep never catches up
-            # in a burst, it resumes pacing from here.
-            if not periods.lockstep and not self._behind_warned:
-                self.get_logger().warning('physics cannot keep up with real time; slipping')
-                self._behind_warned = True
-            self._pace0 = now - sim.t / self.rtf
-            target = sim.t
-        early = self._next_imu_t - target
-        if early > TIMER_SLACK * self.rtf:
-            self._arm(early / self.rtf)
-            return
-        stamp_ns = self._run_period()
-        if stamp_ns is None:
-            return                                        # stopping
-        if periods.lockstep and periods.engaged:
-            with self._lock:
-                answered = periods.answered(stamp_ns)
-            if not answered:                               # a controller outside the group
-                self._waiting_for = stamp_ns
-                self._deadline = time.monotonic() + periods.timeout
-                self._arm(periods.timeout)
-                return
-        target = (time.monotonic() - self._pace0) * self.rtf
-        self._arm(max(0.0, (self._next_imu_t - target) / self.rtf))
-
-    def _start(self, now: float) -> None:
-        """The first period: simulation time 0 is now (stamps, /clock: wall clock + sim time)."""
-        self._started = True
-        self.epoch_ns = time.time_ns()
-        self.epoch = self.epoch_ns * 1e-9
-        self._wall0 = self._pace0 = now
-
-    def _lockstep_timeout(self) -> None:
-        """No command within the lockstep timeout: count it, say so, go on with the last one."""
-        periods = self.periods
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                break
+            self._answer.wait(min(left, 0.05))     # wakes at once on a command
+        if not self._running or not rclpy.ok():
+            return                             # stopping: no period is missed
         with self._lock:
             disengaged = periods.timed_out(self.sim.t)
         self.get_logger().warning(
@@ -303,70 +250,81 @@ class SimNode(Node):
                 f'lockstep disengaged: {periods.disengage_after} timeouts in a row (is the '
                 'controller running?); free-running until a command comes again')
 
-    def _run_period(self) -> int | None:
-        """Step the physics up to and including the next IMU sample; publish every sample.
-
-        Returns the IMU stamp [ns], or None when the node is stopping.
-        """
+    def _loop(self) -> None:
         sim, enc, pubs, periods = self.sim, self.encoder, self.pubs, self.periods
-        self._in_period = True
-        try:
-            while self._running:
-                with self._lock:
-                    command, armed = self._command, self._armed
-                    fresh = sim.t - self._command_sim_t < self.actuator_timeout
-                out = sim.step(command, armed and fresh)
-                t = self.epoch + sim.t
-                if out.truth is not None:
-                    self._publish_truth(out.truth, t)
-                if out.mag is not None:
-                    pubs['mag'].publish(enc.mag(out.mag[1], t))
-                if out.esc is not None:
-                    pubs['esc'].publish(enc.esc(out.esc, t))
-                if out.rc is not None:
-                    pubs['rc'].publish(enc.rc(out.rc, t))
-                if out.gps is not None:
-                    pubs['gps'].publish(enc.gps_velocity(out.gps[1], self.epoch + out.gps[0]))
-                for sample in out.mocap:
-                    pubs['mocap'].publish(enc.mocap(sample, self.epoch + sample.t))
-                if out.imu is None:
-                    continue
-                # The IMU last: in a group its publish runs the estimator and the controller.
+        # Simulation time 0 is now: stamps (and /clock) = wall clock at start + sim time.
+        self.epoch_ns = time.time_ns()
+        self.epoch = self.epoch_ns * 1e-9
+        self._wall0 = wall0 = time.monotonic()
+        behind_warned = False
+        imu_count = 0
+        # rclpy.ok() takes a lock: asked once per IMU period, not per 1 kHz step (it was
+        # 6 % of the vehicle process's samples); destroy_node clears _running at once.
+        while self._running:
+            now = time.monotonic()
+            target = (now - wall0) * self.rtf
+            if target < sim.t:                          # ahead of the wall clock: wait
+                time.sleep(min(0.002, (sim.t - target) / self.rtf))
+                continue
+            if target - sim.t > 0.25 or (periods.engaged and target - sim.t > 0.02):
+                # Behind: free-running slips (and says so once); lockstep never catches up
+                # in a burst, it resumes pacing from here.
+                if not periods.lockstep and not behind_warned:
+                    self.get_logger().warning('physics cannot keep up with real time; slipping')
+                    behind_warned = True
+                wall0 = now - sim.t / self.rtf
+            with self._lock:
+                command, armed = self._command, self._armed
+                fresh = sim.t - self._command_sim_t < self.actuator_timeout
+            out = sim.step(command, armed and fresh)
+            t = self.epoch + sim.t
+            if out.imu is not None:
                 stamp_ns = self.epoch_ns + round(sim.t * 1e9)
-                self._next_imu_t = sim.t + self._imu_period
-                if self.clock_pub is not None and self._imu_count % self._clock_every == 0:
+                if self.clock_pub is not None and imu_count % self._clock_every == 0:
                     clock = Clock()
                     clock.clock.sec, clock.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
                     self.clock_pub.publish(clock)
+                pubs['imu'].publish(enc.imu(out.imu, t))
                 with self._lock:
                     periods.published(stamp_ns, time.monotonic(), sim.t)
-                pubs['imu'].publish(enc.imu(out.imu, t))
-                self._imu_count += 1
+            if out.truth is not None:
+                truth = out.truth
+                state = truth.state
+                with self._lock:
+                    self.referee.truth(sim.t, state.position_ned, state.velocity_ned,
+                                       state.q_ned_frd, state.landed)
+                # The truth streams are for evaluation: encoded and sent only while
+                # somebody listens (a recorder, a tool); the referee reads the truth itself.
+                low = imu_count % self._low_rate_every == 0
+                heard = self._heard
+                to_truth, to_low = heard['truth'].get(), low and heard['truth_low'].get()
+                if to_truth or to_low:
+                    data = enc.truth(truth, t)
+                    if to_truth:
+                        pubs['truth'].publish(data)
+                    if to_low:
+                        pubs['truth_low'].publish(data)
+                if heard['odom'].get():
+                    pubs['odom'].publish(enc.truth_odom(truth, t))
+            if out.mag is not None:
+                pubs['mag'].publish(enc.mag(out.mag[1], t))
+            if out.esc is not None:
+                pubs['esc'].publish(enc.esc(out.esc, t))
+            if out.rc is not None:
+                pubs['rc'].publish(enc.rc(out.rc, t))
+            if out.gps is not None:
+                pubs['gps'].publish(enc.gps_velocity(out.gps[1], self.epoch + out.gps[0]))
+            for sample in out.mocap:
+                pubs['mocap'].publish(enc.mocap(sample, self.epoch + sample.t))
+            if out.imu is not None:
+                imu_count += 1
+                if not rclpy.ok():
+                    break
                 if sim.t >= self._status_next:
                     self._status_next = sim.t + STATUS_PERIOD
                     self.publish_status(stamp_ns)
-                return stamp_ns
-            return None
-        finally:
-            self._in_period = False
-
-    def _publish_truth(self, truth, t: float) -> None:
-        """The referee's sample; the truth streams, encoded and sent only while heard."""
-        state = truth.state
-        with self._lock:
-            self.referee.truth(self.sim.t, state.position_ned, state.velocity_ned,
-                               state.q_ned_frd, state.landed)
-        low = self._imu_count % self._low_rate_every == 0
-        heard = self._heard
-        to_truth, to_low = heard['truth'].get(), low and heard['truth_low'].get()
-        if to_truth or to_low:
-            data = self.encoder.truth(truth, t)
-            if to_truth:
-                self.pubs['truth'].publish(data)
-            if to_low:
-                self.pubs['truth_low'].publish(data)
-        if heard['odom'].get():
-            self.pubs['odom'].publish(self.encoder.truth_odom(truth, t))
+                if periods.lockstep and periods.engaged:
+                    self._wait_for_command(stamp_ns)
 
     def publish_status(self, stamp_ns: int) -> None:
         """/sim/status: mode, real-time factor, missed periods, latency, the referee."""
@@ -442,10 +400,18 @@ class SimNode(Node):
             self.exit_code = 1
 
     def destroy_node(self) -> None:
-        """Stop the periods, report the flight, then destroy the node."""
+        """Stop the physics thread, report the flight, then destroy the node."""
         self._running = False
-        self._timer.cancel()
+        self._answer.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
         self.report()
+        if self._thread.is_alive():
+            # Destroying the publishers under a thread that still publishes crashes the
+            # process (seen once: SIGSEGV under a CPU hog); the process exit frees them.
+            print('sim: the physics thread did not stop within 2 s; the node is left to the '
+                  'process exit', file=sys.stderr, flush=True)
+            return
         super().destroy_node()
 
 

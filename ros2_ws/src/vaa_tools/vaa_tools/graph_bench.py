@@ -76,9 +76,8 @@ CONFIGS = ('default', 'today', 'realtime')
 #: Launcher options, environment and parameter overrides of each configuration.
 CONFIG_OPTIONS: dict[str, tuple[str, ...]] = {
     'default': (), 'today': ('--no-process-groups',),
-    # as start.sh --realtime: free-running inside the vehicle process the whole loop would
-    # run within the IMU's publish (nothing races the wall clock), so the simulator gets its
-    # own process
+    # as start.sh --realtime: a free-running physics thread would share the vehicle
+    # process's GIL with the flight stack it races, so the simulator gets its own process
     'realtime': ('--own-process', 'sim')}
 CONFIG_ENV: dict[str, dict[str, str]] = {
     'default': {}, 'today': {'VAA_EXECUTOR': 'classic'}, 'realtime': {}}
