@@ -3,10 +3,9 @@
 rclpy's conversion of a ``sensor_msgs/Imu`` into Python objects costs about
 40 us (``timeit`` on the build machine); :class:`ImuDecoder` reads the few
 fields a filter needs with :class:`vaa_common.ros_cdr.CdrUnpacker` in a few
-microseconds. Used by the estimator and the controller, which take
-``/uav/imu`` (and the estimator ``/uav/mag``) serialized: from a raw DDS
-subscription, or in a process group by a direct call from the simulator
-(:mod:`vaa_common.ros_local`). Frames stay as in the message (FLU); stamps
+microseconds. Used by the estimator and the controller, which subscribe
+``/uav/imu`` (and the estimator ``/uav/mag``) with ``raw=True``. Frames stay
+as in the message (FLU); stamps
 are integer nanoseconds and float seconds.
 """
 

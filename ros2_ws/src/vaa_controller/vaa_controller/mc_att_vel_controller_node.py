@@ -96,9 +96,8 @@ class McAttVelControllerNode(Node):
                                              CONTROL)
         self._att_heard = CachedCount(self.att_pub)
         self.status_pub = self.create_publisher(ControllerStatus, '/uav/control/status', CONTROL)
-        # The 200 Hz streams come raw and are decoded by ros_io (no rclpy message objects).
-        # In a process group with the simulator and the estimator, the IMU, the RC and the
-        # estimate come by a direct call (ros_local), else from raw DDS subscriptions.
+        # The 200 Hz streams and the RC come raw and are decoded by ros_io (no rclpy message
+        # objects); in a process group with the estimator the estimate comes by a direct call.
         self._decode_state, self._decode_imu = StateDecoder(), ImuDecoder()
         self._decode_rc = RcDecoder()
         self._encode = CommandEncoder()
@@ -107,8 +106,8 @@ class McAttVelControllerNode(Node):
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
         self.create_subscription(VehicleCommand, '/uav/command', self.command_callback, CONTROL)
-        create_local_subscription(self, RcInput, '/uav/rc', self.rc_callback, SENSOR)
-        create_local_subscription(self, Imu, '/uav/imu', self.imu_callback, SENSOR)
+        self.create_subscription(RcInput, '/uav/rc', self.rc_callback, SENSOR, raw=True)
+        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR, raw=True)
         self._imu_t: float | None = None
         self._state_t = -math.inf
         self._on_imu = False

@@ -26,7 +26,7 @@ from sensor_msgs.msg import Imu, MagneticField
 
 from vaa_common.frames import flu_to_frd
 from vaa_common.qos import CONTROL, SENSOR
-from vaa_common.ros_local import CachedCount, LocalPublisher, create_local_subscription
+from vaa_common.ros_local import CachedCount, LocalPublisher
 from vaa_common.ros_node import run_node
 from vaa_common.ros_raw import ImuDecoder, MagDecoder
 from vaa_estimator import ros_state
@@ -75,14 +75,13 @@ class AvEstimatorNode(Node):
         self._odom_heard = CachedCount(self.odom_pub)
         self.telemetry_pub = self.create_publisher(EstimatorState, '/uav/estimator/telemetry',
                                                    CONTROL)
-        # The sensors come serialized (vaa_common.ros_raw): from raw DDS subscriptions, or in
-        # a process group with the simulator by a direct call from it (ros_local).
+        # The sensors come raw and are decoded without rclpy message objects (ros_raw).
         self._decode_imu = ImuDecoder()
         self._decode_mag = MagDecoder()
         self._decode_esc = ros_state.EscDecoder()
-        create_local_subscription(self, Imu, '/uav/imu', self.imu_callback, SENSOR)
-        create_local_subscription(self, MagneticField, '/uav/mag', self.mag_callback, SENSOR)
-        create_local_subscription(self, EscStatus, '/uav/esc', self.esc_callback, SENSOR)
+        self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR, raw=True)
+        self.create_subscription(MagneticField, '/uav/mag', self.mag_callback, SENSOR, raw=True)
+        self.create_subscription(EscStatus, '/uav/esc', self.esc_callback, SENSOR, raw=True)
         self.create_subscription(VelocityMeasurement, '/uav/velocity/measured',
                                  self.velocity_callback, CONTROL)
         self._initialized = False

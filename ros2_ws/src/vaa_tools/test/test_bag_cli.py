@@ -159,7 +159,7 @@ def test_remaps_and_custom_data_parse_and_refuse_malformed_rules():
 def test_sequence_gaps_count_missing_numbers_and_ignore_restarts():
     tracker = SequenceTracker()
     assert [tracker.observe(s) for s in (5, 6, 9, 10, 2, 3)] == [0, 0, 2, 0, 0, 0]
-    tracker.reset(enabled=False)
+    tracker.start(2)                     # two publishers: numbers are not compared
     assert tracker.observe(1) == 0 and tracker.observe(100) == 0
     counts = TopicCounts(queue_dropped=2, rmw_lost=3, sequence_gaps=5, write_failed=1)
     assert counts.lost == 2 + 1 + 5   # the two transport counts may report the same samples

@@ -142,10 +142,9 @@ def message_class(type_name: str) -> type:
 class _EventPoll:
     """The QoS event handlers of the recorded subscriptions, in a wait set of their own."""
 
-    def __init__(self, context: Any, entries: list) -> None:
-        self.count = len(entries)
-        self.handlers = [h for e in entries if e.subscription is not None
-                         for h in e.subscription.event_handlers]
+    def __init__(self, context: Any, subscriptions: list) -> None:
+        self.count = len(subscriptions)
+        self.handlers = [h for sub in subscriptions for h in sub.event_handlers]
         with context.handle:
             self.wait_set = _rclpy.WaitSet(0, 0, 0, 0, 0, len(self.handlers), context.handle)
 
@@ -407,8 +406,10 @@ class Recorder:
                     self._drain(entry, DRAIN_LIMIT)
                 if time.monotonic() >= next_events:
                     next_events = time.monotonic() + _EVENT_PERIOD
-                    if events is None or events.count != len(entries):
-                        events = _EventPoll(context, entries)
+                    subscriptions = [e.subscription for e in entries
+                                     if e.subscription is not None]
+                    if events is None or events.count != len(subscriptions):
+                        events = _EventPoll(context, subscriptions)
                     events.poll()
         except Exception as exc:  # a shut-down context ends the loop with varied types
             if rclpy.ok() and self._receiving:

@@ -235,12 +235,6 @@ class SequenceTracker:
         self.enabled = publishers == 1
         self._enable_at = None
 
-    def reset(self, enabled: bool) -> None:
-        """Forget the baseline; count gaps from now on only if ``enabled``."""
-        self.last = None
-        self.enabled = enabled
-        self._enable_at = None
-
     def publishers_now(self, count: int, now: float) -> None:
         """The matched publisher count at ``now`` [s, monotonic], before taking messages."""
         if count != self.publishers:
