@@ -16,11 +16,17 @@ def start(env, *args: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
-def interrupt_when_spinning(proc: subprocess.Popen) -> float:
-    """SIGINT once the node says it spins; returns when it was sent (monotonic s)."""
+def wait_spinning(proc: subprocess.Popen) -> str:
+    """The node's ``spinning, N objects frozen`` line."""
     assert proc.stdout is not None
     line = proc.stdout.readline()
-    assert line.strip() == 'spinning', proc.stderr.read() if proc.stderr else line
+    assert line.startswith('spinning'), proc.stderr.read() if proc.stderr else line
+    return line
+
+
+def interrupt_when_spinning(proc: subprocess.Popen) -> float:
+    """SIGINT once the node says it spins; returns when it was sent (monotonic s)."""
+    wait_spinning(proc)
     proc.send_signal(signal.SIGINT)
     return time.monotonic()
 
@@ -30,6 +36,15 @@ def test_sigint_stops_a_spinning_node_with_exit_code_0(ros_env):
     interrupt_when_spinning(proc)
     assert proc.wait(timeout=20) == 0
     assert 'Traceback' not in proc.stderr.read()
+
+
+def test_a_spinning_node_has_its_startup_objects_frozen_out_of_the_garbage_collector(ros_env):
+    proc = start(ros_env)
+    line = wait_spinning(proc)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=20) == 0
+    frozen = int(line.split()[1])
+    assert frozen > 10_000, line                   # rclpy, numpy and the node, not a few
 
 
 def test_a_teardown_that_hangs_is_ended_by_the_watchdog_with_code_1_and_the_stack(ros_env):

@@ -1,8 +1,8 @@
 """Test node for vaa_common.ros_node.run_node: a minimal node run exactly as the real ones.
 
 Usage: run_node_probe.py [--hang-in-teardown S] [--bad-parameter] [--ros-args ...]
-Prints ``spinning`` once its timer has fired, so a test knows when to send
-SIGINT. ``--hang-in-teardown S`` makes destroy_node block for S seconds (as
+Prints ``spinning, N objects frozen`` once its timer has fired, so a test knows
+when to send SIGINT (N: ``gc.get_freeze_count()``). ``--hang-in-teardown S`` makes destroy_node block for S seconds (as
 the Fast DDS participant teardown can) with the watchdog set to 1 s;
 ``--bad-parameter`` raises a ParameterException while the node is built.
 """
@@ -10,6 +10,7 @@ the Fast DDS participant teardown can) with the watchdog set to 1 s;
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import time
 
@@ -32,7 +33,7 @@ class Probe(Node):
 
     def tick(self) -> None:
         if not self.said:
-            print('spinning', flush=True)
+            print(f'spinning, {gc.get_freeze_count()} objects frozen', flush=True)
             self.said = True
 
     def destroy_node(self) -> None:

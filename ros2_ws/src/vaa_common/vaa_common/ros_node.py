@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import faulthandler
+import gc
 import os
 import signal
 import threading
@@ -61,7 +62,15 @@ def spin(executor: Executor) -> None:
     SIGINT handler stop running: this is why a plain swap broke the graph.
     Its ``spin_once(timeout)`` releases the GIL while it waits, so the events
     executor is spun in slices of at most ``SPIN_SLICE`` s instead.
+
+    Everything built before spinning (modules, nodes, parameters: tens of
+    thousands of objects) is frozen out of the garbage collector first
+    (``gc.freeze``): a full collection walked it all during the flight,
+    stalling the process for 25-38 ms, 5-7 control periods (free-running
+    figure-eight on the build machine: IMU -> actuator max 25-38 ms without,
+    4.5-7.5 ms with; docs/LAUNCH.md, "Garbage collection").
     """
+    gc.freeze()
     if isinstance(executor, SingleThreadedExecutor):
         executor.spin()
         return

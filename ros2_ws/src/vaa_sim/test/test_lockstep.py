@@ -140,9 +140,10 @@ def test_realtime_counts_a_sample_without_a_command_before_the_next_sample_as_mi
     assert periods.stats.missed == 0
     periods.published(stamp(3), 3 * PERIOD, 3 * PERIOD)      # no command for 3 ...
     periods.published(stamp(4), 4 * PERIOD, 4 * PERIOD)      # ... before 4: missed
-    assert periods.stats.missed == 1
-    assert periods.recent_misses() == 1
+    assert periods.stats.unanswered_at_end == 1               # until a command confirms it
+    assert periods.recent_misses() == 1                       # the live view: at once
     periods.command(stamp(4), 4 * PERIOD + 0.001, 4 * PERIOD)
+    assert (periods.stats.missed, periods.stats.unanswered_at_end) == (1, 0)
     periods.published(stamp(5), 5 * PERIOD, 5 * PERIOD)
     assert periods.stats.missed == 1                          # 3 is not counted twice
     assert not periods.engaged                                # realtime never engages
@@ -157,7 +158,9 @@ def test_realtime_still_measures_the_latency_of_a_late_command():
     assert periods.stats.missed == 1
     assert periods.stats.latencies[-1] == pytest.approx(0.007)
     periods.published(stamp(4), 0.020, 0.020)                 # 3 had no command either
-    assert periods.stats.missed == 2
+    assert (periods.stats.missed, periods.stats.unanswered_at_end) == (1, 1)
+    periods.command(stamp(4), 0.021, 0.020)
+    assert (periods.stats.missed, periods.stats.unanswered_at_end) == (2, 0)
 
 
 def test_realtime_counts_no_miss_before_the_first_command():
@@ -167,12 +170,22 @@ def test_realtime_counts_no_miss_before_the_first_command():
     assert periods.stats.missed == 0 and periods.stats.periods == 100
 
 
-def test_realtime_misses_after_the_controller_stopped_are_counted_once_each():
+def test_realtime_samples_after_the_last_command_are_unanswered_not_missed():
     periods = ControlPeriods(lockstep=False)
     fly(periods, 0, 10)
     for k in range(10, 210):                                  # 1 s without a command
         periods.published(stamp(k), k * PERIOD, k * PERIOD)
-    assert periods.stats.missed == 199                        # all but the newest sample
+    # the stack stopped before the simulator (the end of every flight): not a miss
+    assert (periods.stats.missed, periods.stats.unanswered_at_end) == (0, 199)
+
+
+def test_realtime_misses_are_confirmed_once_each_when_commands_come_again():
+    periods = ControlPeriods(lockstep=False)
+    fly(periods, 0, 10)
+    for k in range(10, 210):                                  # 1 s without a command
+        periods.published(stamp(k), k * PERIOD, k * PERIOD)
+    fly(periods, 210, 5)                                      # the controller is back
+    assert (periods.stats.missed, periods.stats.unanswered_at_end) == (200, 0)
 
 
 # -- speed and health -------------------------------------------------------------------
@@ -264,4 +277,4 @@ def test_the_pending_samples_are_bounded():
     for k in range(1, 10_000):
         periods.published(stamp(k), k * PERIOD, k * PERIOD)
     assert len(periods._pending) <= 64 and len(periods._judged) <= 64
-    assert periods.stats.missed == 9_998
+    assert periods.stats.unanswered_at_end == 9_998

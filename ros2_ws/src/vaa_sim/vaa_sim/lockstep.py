@@ -19,7 +19,10 @@ its command with the state's). :class:`ControlPeriods` pairs the two:
   a fast machine flies.
 * **realtime** (free-running, ``--realtime``): the physics follows the wall
   clock; a sample whose command has not arrived when the next sample is
-  published is a missed period.
+  published is a missed period, counted in ``PeriodStats.missed`` once a
+  later command shows that the flight stack was still running. The samples
+  after the last command (the stack stopped before the simulator, as at the
+  end of every flight) are ``PeriodStats.unanswered_at_end`` instead.
 
 Stamps are compared as integer nanoseconds with a tolerance of
 ``STAMP_TOLERANCE_NS`` (0.1 ms): the stamps pass through float seconds in
@@ -59,6 +62,8 @@ class PeriodStats:
 
     periods: int = 0
     missed: int = 0
+    #: free-running: samples judged missed that no later command followed (yet)
+    unanswered_at_end: int = 0
     lockstep_timeouts: int = 0
     latencies: list[float] = dataclasses.field(default_factory=list)
     gaps: list[float] = dataclasses.field(default_factory=list)
@@ -100,7 +105,7 @@ class ControlPeriods:
             for key in self._pending:
                 if key not in self._judged:
                     self._judged.add(key)
-                    stats.missed += 1
+                    stats.unanswered_at_end += 1
                     self._recent_misses.append(sim_t)
         stats.periods += 1
         if self._last_sim is not None and sim_t > self._last_sim:
@@ -134,8 +139,11 @@ class ControlPeriods:
     # -- the flight stack's side
     def command(self, stamp_ns: int, wall: float, sim_t: float) -> bool:
         """A command stamped ``stamp_ns`` arrived at ``wall``; True when lockstep (re)engages."""
+        stats = self.stats
+        stats.missed += stats.unanswered_at_end       # the stack is still running
+        stats.unanswered_at_end = 0
         if self._last_arrival is not None:
-            self.stats.gaps.append(wall - self._last_arrival)
+            stats.gaps.append(wall - self._last_arrival)
         self._last_arrival = wall
         if stamp_ns > self.latest_command_ns:
             self.latest_command_ns = stamp_ns

@@ -338,7 +338,8 @@ class SimNode(Node):
             msg.real_time_factor = periods.real_time_factor()
             msg.lockstep_engaged = periods.engaged
             msg.control_periods = periods.stats.periods
-            msg.periods_missed = periods.stats.missed
+            # live: every sample judged missed so far, confirmed by a later command or not
+            msg.periods_missed = periods.stats.missed + periods.stats.unanswered_at_end
             msg.periods_missed_recent = periods.recent_misses()
             msg.at_speed = periods.at_speed(self.sim.t)
             msg.worst_tilt = referee.worst_tilt
@@ -363,6 +364,7 @@ class SimNode(Node):
                 'real_time_factor': self.sim.t / wall if wall > 0 else math.nan,
                 'control_periods': stats.periods,
                 'periods_missed': stats.missed,
+                'periods_unanswered_at_end': stats.unanswered_at_end,
                 'lockstep_timeouts': stats.lockstep_timeouts,
                 'latency_ms': {'p50': percentile(lat, 50), 'p99': percentile(lat, 99),
                                'max': max(lat) if lat else math.nan, 'count': len(lat)},
@@ -382,7 +384,10 @@ class SimNode(Node):
         timing = (f"sim: {summary['mode']}: {summary['sim_time']:.1f} s simulated in "
                   f"{summary['wall_time']:.1f} s (x{summary['real_time_factor']:.2f} real time), "
                   f"{summary['control_periods']} control periods, "
-                  f"{summary['periods_missed']} missed; IMU -> actuator command "
+                  f"{summary['periods_missed']} missed"
+                  + (f" ({summary['periods_unanswered_at_end']} unanswered after the last "
+                     "command)" if summary['periods_unanswered_at_end'] else '')
+                  + "; IMU -> actuator command "
                   f"p50 {lat['p50']:.2f} ms, p99 {lat['p99']:.2f} ms, max {lat['max']:.2f} ms")
         # Printed, not logged: at exit the context is usually shut down already, and
         # rclpy would complain about /rosout for each line.
