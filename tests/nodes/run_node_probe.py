@@ -2,8 +2,9 @@
 
 Usage: run_node_probe.py [--hang-in-teardown S] [--bad-parameter] [--ros-args ...]
 Prints ``spinning, N objects frozen`` once its timer has fired, so a test knows
-when to send SIGINT (N: ``gc.get_freeze_count()``). ``--hang-in-teardown S`` makes destroy_node block for S seconds (as
-the Fast DDS participant teardown can) with the watchdog set to 1 s;
+when to send SIGINT (N: ``gc.get_freeze_count()``). ``--hang-in-teardown S``
+makes destroy_node block for S seconds (as the Fast DDS participant teardown
+can) with the watchdog set to 1 s;
 ``--bad-parameter`` raises a ParameterException while the node is built.
 """
 
