@@ -133,9 +133,6 @@ args=("$ROOT/graphs/sim.yaml" --params "$tmp/start.yaml")
 [[ -n "$duration" ]] && args+=(--duration "$duration")
 [[ -n "$record" ]] && args+=(--record "$record")
 [[ -n "$script" ]] && args+=(--script "$script")
-# free-running, the physics thread races the flight stack: in the vehicle process it
-# would share the Python GIL with it, so the simulator gets a process of its own
-[[ $realtime == 1 ]] && args+=(--own-process sim)
 
 python -m ground_station_fsm.banner --scenario "$scenario" \
   $([[ $realtime == 1 ]] && echo --realtime) \

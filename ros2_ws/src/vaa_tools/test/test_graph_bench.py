@@ -203,6 +203,19 @@ def test_the_markdown_report_has_the_machine_a_row_per_flight_and_nan_as_n_a():
     assert '| 0.45 |' in rows[0] and '| 0.65 | 0.45 | 0.20 |' in rows[1]
 
 
+def test_each_flight_row_shows_the_machine_speed_probe_taken_before_it():
+    flight = _flight()
+    flight.speed_probe_s = 0.1234
+    heading, row = gb.table_rows([flight])
+    assert row[heading.index('probe s')] == '0.123'
+    assert json.loads(gb.json_report([flight], {}))['flights'][0]['speed_probe_s'] == 0.1234
+
+
+def test_the_speed_probe_times_a_fixed_loop_in_seconds():
+    probe = gb.speed_probe()
+    assert 0.0 < probe < 10.0 and math.isfinite(probe)
+
+
 def test_the_json_report_writes_nan_as_null():
     report = json.loads(gb.json_report([_flight()], {'cpu_model': 'x'}))
     assert report['flights'][0]['stats']['real_time_factor'] is None

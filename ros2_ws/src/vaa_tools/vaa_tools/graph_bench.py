@@ -11,8 +11,8 @@ parameter, the FSM reads flights/figure8.txt and quits after landing, about
              classic executor (VAA_EXECUTOR=classic), free-running simulator
              (sim lockstep: false, use_sim_time: false for every node)
   realtime   as start.sh --realtime: the simulator free-running (lockstep:
-             false, use_sim_time: false) in a process of its own (--own-process
-             sim): the free-running latency targets
+             false, use_sim_time: false), process groups as in default: the
+             free-running latency targets
 
 Each configuration is flown idle and again with one CPU hog (a
 ``python3 -c 'while True: pass'`` the bench starts before the flight and kills
@@ -75,10 +75,7 @@ import yaml
 CONFIGS = ('default', 'today', 'realtime')
 #: Launcher options, environment and parameter overrides of each configuration.
 CONFIG_OPTIONS: dict[str, tuple[str, ...]] = {
-    'default': (), 'today': ('--no-process-groups',),
-    # as start.sh --realtime: a free-running physics thread would share the vehicle
-    # process's GIL with the flight stack it races, so the simulator gets its own process
-    'realtime': ('--own-process', 'sim')}
+    'default': (), 'today': ('--no-process-groups',), 'realtime': ()}
 CONFIG_ENV: dict[str, dict[str, str]] = {
     'default': {}, 'today': {'VAA_EXECUTOR': 'classic'}, 'realtime': {}}
 #: free-running on the wall clock, as ``scripts/start.sh --realtime``
@@ -359,6 +356,29 @@ class Flight:
     stats: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     directory: str = ''
+    speed_probe_s: float = NAN                 # speed_probe() just before the flight
+
+
+#: iterations of :func:`speed_probe`'s loop
+SPEED_PROBE_LOOPS = 1_000_000
+
+
+def speed_probe() -> float:
+    """[s] of the quickest of 3 runs of a fixed pure-Python loop: how fast the machine is now.
+
+    The build machine is a virtual one whose speed drifts by up to x1.7 within
+    an hour (the same loop took 0.13-0.22 s): CPU figures of flights flown at
+    different times compare only beside this number (or against the ``today``
+    configuration flown in the same run).
+    """
+    best = math.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        total = 0
+        for i in range(SPEED_PROBE_LOOPS):
+            total += i * i
+        best = min(best, time.perf_counter() - start)
+    return best
 
 
 def _num(value: Any, digits: int = 2, unit: str = '') -> str:
@@ -387,6 +407,7 @@ COLUMNS: tuple[tuple[str, Any], ...] = (
     ('RMS m', lambda f: _num(f.stats.get('tracking_rms_m'), 3)),
     ('tilt deg', lambda f: _num(f.stats.get('worst_tilt_deg'), 1)),
     ('verdict', lambda f: f.stats.get('verdict') or 'n/a'),
+    ('probe s', lambda f: _num(f.speed_probe_s, 3)),
     ('notes', lambda f: '; '.join(f.notes)),
 )
 
@@ -679,6 +700,7 @@ def fly(flight: Flight, directory: Path, domain: int, duration: float, warmup: f
         shutil.rmtree(directory)
     directory.mkdir(parents=True)
     flight.directory = str(directory)
+    flight.speed_probe_s = speed_probe()
     stats_file = directory / 'stats.json'
     params = directory / 'params.yaml'
     params.write_text(yaml.safe_dump(flight_params(flight.config, stats_file)), encoding='utf-8')
