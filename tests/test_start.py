@@ -216,3 +216,34 @@ def test_a_headless_flight_that_hits_the_ground_exits_non_zero_saying_why(tmp_pa
     assert len(verdict) == 1, text[-3000:]
     assert 'UNSAFE flight' in verdict[0] and 'ground contact(s) outside a landing' in verdict[0]
     assert result.returncode == 1, text[-3000:]
+
+
+def test_a_free_running_headless_figure8_flies_safely_with_the_simulator_in_the_vehicle_process(
+        tmp_path):
+    """`--realtime`: no lockstep, every node on the wall clock, the same process groups.
+
+    Judged by the simulator's own figures (its stats file: mode, truth's worst
+    tilt, tracking), not by the exit code alone.
+    """
+    import json
+    import os
+    import random
+
+    stats = tmp_path / 'stats.json'
+    params = tmp_path / 'params.yaml'
+    params.write_text(f'sim:\n  ros__parameters:\n    stats_file: {stats}\n', encoding='utf-8')
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
+    result = subprocess.run(
+        ['bash', str(REPO / 'scripts' / 'start.sh'), '--headless', '--no-status', '--scenario',
+         'figure8', '--realtime', '--params', str(params), '--duration', '240'],
+        env=env, capture_output=True, text=True, timeout=600, check=False)   # bounds a hang
+    text = result.stdout + result.stderr
+    assert result.returncode == 0, text[-3000:]
+    figures = json.loads(stats.read_text(encoding='utf-8'))
+    assert figures['worst_tilt_deg'] < 30.0, figures['verdict']
+    assert figures['mode'] == 'realtime' and not figures['unsafe']
+    assert figures['tracking_rms_m'] < 0.15
+    assert 0.9 < figures['real_time_factor'] < 1.1          # paced by the wall clock
+    assert '[launch]             vehicle: started' in text
+    assert 'sim: started' not in text                        # not in a process of its own
