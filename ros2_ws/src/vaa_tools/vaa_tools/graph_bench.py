@@ -366,10 +366,11 @@ SPEED_PROBE_LOOPS = 1_000_000
 def speed_probe() -> float:
     """[s] of the quickest of 3 runs of a fixed pure-Python loop: how fast the machine is now.
 
-    The build machine is a virtual one whose speed drifts by up to x1.7 within
-    an hour (the same loop took 0.13-0.22 s): CPU figures of flights flown at
-    different times compare only beside this number (or against the ``today``
-    configuration flown in the same run).
+    The build machine is a virtual one whose speed drifts: within one run of
+    ``vaa bench graph --record`` this probe took 0.056 s before the first
+    flight and 0.093-0.100 s before the others. CPU figures of flights flown
+    at different times compare only beside this number (or against the
+    ``today`` configuration flown in the same run).
     """
     best = math.inf
     for _ in range(3):
