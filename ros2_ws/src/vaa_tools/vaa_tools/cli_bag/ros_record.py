@@ -11,7 +11,7 @@ How it works, and why:
   local only if all are, keep last 5000 (a deep reader queue: 1 s at 5 kHz).
 * Receiving: the recorded topics are subscribed by a second, hidden node
   (``_NAME_rx``) that no executor spins. A receiver thread takes, every
-  ``_POLL_PERIOD`` (10 ms), everything waiting in every subscription (the
+  ``_POLL_PERIOD`` (25 ms), everything waiting in every subscription (the
   readers keep up to 5000 messages each), and looks at their QoS events
   once a second: no per-message wake-up, no wait set (rmw_fastrtps builds
   and tears one down per wait, per entity), none of the executor's
@@ -20,13 +20,16 @@ How it works, and why:
   callbacks in the SingleThreadedExecutor, 15 % waiting on a wait set of
   its own, and 9 % polling (rclpy 7.1.6's events executor gets
   15 %, but it fails on a callback that asks for the message info, which
-  the loss accounting needs). Each message
+  the loss accounting needs). Polling every 25 ms instead of 10 ms, and
+  writing every 50 ms instead of 10 ms, took `vaa bench bag`'s graph-rate
+  recorder CPU from 25-27 % to 22-24 % of a core, still with no loss at
+  5 kHz (a 25 ms poll there takes 125 messages, of 5000 kept). Each message
   is taken as CDR ``bytes`` with the middleware's message info (receive
   time -> MCAP log_time, source time -> publish_time) and only appended
   to a queue: the receiver never waits for the disk. The recorder node
   itself (discovery and publisher timers, parameters, ``/clock``) spins
   in an ordinary executor.
-* A writer thread owns the :class:`vaa_common.bag.BagWriter`: every 10 ms it
+* A writer thread owns the :class:`vaa_common.bag.BagWriter`: every 50 ms it
   writes all that is queued (splitting as configured), and it closes the
   open chunk every ``--flush-interval`` so a SIGKILL loses at most that much.
 * Nothing is lost silently. Per topic: received, written, dropped by a
@@ -85,9 +88,9 @@ from vaa_tools.cli_bag.stopping import StopFlag
 #: Messages one callback takes from its subscription at most before yielding.
 DRAIN_LIMIT = 1000
 #: The writer thread wakes up this often [s] and writes everything queued.
-_WRITER_PERIOD = 0.01
+_WRITER_PERIOD = 0.05
 #: The receiver takes what waits in every subscription this often [s].
-_POLL_PERIOD = 0.01
+_POLL_PERIOD = 0.025
 #: ... and looks at their QoS events (message lost, incompatible QoS) this often [s].
 _EVENT_PERIOD = 1.0
 _HASH = re.compile(r'^RIHS01_[0-9a-f]{64}$')
