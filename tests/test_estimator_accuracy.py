@@ -22,21 +22,50 @@ from vaa_tools import evaluate
 TOPICS = {'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose', 'esc': '/uav/esc'}
 
 
-def simulate_and_replay(tmp, name, duration=60.0, seed=1, params=None, perturb=None):
+def simulate(tmp, name, duration=60.0, seed=1):
+    """``vaa sim``: the batch simulation of a scenario -> its bag directory."""
     sim = tmp / f'{name}_sim'
     ros_batch.run_batch(scenario.load(name), duration, seed, sim)
+    return sim
+
+
+def replay_and_load(sim, tmp, label, params=None, perturb=None):
+    """``vaa replay`` of a simulated bag (with estimator parameters) -> (truth, estimates)."""
     params_file = None
     if params:
-        params_file = tmp / f'{name}_params.yaml'
+        params_file = tmp / f'{label}_params.yaml'
         params_file.write_text(yaml.safe_dump({'av_estimator': {'ros__parameters': params}}))
-    est = tmp / f'{name}_est'
+    est = tmp / f'{label}_est'
     replay(sim, est, TOPICS, params_file, perturb=perturb)
     return evaluate.load_truth(sim), evaluate.load_estimates(est)
 
 
+# Each scenario is simulated once per module (a 60 s simulation takes about 7 s, a replay
+# about 5 s on the build machine); the tests replay it with their own estimator settings.
 @pytest.fixture(scope='module')
-def figure8(tmp_path_factory):
-    return simulate_and_replay(tmp_path_factory.mktemp('f8'), 'figure8')
+def figure8_sim(tmp_path_factory):
+    return simulate(tmp_path_factory.mktemp('f8'), 'figure8')
+
+
+@pytest.fixture(scope='module')
+def figure8(figure8_sim):
+    return replay_and_load(figure8_sim, figure8_sim.parent, 'figure8')
+
+
+@pytest.fixture(scope='module')
+def mocap_dropout(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('dropout')
+    return replay_and_load(simulate(tmp, 'mocap_dropout'), tmp, 'mocap_dropout')
+
+
+@pytest.fixture(scope='module')
+def drag_runs(tmp_path_factory):
+    """shuttle_x (true c = 0.05) replayed from c = 0.025, adapted and fixed."""
+    tmp = tmp_path_factory.mktemp('drag')
+    sim = simulate(tmp, 'shuttle_x')
+    return {adapt: replay_and_load(sim, tmp, f'adapt_{adapt}',
+                                   params={'drag_coefficient': 0.025, 'drag_adapt': adapt})
+            for adapt in (True, False)}
 
 
 def test_figure8_in_3_m_s_gusts_meets_the_tilt_yaw_velocity_and_wind_targets(figure8):
@@ -47,20 +76,18 @@ def test_figure8_in_3_m_s_gusts_meets_the_tilt_yaw_velocity_and_wind_targets(fig
     assert m['wind_horizontal_rms'] < 0.3
 
 
-def test_figure8_attitude_is_better_than_the_attitude_only_mahony_baseline(figure8, tmp_path):
+def test_figure8_attitude_is_better_than_the_attitude_only_mahony_baseline(figure8, figure8_sim):
     from vaa_tools.baseline import run_mahony
     truth, est = figure8
-    sim = tmp_path / 'sim'
-    ros_batch.run_batch(scenario.load('figure8'), 60.0, 1, sim)
-    mahony, _ = run_mahony(sim)
+    mahony, _ = run_mahony(figure8_sim)
     ours = evaluate.metrics(truth, est, start=10.0)
-    theirs = evaluate.metrics(evaluate.load_truth(sim), mahony, start=10.0)
+    theirs = evaluate.metrics(truth, mahony, start=10.0)
     assert ours['tilt_rms_deg'] < theirs['tilt_rms_deg']
     assert ours['yaw_rms_deg'] < theirs['yaw_rms_deg']
 
 
-def test_during_a_10_s_vicon_dropout_tilt_and_body_velocity_stay_within_targets(tmp_path):
-    truth, est = simulate_and_replay(tmp_path, 'mocap_dropout')
+def test_during_a_10_s_vicon_dropout_tilt_and_body_velocity_stay_within_targets(mocap_dropout):
+    truth, est = mocap_dropout
     m = evaluate.metrics(truth, est, start=25.0, end=35.0)
     assert m['tilt_rms_deg'] < 1.5
     assert m['velocity_body_rms'] < 0.2
@@ -69,7 +96,7 @@ def test_during_a_10_s_vicon_dropout_tilt_and_body_velocity_stay_within_targets(
 
 
 def test_from_a_180_deg_yaw_and_60_deg_tilt_error_in_flight_it_is_below_2_deg_within_10_s(
-        tmp_path):
+        figure8_sim, tmp_path):
     state = {'done': False}
 
     def perturb(t, core):
@@ -80,7 +107,7 @@ def test_from_a_180_deg_yaw_and_60_deg_tilt_error_in_flight_it_is_below_2_deg_wi
             core.reset_attitude(tuple(bad))
             state['done'], state['t'] = True, t
 
-    truth, est = simulate_and_replay(tmp_path, 'figure8', duration=40.0, perturb=perturb)
+    truth, est = replay_and_load(figure8_sim, tmp_path, 'perturbed', perturb=perturb)
     t_reset = state['t'] - truth.t[0]
     right_after = evaluate.metrics(truth, est, start=t_reset, end=t_reset + 0.5)
     assert right_after['max_tilt_deg'] > 50.0                       # the error really was made
@@ -88,25 +115,20 @@ def test_from_a_180_deg_yaw_and_60_deg_tilt_error_in_flight_it_is_below_2_deg_wi
     assert later['attitude_rms_deg'] < 2.0 and later['max_tilt_deg'] < 2.0
 
 
-def drag_run(tmp, adapt):
-    params = {'drag_coefficient': 0.025, 'drag_adapt': adapt}      # the true c is 0.05
-    return simulate_and_replay(tmp, 'shuttle_x', params=params)
-
-
-def test_online_drag_coefficient_converges_from_a_50_percent_wrong_start(tmp_path):
-    truth, est = drag_run(tmp_path, True)
+def test_online_drag_coefficient_converges_from_a_50_percent_wrong_start(drag_runs):
+    truth, est = drag_runs[True]
     assert est.drag_coefficient[-1] == pytest.approx(0.05, rel=0.05)
 
 
-def test_adapting_a_wrong_drag_coefficient_degrades_velocity_and_attitude_less(tmp_path):
-    adapted = evaluate.metrics(*drag_run(tmp_path / 'a', True), start=20.0)
-    fixed = evaluate.metrics(*drag_run(tmp_path / 'f', False), start=20.0)
+def test_adapting_a_wrong_drag_coefficient_degrades_velocity_and_attitude_less(drag_runs):
+    adapted = evaluate.metrics(*drag_runs[True], start=20.0)
+    fixed = evaluate.metrics(*drag_runs[False], start=20.0)
     assert adapted['velocity_body_rms'] < 0.5 * fixed['velocity_body_rms']
     assert adapted['tilt_rms_deg'] <= fixed['tilt_rms_deg'] + 0.01
 
 
-def test_when_the_vicon_returns_the_published_attitude_does_not_jump(tmp_path):
-    truth, est = simulate_and_replay(tmp_path, 'mocap_dropout', duration=40.0)
+def test_when_the_vicon_returns_the_published_attitude_does_not_jump(mocap_dropout):
+    truth, est = mocap_dropout
     t = est.t - truth.t[0]
     window = (t > 34.5) & (t < 37.0)                 # the Vicon comes back at 35 s
     q = est.q_ned_frd[window]
