@@ -524,8 +524,9 @@ def test_a_process_group_runs_two_nodes_in_one_process_with_their_own_names_and_
         def ros2(*args: str) -> subprocess.CompletedProcess:
             return subprocess.run(['ros2', *args, '--spin-time', '20'], env=probe_env,
                                   capture_output=True, text=True, timeout=60, check=False)
-        nodes = ros2('node', 'list')
-        assert {'/uav/alpha', '/gs/beta'} <= set(nodes.stdout.split()), nodes.stderr
+        for name in ('/uav/alpha', '/gs/beta'):     # returns once the node is discovered
+            found = ros2('node', 'info', name)
+            assert found.returncode == 0 and found.stdout.startswith(name), found.stderr
         assert ros2('param', 'get', '/uav/alpha', 'value').stdout == 'Integer value is: 1\n'
         assert ros2('param', 'get', '/gs/beta', 'value').stdout == 'Integer value is: 2\n'
     finally:
