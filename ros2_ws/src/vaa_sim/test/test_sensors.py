@@ -111,3 +111,18 @@ def test_wind_gusts_have_the_configured_standard_deviation_and_mean():
     values = np.array([wind.step() for _ in range(200000)])
     np.testing.assert_allclose(values.mean(axis=0), params.mean_ned, atol=0.05)
     np.testing.assert_allclose(values.std(axis=0), params.gust_std, rtol=0.1)
+
+
+def test_next_step_is_quiet_exactly_when_that_step_produces_nothing():
+    sim = Simulation(SimParams(), np.random.default_rng(4))
+    hover = [SimParams().vehicle.mass * GRAVITY / 4.0] * 4
+    quiet = loud = 0
+    for _ in range(3000):                       # 3 s at 1 kHz: every sensor fires many times
+        predicted = sim.next_step_is_quiet()
+        out = sim.step(hover, True)
+        produced = (out.imu is not None or out.mag is not None or out.esc is not None
+                    or bool(out.mocap) or out.gps is not None or out.truth is not None
+                    or out.rc is not None)
+        assert predicted == (not produced), f'step to t = {out.t:.3f} s'
+        quiet, loud = quiet + predicted, loud + (not predicted)
+    assert quiet > 1000 and loud > 600          # both kinds really occur (200 Hz IMU alone: 600)

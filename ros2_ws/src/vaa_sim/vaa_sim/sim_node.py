@@ -263,7 +263,11 @@ class SimNode(Node):
         while self._running:
             now = time.monotonic()
             target = (now - wall0) * self.rtf
-            if target < sim.t:                          # ahead of the wall clock: wait
+            # Ahead of the wall clock: wait, except in engaged lockstep for a step that
+            # publishes nothing (its command is already known: a burst of them costs one
+            # wake-up instead of one per physics step; docs/SIMULATOR.md, "Pacing").
+            if target < sim.t and not (periods.lockstep and periods.engaged
+                                       and sim.next_step_is_quiet()):
                 time.sleep(min(0.002, (sim.t - target) / self.rtf))
                 continue
             if target - sim.t > 0.25 or (periods.engaged and target - sim.t > 0.02):

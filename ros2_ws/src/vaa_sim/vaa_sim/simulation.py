@@ -138,6 +138,15 @@ class Simulation:
             raise ValueError('RC needs 8 finite channels in [-1, 1]')
         self.rc_channels, self.rc_valid = values, bool(valid)
 
+    def next_step_is_quiet(self) -> bool:
+        """True when the next :meth:`step` produces no sensor sample and no delivery.
+
+        The live simulator's lockstep pacing computes such steps without waiting
+        for the wall clock: nothing is published at their time, so when they are
+        computed changes nothing that anybody sees.
+        """
+        return (self.steps + 1) * self.dt + 1e-9 < self._next_event
+
     def step(self, thrust_command, armed: bool) -> StepOutput:
         """Advance one physics period with motor thrusts [N] and the arming state."""
         self.armed = bool(armed)
