@@ -229,6 +229,19 @@ def test_repeats_are_summarised_by_their_median():
     assert rows[1][:3] == ['default', 'idle', '3'] and rows[1][7] == '0.900'
 
 
+def test_each_recorded_flight_is_flown_right_after_its_unrecorded_default_twin():
+    plan = gb._plan(['default', 'realtime'], ['idle', 'hog'], 2, True)
+    assert [f.label for f in plan] == [
+        'default-idle-1', 'default-idle-record-1', 'default-idle-2', 'default-idle-record-2',
+        'default-hog-1', 'default-hog-2', 'realtime-idle-1', 'realtime-idle-2',
+        'realtime-hog-1', 'realtime-hog-2']
+    assert [f.record for f in plan].count(True) == 2
+    assert all(f.config == 'default' and f.load == 'idle' for f in plan if f.record)
+    assert [f.label for f in gb._plan(['today'], ['hog'], 1, True)] == ['today-hog',
+                                                                        'default-hog-record']
+    assert not any(f.record for f in gb._plan(['default'], ['idle'], 3, False))
+
+
 def test_configurations_are_checked_and_the_free_running_ones_change_the_parameters(tmp_path):
     assert gb.parse_configs('today, default,today') == ['today', 'default']
     with pytest.raises(ValueError, match='fast'):

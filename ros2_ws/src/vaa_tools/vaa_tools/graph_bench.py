@@ -16,8 +16,9 @@ parameter, the FSM reads flights/figure8.txt and quits after landing, about
 
 Each configuration is flown idle and again with one CPU hog (a
 ``python3 -c 'while True: pass'`` the bench starts before the flight and kills
-after it, on every exit path). ``--record`` flies the default configuration
-once more with the recorder (``--record DIR``) to measure the recorder's CPU.
+after it, on every exit path). ``--record`` flies each default flight of the
+first load (idle, or the hog with ``--hog``; ``--repeat`` of them) once more
+right after it, with the recorder (``--record DIR``): what recording costs.
 
 Per flight:
 
@@ -833,14 +834,27 @@ def _raise_interrupted(signum: int, frame: Any) -> None:
 
 def _plan(configs: Sequence[str], loads: Sequence[str], repeat: int, record: bool
           ) -> list[Flight]:
+    """The flights in flying order.
+
+    With ``record``, each of the ``repeat`` default flights under the first
+    load is followed at once by its recorded twin (the machine's speed drifts:
+    a pair flown back to back is the fair comparison); without the default
+    configuration in ``configs``, the recorded flights come last.
+    """
     flights = []
+
+    def recorded(i: int) -> Flight:
+        label = f'default-{loads[0]}-record' + (f'-{i}' if repeat > 1 else '')
+        return Flight(label, 'default', loads[0], i, True)
     for config in configs:
         for load in loads:
             for i in range(1, repeat + 1):
                 label = f'{config}-{load}' + (f'-{i}' if repeat > 1 else '')
                 flights.append(Flight(label, config, load, i))
-    if record:
-        flights.append(Flight(f'default-{loads[0]}-record', 'default', loads[0], 1, True))
+                if record and config == 'default' and load == loads[0]:
+                    flights.append(recorded(i))
+    if record and 'default' not in configs:
+        flights += [recorded(i) for i in range(1, repeat + 1)]
     return flights
 
 
@@ -931,8 +945,9 @@ def add_parser(targets: argparse._SubParsersAction) -> None:
     p.add_argument('--repeat', type=int, default=1, metavar='N',
                    help='flights per configuration and load (default 1)')
     p.add_argument('--record', action='store_true',
-                   help='also fly the default configuration once with the recorder '
-                        '(launcher --record; the bag is deleted after measuring)')
+                   help='also fly each default flight of the first load again, right '
+                        'after it, with the recorder (launcher --record; the bag is '
+                        'deleted after measuring)')
     p.add_argument('--domain', type=int, default=77, metavar='ID',
                    help='ROS_DOMAIN_ID of the flights (default 77)')
     p.add_argument('--out', default='bench-graph', metavar='DIR',
