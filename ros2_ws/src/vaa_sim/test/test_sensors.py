@@ -114,9 +114,11 @@ def test_wind_gusts_have_the_configured_standard_deviation_and_mean():
 
 
 def test_next_step_is_quiet_exactly_when_that_step_produces_nothing():
-    sim = Simulation(SimParams(), np.random.default_rng(4))
-    hover = [SimParams().vehicle.mass * GRAVITY / 4.0] * 4
-    quiet = loud = 0
+    params = SimParams()
+    sim = Simulation(params, np.random.default_rng(4))
+    hover = [params.vehicle.mass * GRAVITY / 4.0] * 4
+    quiet = 0
+    counts = {'imu': 0, 'mag': 0, 'esc': 0, 'rc': 0}
     for _ in range(3000):                       # 3 s at 1 kHz: every sensor fires many times
         predicted = sim.next_step_is_quiet()
         out = sim.step(hover, True)
@@ -124,5 +126,12 @@ def test_next_step_is_quiet_exactly_when_that_step_produces_nothing():
                     or bool(out.mocap) or out.gps is not None or out.truth is not None
                     or out.rc is not None)
         assert predicted == (not produced), f'step to t = {out.t:.3f} s'
-        quiet, loud = quiet + predicted, loud + (not predicted)
-    assert quiet > 1000 and loud > 600          # both kinds really occur (200 Hz IMU alone: 600)
+        quiet += predicted
+        for name in counts:
+            counts[name] += getattr(out, name) is not None
+    # the quiet steps skip no sample: every sensor still comes at its rate
+    rates = {'imu': params.imu.rate, 'mag': params.mag.rate, 'esc': params.mocap.esc_rate,
+             'rc': params.mocap.rc_rate}
+    for name, rate in rates.items():
+        assert abs(counts[name] - 3.0 * rate) <= 1, (name, counts[name])
+    assert quiet > 1000                         # and there are quiet steps to skip waiting for

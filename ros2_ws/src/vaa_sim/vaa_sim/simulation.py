@@ -96,7 +96,7 @@ class _Schedule:
         self.next += self.period
         if self.next <= t:                      # never fall behind by more than one period
             self.next = t + self.period
-        return True
+        return (self.steps + 1) * self.dt + 1e-9 < self._next_event
 
 
 class Simulation:
@@ -150,6 +150,7 @@ class Simulation:
     def step(self, thrust_command, armed: bool) -> StepOutput:
         """Advance one physics period with motor thrusts [N] and the arming state."""
         self.armed = bool(armed)
+        quiet = self.next_step_is_quiet()
         vehicle = self.vehicle
         if self._has_weak_motor:
             efficiency = [1.0, 1.0, 1.0, 1.0]
@@ -163,7 +164,7 @@ class Simulation:
         t = self.t
         out = StepOutput(t)
         sched = self._sched
-        if t + 1e-9 < self._next_event:
+        if quiet:
             return out                          # fast path: no sensor due this step
         if sched['imu'].due(t):
             sample = self.imu.sample(t, *vehicle.imu_average())
