@@ -96,7 +96,7 @@ class _Schedule:
         self.next += self.period
         if self.next <= t:                      # never fall behind by more than one period
             self.next = t + self.period
-        return (self.steps + 1) * self.dt + 1e-9 < self._next_event
+        return True
 
 
 class Simulation:
