@@ -12,6 +12,8 @@
   <exec_depend>vaa_common</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-websockets</exec_depend>
+  <exec_depend>python3-transforms3d</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
