@@ -120,3 +120,12 @@ nodes:
     namespace: /gs
     group: gs
     nice: 10              # a display: it yields the CPU to the flight stack
+
+  # The phone web page and its websocket (docs/PHONE.md): tilt the phone to fly in
+  # state 17. start.sh gives it a port, the host and a pairing token file per start.
+  - name: phone_bridge
+    package: ground_station_fsm
+    executable: phone_bridge
+    namespace: /gs
+    group: gs
+    param_files: [$(find-pkg-share ground_station_fsm)/config/phone_bridge.yaml]

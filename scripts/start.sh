@@ -17,12 +17,13 @@ usage() {
   cat <<'EOF'
 usage: scripts/start.sh [--headless] [--scenario NAME] [--duration S] [--record DIR]
                         [--script FILE] [--params FILE] [--realtime] [--no-status]
-                        [--list-scenarios]
+                        [--phone-host HOST] [--phone-port PORT] [--phone-cert FILE
+                        --phone-key FILE] [--no-phone] [--list-scenarios]
 
 Starts the simulated vehicle and the flight stack (sim, radio_link,
 mc_quat_pos_control, av_estimator, mc_att_vel_controller, ground_station_fsm,
-status_line) with scripts/launch.py, after `scripts/setup.sh` if anything
-needs building.
+status_line, phone_bridge) with scripts/launch.py, after `scripts/setup.sh` if
+anything needs building.
 
   --scenario NAME   simulator scenario (wind, vehicle, faults; `--list-scenarios`);
                     default hover. Its `mission` is for batch runs (`vaa sim`):
@@ -38,10 +39,20 @@ needs building.
                     use_sim_time): a slow machine then flies worse, not slower.
                     Default: lockstep simulated time (docs/SIMULATOR.md)
   --no-status       without the one-line live status
+  --phone-host HOST where the phone page listens: 127.0.0.1 (default, this
+                    machine only) or 0.0.0.0 (the network, so a phone can fly;
+                    mobile browsers give motion sensors only to https pages:
+                    add --phone-cert/--phone-key, docs/PHONE.md)
+  --phone-port PORT its TCP port (default 8765, or the next free one up to 8785)
+  --phone-cert FILE, --phone-key FILE
+                    PEM certificate and key: serve the page over https/wss
+  --no-phone        without the phone page (phone_bridge)
   -h, --help        this text
 
-Ctrl-C lands the vehicle first when it is airborne, then stops everything.
-Headless, the exit code is non-zero when the simulator's referee judged the
+The phone page's URL carries a pairing token drawn at every start (printed
+in the banner, with a QR code when interactive); without it the page can
+neither watch nor fly. Ctrl-C lands the vehicle first when it is airborne,
+then stops everything. Headless, the exit code is non-zero when the simulator's referee judged the
 flight unsafe (true tilt beyond 60 deg, or a ground contact outside a landing):
 it says so in one line (`sim: referee: UNSAFE flight: ...`).
 EOF
@@ -55,6 +66,11 @@ script=""
 params=""
 status=1
 realtime=0
+phone=1
+phone_host=127.0.0.1
+phone_port=""
+phone_cert=""
+phone_key=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --headless) headless=1; shift ;;
@@ -65,6 +81,11 @@ while [[ $# -gt 0 ]]; do
     --params) params="${2:?--params needs a file}"; shift 2 ;;
     --no-status) status=0; shift ;;
     --realtime) realtime=1; shift ;;
+    --no-phone) phone=0; shift ;;
+    --phone-host) phone_host="${2:?--phone-host needs an address}"; shift 2 ;;
+    --phone-port) phone_port="${2:?--phone-port needs a port}"; shift 2 ;;
+    --phone-cert) phone_cert="${2:?--phone-cert needs a file}"; shift 2 ;;
+    --phone-key) phone_key="${2:?--phone-key needs a file}"; shift 2 ;;
     --list-scenarios) list=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "start.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
@@ -108,11 +129,35 @@ fi
 
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
+if [[ $phone == 1 ]]; then
+  if [[ -n "$phone_port" ]] && ! [[ "$phone_port" =~ ^[0-9]+$ && "$phone_port" -le 65535 ]]; then
+    echo "start.sh: --phone-port must be a TCP port 0-65535, not '$phone_port'" >&2
+    exit 2
+  fi
+  if [[ -n "$phone_cert$phone_key" ]] && ! [[ -f "$phone_cert" && -f "$phone_key" ]]; then
+    echo "start.sh: --phone-cert and --phone-key need two existing PEM files" >&2
+    exit 2
+  fi
+  # a free port: the one asked for, or 8765 and up (another start.sh may hold 8765)
+  if ! phone_port="$(python -m ground_station_fsm.phone_page free-port "$phone_host" \
+                     ${phone_port:+--exact "$phone_port"})"; then
+    exit 2
+  fi
+  # the pairing token: new at every start, readable by this user only, never a parameter value
+  (umask 077; python -c 'import secrets; print(secrets.token_urlsafe(12))' >"$tmp/phone_token")
+fi
 # the scenario reaches the sim node as a parameter; a user's --params file is merged over it
-python - "$scenario" "$params" "$tmp/start.yaml" "$realtime" <<'PY'
-import sys, yaml
+python - "$scenario" "$params" "$tmp/start.yaml" "$realtime" "$phone" "$phone_host" \
+    "$phone_port" "$tmp/phone_token" "$phone_cert" "$phone_key" <<'PY'
+import os, sys, yaml
 scenario, user, out, realtime = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4] == '1'
+phone, host, port, token_file, cert, key = sys.argv[5:11]
 merged = {'sim': {'ros__parameters': {'scenario': scenario}}}
+if phone == '1':
+    merged['phone_bridge'] = {'ros__parameters': {
+        'host': host, 'port': int(port), 'token_file': token_file,
+        'tls_cert': os.path.abspath(cert) if cert else '',
+        'tls_key': os.path.abspath(key) if key else ''}}
 if realtime:   # free-running: the wall clock for every node, no /clock, no lockstep
     merged['sim']['ros__parameters'].update(lockstep=False, publish_clock=False)
     merged['/**'] = {'ros__parameters': {'use_sim_time': False}}
@@ -130,13 +175,22 @@ PY
 
 args=("$ROOT/graphs/sim.yaml" --params "$tmp/start.yaml")
 [[ $status == 0 ]] && args+=(--skip status_line)
+[[ $phone == 0 ]] && args+=(--skip phone_bridge)
 [[ -n "$duration" ]] && args+=(--duration "$duration")
 [[ -n "$record" ]] && args+=(--record "$record")
 [[ -n "$script" ]] && args+=(--script "$script")
 
-python -m ground_station_fsm.banner --scenario "$scenario" \
-  $([[ $realtime == 1 ]] && echo --realtime) \
-  ${script:+--script "$script"} ${record:+--record "$record"} >&2
+banner=(--scenario "$scenario")
+[[ $realtime == 1 ]] && banner+=(--realtime)
+[[ -n "$script" ]] && banner+=(--script "$script")
+[[ -n "$record" ]] && banner+=(--record "$record")
+if [[ $phone == 1 ]]; then
+  banner+=(--phone-host "$phone_host" --phone-port "$phone_port"
+           --phone-token-file "$tmp/phone_token")
+  [[ -n "$phone_cert" ]] && banner+=(--phone-tls)
+  [[ $headless == 0 ]] && banner+=(--phone-qr)
+fi
+python -m ground_station_fsm.banner "${banner[@]}" >&2
 
 set +e
 python "$ROOT/scripts/launch.py" "${args[@]}"

@@ -356,8 +356,8 @@ def test_talker_and_listener_wired_over_dds_through_the_launcher(ros_env, tmp_pa
 VEHICLE = ('sim', 'mc_quat_pos_control', 'av_estimator', 'mc_att_vel_controller')
 
 
-@pytest.mark.parametrize(('options', 'processes'), [((), 4), (('--no-process-groups',), 7)])
-def test_the_simulation_graph_starts_all_seven_nodes_and_exits_0_after_its_duration(
+@pytest.mark.parametrize(('options', 'processes'), [((), 5), (('--no-process-groups',), 8)])
+def test_the_simulation_graph_starts_all_eight_nodes_and_exits_0_after_its_duration(
         ros_env, options, processes):
     # graphs/sim.yaml runs the four vehicle nodes in one process, `vehicle`
     result = launch(REPO / 'graphs' / 'sim.yaml', ros_env, '--duration', '8', *options,
@@ -376,9 +376,9 @@ def test_the_simulation_graph_starts_all_seven_nodes_and_exits_0_after_its_durat
                    for line in lines), f'no log line of {name}'
     started = [line.split(']', 1)[1].split(':')[0].strip() for line in lines
                if line.startswith('[launch]') and ': started, pid' in line]
-    assert started == (['vehicle', 'radio_link', 'ground_station_fsm', 'status_line'] if grouped
-                       else ['sim', 'radio_link', *VEHICLE[1:], 'ground_station_fsm',
-                             'status_line'])
+    ground = ['ground_station_fsm', 'status_line', 'phone_bridge']
+    assert started == (['vehicle', 'radio_link', *ground] if grouped
+                       else ['sim', 'radio_link', *VEHICLE[1:], *ground])
     assert f'all {processes} processes ended cleanly (exit code 0)' in lines[-1]
 
 
@@ -390,7 +390,7 @@ def test_only_namespace_and_params_reach_the_real_node(ros_env, tmp_path):
     assert result.returncode == 0, result.stderr
     started = {line.split(']', 1)[1].split(':')[0].strip()
                for line in result.stderr.splitlines() if ': started' in line}
-    assert started == {'radio_link', 'ground_station_fsm', 'status_line'}     # group gs only
+    assert started == {'radio_link', 'ground_station_fsm', 'status_line', 'phone_bridge'}  # gs
     assert any('[uav2.gs.radio_link]' in line and 'latency 50.0 +- 2.0 ms' in line
                for line in result.stderr.splitlines())
 

@@ -11,12 +11,14 @@ import sys
 import textwrap
 from collections.abc import Sequence
 
+from ground_station_fsm.phone_page import LOOPBACK, page_url, qr_text
 from ground_station_fsm.states import TABLE
 
 NODES = ('sim (simulated vehicle, sensors, wind)', 'radio_link (the 3DR radio, 40 Hz Vicon)',
          'mc_quat_pos_control (Vicon velocity)', 'av_estimator (the two coupled filters)',
          'mc_att_vel_controller (velocity + attitude control, failsafes)',
-         'ground_station_fsm (this prompt)', 'status_line (one line every few seconds)')
+         'ground_station_fsm (this prompt)', 'status_line (one line every few seconds)',
+         'phone_bridge (the phone page)')
 
 
 CLOCKS = {
@@ -29,9 +31,25 @@ CLOCKS = {
 }
 
 
+def phone_lines(url: str, host: str, qr: bool) -> list[str]:
+    """Where the phone page is: its URL (with the pairing token) and, asked for, a QR code."""
+    lines = ['', f'Phone: open {url}',
+             '  (the #token=... part pairs the page; a new token at every start)']
+    if host in LOOPBACK:
+        lines.append('  Listening on this machine only: --phone-host 0.0.0.0 lets a phone in '
+                     '(docs/PHONE.md).')
+    else:
+        lines.append(f'  Listening on {host}: any device on this network can open the page.')
+    if qr:
+        code = qr_text(url)
+        if code:
+            lines += ['  Scan to open it:', *code.rstrip('\n').split('\n')]
+    return lines
+
+
 def text(scenario: str, script: str | None = None, record: str | None = None,
-         width: int = 78, realtime: bool = False) -> str:
-    """The banner as one string."""
+         width: int = 78, realtime: bool = False, phone: list[str] | None = None) -> str:
+    """The banner as one string; ``phone`` the lines of :func:`phone_lines`."""
     lines = ['=' * width,
              f'VAA quadrotor stack: simulated flight, scenario {scenario!r}', '',
              *textwrap.wrap('Running: ' + '; '.join(n.split(' (')[0] for n in NODES) + '.',
@@ -54,6 +72,7 @@ def text(scenario: str, script: str | None = None, record: str | None = None,
               "  ros2 topic pub -1 /gs/fsm/command vaa_msgs/msg/FsmCommand '{state: 2}'"]
     if record:
         lines.append(f'Recording every topic into {record} (ros2 bag info {record}).')
+    lines += phone or []
     lines += ['Ctrl-C lands the vehicle first when it is airborne, then stops everything.',
               '=' * width]
     return '\n'.join(lines)
@@ -68,8 +87,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--record')
     parser.add_argument('--realtime', action='store_true',
                         help='the graph runs free on the wall clock (start.sh --realtime)')
+    parser.add_argument('--phone-host', help='where the phone page listens')
+    parser.add_argument('--phone-port', type=int, help='its port')
+    parser.add_argument('--phone-token-file', help='the pairing token (start.sh draws it)')
+    parser.add_argument('--phone-tls', action='store_true', help='the page is https')
+    parser.add_argument('--phone-qr', action='store_true', help='also a QR code of the URL')
     args = parser.parse_args(argv)
-    print(text(args.scenario, args.script, args.record, realtime=args.realtime))
+    phone = None
+    if args.phone_port is not None:
+        host = args.phone_host or '127.0.0.1'
+        token = None
+        if args.phone_token_file:
+            with open(args.phone_token_file, encoding='utf-8') as f:
+                token = f.read().strip()
+        phone = phone_lines(page_url(host, args.phone_port, args.phone_tls, token), host,
+                            args.phone_qr)
+    print(text(args.scenario, args.script, args.record, realtime=args.realtime, phone=phone))
     return 0
 
 

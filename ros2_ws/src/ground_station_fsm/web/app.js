@@ -238,10 +238,10 @@ function showState(s) {
   $('armed').textContent = v ? (v.armed ? (v.failsafe ? `armed, failsafe ${v.failsafe}` : 'armed') : 'disarmed') : 'vehicle -';
   $('armed').className = `pill ${v ? (v.failsafe ? 'bad' : v.armed ? 'warn' : '') : 'bad'}`;
   const e = s.estimate;
-  $('pos').textContent = e ? fmt(e.position_ned) : '-';
-  $('vel').textContent = e ? fmt(e.velocity_c) : '-';
-  $('att').textContent = e ? fmt(e.rpy.map((x) => x / DEG), 1) : '-';
-  $('want').textContent = s.desired ? fmt(s.desired.velocity_c) : '-';
+  $('pos').textContent = e ? fmt(e.position_ned, 1) : '-';
+  $('vel').textContent = e ? fmt(e.velocity_c.slice(0, 2)) : '-';
+  $('att').textContent = e ? fmt(e.rpy.map((x) => x / DEG), 0) : '-';
+  $('want').textContent = s.desired ? fmt(s.desired.velocity_c.slice(0, 2)) : '-';
   const l = s.link;
   $('link').textContent = l ? `${l.up ? 'up' : 'DOWN'}, mocap ${l.mocap_rate === null ? '-' : l.mocap_rate.toFixed(0)} Hz, lost ${l.lost}` : '-';
   if (s.pilot !== undefined && app.role !== 'pilot') setRole('viewer', s.pilot);

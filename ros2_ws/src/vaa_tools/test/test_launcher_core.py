@@ -403,7 +403,7 @@ def test_an_exit_is_described_by_code_or_signal():
 # -- the project's graph and the command line ---------------------------------------------
 
 
-def test_the_simulation_graph_holds_the_seven_nodes_in_their_groups():
+def test_the_simulation_graph_holds_the_eight_nodes_in_their_groups():
     graph = load_graph(REPO / 'graphs' / 'sim.yaml')
     assert [(n.name, n.package, n.executable, n.group, n.namespace) for n in graph.nodes] == [
         ('sim', 'vaa_sim', 'sim', 'uav', '/uav'),
@@ -412,7 +412,8 @@ def test_the_simulation_graph_holds_the_seven_nodes_in_their_groups():
         ('av_estimator', 'vaa_estimator', 'av_estimator', 'uav', '/uav'),
         ('mc_att_vel_controller', 'vaa_controller', 'mc_att_vel_controller', 'uav', '/uav'),
         ('ground_station_fsm', 'ground_station_fsm', 'ground_station_fsm', 'gs', '/gs'),
-        ('status_line', 'vaa_tools', 'status_line', 'gs', '/gs')]
+        ('status_line', 'vaa_tools', 'status_line', 'gs', '/gs'),
+        ('phone_bridge', 'ground_station_fsm', 'phone_bridge', 'gs', '/gs')]
     assert all(n.restart.policy == 'never' for n in graph.nodes)
     assert [n.name for n in graph.nodes if n.console] == ['ground_station_fsm']
 
@@ -424,11 +425,12 @@ def test_the_simulation_graph_resolves_in_the_built_workspace(tmp_path):
     assert all(Path(p.argv[0]).is_file() for p in plan)
     assert [(p.name, p.nodes) for p in plan] == [
         ('vehicle', ('sim', 'mc_quat_pos_control', 'av_estimator', 'mc_att_vel_controller')),
-        ('radio_link', ()), ('ground_station_fsm', ()), ('status_line', ())]
+        ('radio_link', ()), ('ground_station_fsm', ()), ('status_line', ()),
+        ('phone_bridge', ())]
     assert sorted(f.name for f in tmp_path.iterdir()) == [
         'av_estimator.00.params.yaml', 'ground_station_fsm.00.params.yaml',
         'mc_att_vel_controller.00.params.yaml', 'mc_quat_pos_control.00.params.yaml',
-        'radio_link.00.params.yaml', 'sim.00.params.yaml']
+        'phone_bridge.00.params.yaml', 'radio_link.00.params.yaml', 'sim.00.params.yaml']
 
 
 def test_list_prints_the_selected_nodes(capsys, tmp_path):
@@ -609,4 +611,4 @@ def test_the_simulation_graph_runs_the_vehicle_nodes_in_one_process(tmp_path):
     assert {n.name: n.process for n in graph.nodes} == {
         'sim': 'vehicle', 'radio_link': None, 'mc_quat_pos_control': 'vehicle',
         'av_estimator': 'vehicle', 'mc_att_vel_controller': 'vehicle',
-        'ground_station_fsm': None, 'status_line': None}
+        'ground_station_fsm': None, 'status_line': None, 'phone_bridge': None}
