@@ -7,6 +7,7 @@
 #   colcon  colcon test + colcon test-result --verbose (the packages' test/ folders)
 #   tests   pytest tests/ (cross-package, wiring and end-to-end tests, real processes)
 #   lint    ruff check (configured in pyproject.toml), counted as one check
+# Installs Debian's chromium (apt, as root) when missing: the phone page tests drive it.
 # Exit status is non-zero if anything failed or if no test ran.
 set -uo pipefail
 
@@ -40,6 +41,21 @@ colcon_rc=$?
 (cd "$REPO/ros2_ws" && colcon test-result --test-result-base "$RESULTS/colcon" --verbose)
 result_rc=$?
 [[ $colcon_rc -eq 0 ]] && colcon_rc=$result_rc
+
+# The phone page tests drive Debian's Chromium with Playwright (tests/browser.py): install it
+# when it is missing (as root or with password-less sudo; Playwright never downloads a browser).
+install_chromium() {
+  local sudo=()
+  [[ $(id -u) -ne 0 ]] && sudo=(sudo -n)
+  local apt=("${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get)
+  "${apt[@]}" install -y --no-install-recommends chromium ||
+    { "${apt[@]}" update && "${apt[@]}" install -y --no-install-recommends chromium; }
+}
+if [[ -z "${VAA_CHROMIUM:-}" ]] && ! command -v chromium >/dev/null 2>&1; then
+  echo "test: installing Debian's chromium for the browser tests (log: .logs/apt-chromium.log)"
+  install_chromium >"$REPO/.logs/apt-chromium.log" 2>&1 ||
+    echo "test: chromium could not be installed: the browser tests will fail (see the log)"
+fi
 
 echo "test: [tests] pytest tests/"
 python -m pytest "$REPO/tests" -p no:cacheprovider --junitxml="$RESULTS/tests/pytest.xml" -q

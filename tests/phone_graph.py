@@ -35,6 +35,7 @@ class PhoneGraph(Graph):
 
     def __init__(self, env: dict[str, str], tmp: Path, *params: str):
         super().__init__(env)
+        self.env = env
         self.port = free_port()
         self.token_file = tmp / 'token'
         self.token_file.write_text(TOKEN + '\n', encoding='utf-8')

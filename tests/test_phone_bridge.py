@@ -13,6 +13,7 @@ import os
 import random
 import socket
 import statistics
+import subprocess
 import threading
 import time
 import urllib.error
@@ -89,6 +90,25 @@ def wait_state(phone: PhoneGraph, ws, code: int, timeout: float) -> None:
 def pair(ws, name: str = 'test phone') -> dict:
     ws.send(hello(name=name))
     return recv_until(ws, lambda m: m['type'] in ('ack', 'error'))
+
+
+def subscriptions(phone: PhoneGraph) -> set[str]:
+    """The topics the bridge subscribes now (``ros2 node info``)."""
+    out = subprocess.run(['ros2', 'node', 'info', '/phone_bridge'], env=phone.env,
+                         capture_output=True, text=True, timeout=30, check=True).stdout
+    block = out.split('Subscribers:', 1)[1].split('Publishers:', 1)[0]
+    return {line.split(':')[0].strip() for line in block.splitlines() if line.strip()}
+
+
+def test_the_bridge_hears_the_telemetry_only_while_a_client_is_paired(phone):
+    assert subscriptions(phone) == {'/gs/fsm/state'}
+    with connect(phone.ws_url) as ws:
+        pair(ws)
+        recv_until(ws, lambda m: m['type'] == 'state' and m['estimate'] is not None)
+        # (here remapped to the stand-in vehicle's /uav topics: no radio in this graph)
+        assert subscriptions(phone) == {'/gs/fsm/state', '/uav/estimator/state',
+                                        '/uav/control/status', '/gs/link/status',
+                                        '/gs/setpoint'}
 
 
 def test_the_page_and_its_two_files_are_served_and_nothing_else(phone):

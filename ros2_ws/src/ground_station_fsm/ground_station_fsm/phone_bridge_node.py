@@ -64,6 +64,8 @@ from vaa_msgs.msg import (
 #: files the page is made of (anything else is 404)
 WEB_FILES = ('index.html', 'app.js', 'style.css')
 SEND_TIMEOUT_S = 5.0        # a client whose socket takes longer to drain is dropped
+TELEMETRY_CHECK_S = 0.25   # [s] how soon the telemetry is subscribed after a client pairs
+TELEMETRY_LINGER_S = 10.0  # [s] kept that long after the last client left (a reload)
 PING_S = 5.0                # keepalive: a client that answers no ping for 5 s is dropped
 OUTBOX_LIMIT = 32           # messages waiting for a slow client; beyond: dropped, counted
 STATS_PERIOD_S = 10.0       # how often drop/refusal counters are logged (when they moved)
@@ -126,15 +128,11 @@ class PhoneBridgeNode(Node):
         self.phone_pub = self.create_publisher(PhoneCommand, '/gs/phone/command', CONTROL)
         self.fsm_pub = self.create_publisher(FsmCommand, '/gs/fsm/command', CONTROL)
         self.create_subscription(FsmState, '/gs/fsm/state', self._on_fsm, LATCHED)
-        self.create_subscription(EstimatorState, '/gs/estimator/state',
-                                 lambda m: setattr(self.latest, 'estimate', m), CONTROL)
-        self.create_subscription(ControllerStatus, '/gs/control/status',
-                                 lambda m: setattr(self.latest, 'status', m), CONTROL)
-        self.create_subscription(LinkStatus, '/gs/link/status',
-                                 lambda m: setattr(self.latest, 'link', m), CONTROL)
-        self.create_subscription(TrajectorySetpoint, '/gs/setpoint',
-                                 lambda m: setattr(self.latest, 'setpoint', m), CONTROL,
-                                 raw=True)
+        # the telemetry the page shows is subscribed only while a client is paired: with
+        # nobody on the page the bridge hears one 1 Hz topic (about 90 fewer callbacks/s)
+        self._telemetry: list[Any] = []
+        self._idle_since: float | None = time.monotonic()
+        self.create_timer(TELEMETRY_CHECK_S, self._manage_telemetry)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stop: asyncio.Event | None = None
         self._ready = threading.Event()
@@ -242,6 +240,34 @@ class PhoneBridgeNode(Node):
 
     def _on_fsm(self, msg: FsmState) -> None:
         self.latest.fsm = msg
+
+    def _manage_telemetry(self) -> None:
+        """Timer (executor thread): subscribe the telemetry while clients are paired."""
+        wanted = bool(self.core.paired_clients())
+        now = time.monotonic()
+        if wanted:
+            self._idle_since = None
+            if not self._telemetry:
+                store = self.latest
+                self._telemetry = [
+                    self.create_subscription(EstimatorState, '/gs/estimator/state',
+                                             lambda m: setattr(store, 'estimate', m), CONTROL),
+                    self.create_subscription(ControllerStatus, '/gs/control/status',
+                                             lambda m: setattr(store, 'status', m), CONTROL),
+                    self.create_subscription(LinkStatus, '/gs/link/status',
+                                             lambda m: setattr(store, 'link', m), CONTROL),
+                    self.create_subscription(TrajectorySetpoint, '/gs/setpoint',
+                                             lambda m: setattr(store, 'setpoint', m), CONTROL,
+                                             raw=True)]
+            return
+        if self._idle_since is None:
+            self._idle_since = now
+        if self._telemetry and now - self._idle_since >= TELEMETRY_LINGER_S:
+            for subscription in self._telemetry:
+                self.destroy_subscription(subscription)
+            self._telemetry = []
+            self.latest.estimate = self.latest.status = self.latest.link = None
+            self.latest.setpoint = None
 
     def _publish(self, action: core.Publish) -> None:
         msg = PhoneCommand()

@@ -243,7 +243,8 @@ function showState(s) {
   $('att').textContent = e ? fmt(e.rpy.map((x) => x / DEG), 0) : '-';
   $('want').textContent = s.desired ? fmt(s.desired.velocity_c.slice(0, 2)) : '-';
   const l = s.link;
-  $('link').textContent = l ? `${l.up ? 'up' : 'DOWN'}, mocap ${l.mocap_rate === null ? '-' : l.mocap_rate.toFixed(0)} Hz, lost ${l.lost}` : '-';
+  $('link').textContent = l ? `${l.up ? 'up' : 'DOWN'} ${l.mocap_rate === null ? '-' : l.mocap_rate.toFixed(0)} Hz` : '-';
+  $('link').title = l ? `radio ${l.up ? 'up' : 'down'}, Vicon relayed at ${l.mocap_rate} Hz, ${l.lost} messages lost` : '';
   if (s.pilot !== undefined && app.role !== 'pilot') setRole('viewer', s.pilot);
   app.history.push({ t: performance.now() / 1000, want: s.desired ? s.desired.velocity_c : null,
                      have: e ? e.velocity_c : null });
