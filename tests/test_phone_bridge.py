@@ -14,13 +14,15 @@ import random
 import socket
 import statistics
 import subprocess
+import sys
 import threading
 import time
 import urllib.error
 import urllib.request
 
 import pytest
-from phone_graph import PhoneGraph, hello, velocity
+from phone_graph import PhoneGraph, free_port, hello, velocity
+from test_fsm_wiring import Proc
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
@@ -254,44 +256,6 @@ def flood(url: str, paired: bool, seconds: float, rate: float, stats: dict) -> N
     stats['sent'] = stats.get('sent', 0) + n
 
 
-def test_100_malformed_messages_a_second_for_10_s_leave_the_pilots_controls_answering(phone):
-    stats: dict = {}
-    floods = [threading.Thread(target=flood, args=(phone.ws_url, paired, 10.0, 100.0, stats))
-              for paired in (False, True)]
-    with connect(phone.ws_url) as pilot:
-        ack = pair(pilot, name='pilot')
-        for thread in floods:
-            thread.start()
-        sent: dict[float, float] = {}
-        for k in range(1, 201):                      # 10 s at 20 Hz, each a distinct speed
-            value = round(0.002 * k, 4)
-            sent[value] = time.monotonic()
-            pilot.send(velocity(k, value))
-            drain(pilot)
-            time.sleep(0.05)
-        for thread in floods:
-            thread.join()
-        time.sleep(0.3)
-    heard = phone.heard()
-    print(stats)
-    assert stats['sent'] >= 1900
-    assert {r['client_id'] for r in heard} == {ack['client_id']}, 'a flooder got through'
-    delays = {}
-    for r in heard:
-        value = round(r['velocity'][0], 4)
-        if value in sent and value not in delays:
-            delays[value] = r['t'] - sent[value]
-    assert len(delays) >= 0.95 * len(sent), f'only {len(delays)} of {len(sent)} arrived'
-    ordered = sorted(delays.values())
-    p95 = ordered[int(0.95 * len(ordered)) - 1]
-    print(f'pilot control -> PhoneCommand: median {statistics.median(ordered) * 1e3:.1f} ms, '
-          f'p95 {p95 * 1e3:.1f} ms, max {ordered[-1] * 1e3:.1f} ms over {len(ordered)}')
-    assert p95 < 0.1
-    assert phone.bridge.popen.poll() is None
-    with connect(phone.ws_url) as ws:                # still serving
-        assert pair(ws)['type'] == 'ack'
-
-
 def raw_client(port: int) -> socket.socket:
     """A websocket client on a bare socket, tiny receive buffer: it pairs and never reads."""
     sock = socket.socket()
@@ -314,32 +278,56 @@ def raw_client(port: int) -> socket.socket:
     return sock
 
 
-def test_a_client_that_never_reads_is_dropped_and_does_not_stall_the_others(phone):
-    with connect(phone.ws_url) as pilot:
-        assert pair(pilot, name='pilot')['role'] == 'pilot'
+def test_floods_and_a_client_that_never_reads_leave_the_pilots_controls_answering(phone):
+    """100 malformed frames/s for 10 s from an unpaired and from a paired client, and a client
+    that never reads (a bare socket, 2 KiB receive buffer): the pilot's 200 controls all reach
+    /gs/phone/command quickly, a viewer still gets its states, the stuck client is dropped."""
+    stats: dict = {}
+    floods = [threading.Thread(target=flood, args=(phone.ws_url, paired, 10.0, 100.0, stats))
+              for paired in (False, True)]
+    with connect(phone.ws_url) as pilot, connect(phone.ws_url) as viewer:
+        ack = pair(pilot, name='pilot')
+        assert ack['role'] == 'pilot' and pair(viewer, name='viewer')['role'] == 'viewer'
         stuck = raw_client(phone.port)
         try:
-            with connect(phone.ws_url) as viewer:
-                assert pair(viewer, name='viewer')['role'] == 'viewer'
-                start = time.monotonic()
-                states = k = 0
-                while time.monotonic() - start < 12.0:
-                    k += 1
-                    pilot.send(velocity(k, round(0.001 * k, 4)))
-                    drain(pilot)
-                    try:
-                        while True:
-                            message = json.loads(viewer.recv(timeout=0.05))
-                            states += message['type'] == 'state'
-                    except TimeoutError:
-                        pass
-                assert states >= 0.7 * 10 * 12, f'the viewer got {states} states in 12 s'
-                heard = {round(r['velocity'][0], 4) for r in phone.heard()}
-                assert len(heard) >= 0.95 * k, f'{len(heard)} of the pilot\'s {k} commands'
-                # it answers no keepalive ping: closed within ping interval + timeout (10 s)
-                phone.wait('the stuck client closed', lambda: _closed(stuck), 10)
+            for thread in floods:
+                thread.start()
+            sent: dict[float, float] = {}
+            states = 0
+            start = time.monotonic()
+            for k in range(1, 201):                  # 10 s at 20 Hz, each a distinct speed
+                value = round(0.002 * k, 4)
+                sent[value] = time.monotonic()
+                pilot.send(velocity(k, value))
+                drain(pilot)
+                states += sum(m['type'] == 'state' for m in drain(viewer))
+                time.sleep(max(0.0, start + k * 0.05 - time.monotonic()))
+            for thread in floods:
+                thread.join()
+            # it answers no keepalive ping: closed within ping interval + timeout (10 s)
+            phone.wait('the stuck client dropped', lambda: _closed(stuck), 5)
         finally:
             stuck.close()
+        time.sleep(0.3)
+    heard = phone.heard()
+    print(stats)
+    assert stats['sent'] >= 1900
+    assert {r['client_id'] for r in heard} == {ack['client_id']}, 'a flooder got through'
+    assert states >= 0.7 * 10 * 10, f'the viewer got {states} states in 10 s'
+    delays = {}
+    for r in heard:
+        value = round(r['velocity'][0], 4)
+        if value in sent and value not in delays:
+            delays[value] = r['t'] - sent[value]
+    assert len(delays) >= 0.95 * len(sent), f'only {len(delays)} of {len(sent)} arrived'
+    ordered = sorted(delays.values())
+    p95 = ordered[int(0.95 * len(ordered)) - 1]
+    print(f'pilot control -> PhoneCommand: median {statistics.median(ordered) * 1e3:.1f} ms, '
+          f'p95 {p95 * 1e3:.1f} ms, max {ordered[-1] * 1e3:.1f} ms over {len(ordered)}')
+    assert p95 < 0.1
+    assert phone.bridge.popen.poll() is None
+    with connect(phone.ws_url) as ws:                # still serving
+        assert pair(ws)['type'] == 'ack'
 
 
 def _closed(sock: socket.socket) -> bool:
@@ -368,3 +356,52 @@ def test_a_second_client_watches_until_it_takes_over(phone):
         second.send(velocity(2, 0.5))
         phone.wait('the new pilot\'s command',
                    lambda: any(r['client_id'].startswith('second#') for r in phone.heard()), 5)
+
+
+def test_with_a_certificate_the_page_and_the_websocket_are_served_over_tls(ros_env, tmp_path):
+    import ssl
+
+    cert, key = tmp_path / 'cert.pem', tmp_path / 'key.pem'
+    subprocess.run(['openssl', 'req', '-x509', '-newkey', 'rsa:2048', '-nodes', '-days', '1',
+                    '-subj', '/CN=127.0.0.1', '-addext', 'subjectAltName=IP:127.0.0.1',
+                    '-keyout', str(key), '-out', str(cert)], check=True, capture_output=True)
+    token = tmp_path / 'token'
+    token.write_text('tls-test-token\n', encoding='utf-8')
+    port = free_port()
+    bridge = Proc([sys.executable, '-m', 'ground_station_fsm.phone_bridge_node', '--ros-args',
+                   '-p', f'port:={port}', '-p', f'token_file:={token}',
+                   '-p', f'tls_cert:={cert}', '-p', f'tls_key:={key}'], ros_env)
+    try:
+        context = ssl.create_default_context(cafile=str(cert))
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                with urllib.request.urlopen(f'https://127.0.0.1:{port}/', context=context,
+                                            timeout=2) as reply:
+                    assert reply.status == 200
+                    break
+            except OSError:
+                assert bridge.popen.poll() is None, bridge.stop()
+                assert time.monotonic() < deadline, 'no https page in 30 s'
+                time.sleep(0.2)
+        with pytest.raises(OSError):                         # plain http is not spoken
+            urllib.request.urlopen(f'http://127.0.0.1:{port}/', timeout=2)
+        with connect(f'wss://127.0.0.1:{port}/ws', ssl=context,
+                     origin=f'https://127.0.0.1:{port}') as ws:
+            ws.send(hello(token='tls-test-token'))
+            assert recv_until(ws, lambda m: m['type'] in ('ack', 'error'))['of'] == 'hello'
+        assert any(f'phone page at https://127.0.0.1:{port}/' in line
+                   for line in bridge.lines + bridge.stop().splitlines())
+    finally:
+        bridge.stop()
+
+
+def test_a_bad_parameter_stops_the_bridge_with_exit_code_2_naming_it(ros_env, tmp_path):
+    cases = {'max_speed:=9.0': 'max_speed', f'token_file:={tmp_path / "none"}': 'token_file',
+             f'tls_cert:={tmp_path / "cert.pem"}': 'tls_cert and tls_key go together'}
+    for param, named in cases.items():
+        result = subprocess.run([sys.executable, '-m', 'ground_station_fsm.phone_bridge_node',
+                                 '--ros-args', '-p', 'port:=0', '-p', param], env=ros_env,
+                                capture_output=True, text=True, timeout=60, check=False)
+        assert result.returncode == 2, (param, result.stderr[-2000:])
+        assert named in result.stderr, (param, result.stderr[-2000:])

@@ -80,6 +80,27 @@ def position_at(observer: Proc) -> list[float]:
     return track[-1][1]
 
 
+def take_off(page, start: StartSh, timeout: float = 90.0) -> None:
+    """Press Take off until the FSM accepts it, as a pilot would.
+
+    Take-off is refused until the vehicle's pose, a healthy estimator and a
+    graph at speed (2 s of complete control periods) are there
+    (docs/GROUND_STATION.md); the FSM says why on its output.
+    """
+    state = page.get_by_test_id('fsm-state')
+    expect(state).to_have_text(re.compile('^0 '), timeout=30000)     # the FSM is heard
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        page.get_by_test_id('btn-takeoff').click()
+        try:
+            expect(state).to_have_text(re.compile('^(1|2) '), timeout=3000)
+            return
+        except AssertionError:
+            pass
+    refusals = [line for line in start.lines if 'refused 1' in line]
+    raise AssertionError(f'take-off not accepted in {timeout} s: {refusals[-3:]}')
+
+
 def test_the_printed_url_flies_the_simulated_vehicle_forward_stops_it_and_lands_it(tmp_path):
     env = dict(os.environ, PYTHONUNBUFFERED='1',
                ROS_DOMAIN_ID=str(random.SystemRandom().randint(100, 199)))
@@ -99,7 +120,7 @@ def test_the_printed_url_flies_the_simulated_vehicle_forward_stops_it_and_lands_
             tilt(cdp, 40.0)
             page.goto(url)
             expect(page.get_by_test_id('role')).to_have_text('you fly', timeout=20000)
-            page.get_by_test_id('btn-takeoff').click()
+            take_off(page, start)
             expect(page.get_by_test_id('fsm-state')).to_have_text('2 hover', timeout=60000)
             page.get_by_test_id('btn-phone').click()
             expect(page.get_by_test_id('fsm-state')).to_have_text('17 phone', timeout=10000)

@@ -105,6 +105,25 @@ def test_without_motion_sensors_the_joystick_flies_and_springs_back(phone):
         assert errors == []
 
 
+def test_the_climb_slider_and_the_yaw_bar_with_yaw_lock_off_reach_the_command(phone):
+    with phone_browser() as (_, context):
+        page, errors = open_page(context, phone)
+        expect(page.get_by_test_id('role')).to_have_text('you fly', timeout=15000)
+        page.get_by_test_id('climb').fill('0.5')             # half of max_climb 0.5 m/s up
+        phone.wait('climb', lambda: any(r['velocity'][2] == pytest.approx(-0.25)
+                                        for r in phone.heard()), 5)
+        expect(page.get_by_test_id('yaw-bar')).to_be_disabled()      # yaw lock is on
+        page.get_by_test_id('yaw-lock').uncheck()
+        page.get_by_test_id('yaw-bar').fill('-0.5')           # half of max_yaw_rate, left
+        phone.wait('yaw rate', lambda: any(r['yaw_rate'] == pytest.approx(-0.5)
+                                           and not r['yaw_lock'] for r in phone.heard()), 5)
+        page.get_by_test_id('yaw-lock').check()
+        phone.mark()
+        phone.wait('yaw locked', lambda: any(r['yaw_lock'] and r['yaw_rate'] == 0.0
+                                             for r in phone.heard()), 5)
+        assert errors == []
+
+
 def test_a_wrong_token_shows_the_pairing_form_and_publishes_nothing(phone):
     with phone_browser() as (_, context):
         page, errors = open_page(context, phone, token='not-' + TOKEN)

@@ -66,6 +66,7 @@ WEB_FILES = ('index.html', 'app.js', 'style.css')
 SEND_TIMEOUT_S = 5.0        # a client whose socket takes longer to drain is dropped
 TELEMETRY_CHECK_S = 0.25   # [s] how soon the telemetry is subscribed after a client pairs
 TELEMETRY_LINGER_S = 10.0  # [s] kept that long after the last client left (a reload)
+START_TIMEOUT_S = 10.0
 PING_S = 5.0                # keepalive: a client that answers no ping for 5 s is dropped
 OUTBOX_LIMIT = 32           # messages waiting for a slow client; beyond: dropped, counted
 STATS_PERIOD_S = 10.0       # how often drop/refusal counters are logged (when they moved)
@@ -131,6 +132,7 @@ class PhoneBridgeNode(Node):
         # the telemetry the page shows is subscribed only while a client is paired: with
         # nobody on the page the bridge hears one 1 Hz topic (about 90 fewer callbacks/s)
         self._telemetry: list[Any] = []
+        self.paired = 0          # paired clients: written by the asyncio thread, read here
         self._idle_since: float | None = time.monotonic()
         self.create_timer(TELEMETRY_CHECK_S, self._manage_telemetry)
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -141,7 +143,8 @@ class PhoneBridgeNode(Node):
         self._thread = threading.Thread(target=self._serve_thread, name='phone_bridge_ws',
                                         daemon=True)
         self._thread.start()
-        self._ready.wait(10.0)
+        if not self._ready.wait(START_TIMEOUT_S):
+            raise BridgeConfigError(f'the websocket server did not start in {START_TIMEOUT_S:g} s')
         if self._failure is not None:
             raise BridgeConfigError(f'cannot serve on {self.host}:{self.port}: '
                                     f'{self._failure}') from None
@@ -243,7 +246,7 @@ class PhoneBridgeNode(Node):
 
     def _manage_telemetry(self) -> None:
         """Timer (executor thread): subscribe the telemetry while clients are paired."""
-        wanted = bool(self.core.paired_clients())
+        wanted = self.paired > 0
         now = time.monotonic()
         if wanted:
             self._idle_since = None
@@ -335,12 +338,17 @@ class PhoneBridgeNode(Node):
     def _serve_thread(self) -> None:
         try:
             asyncio.run(self._serve())
-        except BaseException as error:    # reported to __init__, or logged when running
+        except BaseException as error:    # reported to __init__, or ends the node
             if not self._ready.is_set():
                 self._failure = error
                 self._ready.set()
-            else:
-                self.get_logger().error(f'phone server stopped: {error!r}')
+                return
+            if not self.context.ok():
+                return                  # shutting down: a publish raced the context's end
+            # a bridge without its server must not look alive: the process exits with 1
+            self.get_logger().error(f'phone server failed: {error!r}; stopping the node')
+            self.exit_code = 1
+            self.context.try_shutdown()
 
     async def _serve(self) -> None:
         from websockets.asyncio.server import serve
@@ -386,7 +394,12 @@ class PhoneBridgeNode(Node):
                 next_state = now + period_state
                 clients = c.paired_clients()
                 if clients:
-                    text = proto.encode(self.state_message())
+                    try:
+                        text = proto.encode(self.state_message())
+                    except Exception as error:      # one odd message must not end the server
+                        self.get_logger().error(f'vehicle state not sent: {error!r}',
+                                                throttle_duration_sec=10.0)
+                        continue
                     for client in clients:
                         self._enqueue(client.number, text, droppable=True)
             if now >= next_stats:
@@ -417,6 +430,7 @@ class PhoneBridgeNode(Node):
         for line in self.core.notices:
             self.get_logger().info(line)
         self.core.notices.clear()
+        self.paired = len(self.core.paired_clients())
 
     def _enqueue(self, number: int, text: str | tuple[int, str], droppable: bool = False
                  ) -> None:
