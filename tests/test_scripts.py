@@ -89,6 +89,15 @@ def test_scripts_print_help_and_exit_zero():
         assert 'scripts/' in result.stdout
 
 
+def test_phone_page_cpu_prints_help_and_refuses_a_bad_window_before_flying():
+    script = [sys.executable, str(REPO / 'scripts' / 'phone_page_cpu.py')]
+    result = subprocess.run([*script, '--help'], capture_output=True, text=True, check=False)
+    assert result.returncode == 0 and 'scripts/phone_page_cpu.py' in result.stdout
+    result = subprocess.run([*script, '--window', '30'], capture_output=True, text=True,
+                            check=False, timeout=30)
+    assert result.returncode == 2 and '--window' in result.stderr
+
+
 def test_fly_repeat_refuses_a_bad_count_before_flying(tmp_path):
     result = subprocess.run(['bash', str(REPO / 'scripts' / 'fly_repeat.sh'), '--flights', 'x',
                              '--out', str(tmp_path / 'soak')],
