@@ -374,6 +374,20 @@ def test_iter_messages_merges_the_files_listed_in_metadata(tmp_path):
     assert [m.data for m in got] == [first[0], second[0], first[1], second[1]]
 
 
+def test_iter_messages_out_of_order_yields_the_same_messages_file_by_file(tmp_path):
+    first = write_imu_bag(tmp_path / 'a', [T0 + 20, T0 + 0])
+    second = write_imu_bag(tmp_path / 'b', [T0 + 10, T0 + 30])
+    shutil.move(tmp_path / 'b' / 'b_0.mcap', tmp_path / 'a' / 'a_1.mcap')
+    meta_path = tmp_path / 'a' / 'metadata.yaml'
+    meta = yaml.safe_load(meta_path.read_text(encoding='utf-8'))
+    meta['rosbag2_bagfile_information']['relative_file_paths'].append('a_1.mcap')
+    meta_path.write_text(yaml.safe_dump(meta, sort_keys=False), encoding='utf-8')
+    stored = list(iter_messages(tmp_path / 'a', in_order=False))
+    assert [m.log_time_ns - T0 for m in stored] == [20, 0, 10, 30]      # as written
+    assert [m.data for m in stored] == [*first, *second]
+    assert sorted(stored, key=lambda m: m.log_time_ns) == list(iter_messages(tmp_path / 'a'))
+
+
 def test_iter_messages_raises_on_a_missing_directory(tmp_path):
     with pytest.raises(BagError, match='does not exist'):
         iter_messages(tmp_path / 'nothing')

@@ -13,7 +13,6 @@ input stamps. Nothing here depends on the vehicle that was recorded.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -21,11 +20,12 @@ from typing import Any
 
 import numpy as np
 import yaml
-from rclpy.serialization import deserialize_message
 
 from vaa_common.bag import BagError, BagWriter, iter_messages
-from vaa_common.frames import FrameError, enu_to_ned, q_enu_flu_to_q_ned_frd
+from vaa_common.frames import FrameError, enu_to_ned, flu_to_frd, q_enu_flu_to_q_ned_frd
 from vaa_common.qos import CONTROL, bag_profile
+from vaa_common.ros_cdr import CdrUnpacker, indices
+from vaa_common.ros_raw import ImuDecoder, MagDecoder
 from vaa_estimator import ros_state
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
@@ -60,6 +60,10 @@ class ReplayResult:
     rejected_imu: int
     rejected_velocity: int
     core_us_per_step: float         # [us] mean time of AvEstimator.imu (the filters alone)
+    split: dict[str, float] = dataclasses.field(default_factory=dict)
+    """[s] where the wall time went: ``read`` (bag reading and decoding, sorting),
+    ``filters`` (AvEstimator.imu, .mag, .esc, .velocity), ``mocap velocity``
+    (MocapVelocity.update), ``write`` (encoding and writing the output bag)."""
 
 
 def load_params(path: str | Path | None) -> tuple[EstimatorParams, MocapVelocityParams]:
@@ -91,11 +95,6 @@ def load_params(path: str | Path | None) -> tuple[EstimatorParams, MocapVelocity
     except (EstimatorParameterError, ValueError, TypeError) as exc:
         raise ReplayError(f'bad parameter: {exc}') from None
     return params, mocap
-
-
-def _message_class(type_name: str):
-    pkg, _, name = type_name.partition('/msg/')
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 def _topic_types(bag: Path) -> dict[str, str]:
@@ -136,21 +135,11 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
         if types[topic] != EXPECTED[kind]:
             raise ReplayError(f'topic {topic} has type {types[topic]}, expected {EXPECTED[kind]}')
         wanted[topic] = kind
-    classes = {topic: _message_class(EXPECTED[kind]) for topic, kind in wanted.items()}
-
-    events: list[tuple[float, int, str, Any]] = []
-    try:
-        for i, (topic, _type, data, _log, _pub) in enumerate(iter_messages(in_bag)):
-            kind = wanted.get(topic)
-            if kind is None:
-                continue
-            msg = deserialize_message(data, classes[topic])
-            events.append((ros_state.seconds(msg.header.stamp), i, kind, msg))
-    except BagError as exc:
-        raise ReplayError(str(exc)) from None
-    events.sort(key=lambda e: (e[0], e[1]))
+    wall0 = time.perf_counter()
+    events = _read_events(in_bag, wanted)
     if not any(kind == 'imu' for _, _, kind, _ in events):
         raise ReplayError(f'{in_bag}: no IMU messages on {topics["imu"]}')
+    read_time = time.perf_counter() - wall0
 
     core = AvEstimator(params)
     mocap = MocapVelocity(mocap_params)
@@ -159,20 +148,20 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
     first_t = events[0][0]
     span = max(events[-1][0] - first_t, 1e-9)
     initialized_at = None
-    wall0 = time.perf_counter()
-    core_time = 0.0
+    core_time = filter_time = mocap_time = 0.0
+    perf = time.perf_counter
     with BagWriter(out_bag) as bag:
         for topic, type_name in OUTPUTS.items():
             bag.add_topic(topic, type_name, bag_profile(CONTROL))
-        for n, (t, _, kind, msg) in enumerate(events):
-            ns = int(round(t * 1e9))
+        for n, (t, ns, kind, sample) in enumerate(events):
             if kind == 'imu':
-                _, gyro, accel = ros_state.imu_sample(msg)
+                _, gyro, accel = sample
                 if perturb is not None:
                     perturb(t, core)
-                c0 = time.perf_counter()
+                c0 = perf()
                 out = core.imu(t, gyro, accel)
-                core_time += time.perf_counter() - c0
+                c1 = perf()
+                core_time += c1 - c0
                 if out.initialized and initialized_at is None:
                     initialized_at = t - first_t
                 bag.write('/uav/estimator/state', state_enc.state(out), ns)
@@ -180,28 +169,81 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
                 counts['/uav/estimator/state'] += 1
                 counts['/uav/estimator/odom'] += 1
             elif kind == 'mag':
-                core.mag(*ros_state.mag_sample(msg))
+                c0 = perf()
+                core.mag(*sample)
+                filter_time += perf() - c0
             elif kind == 'esc':
-                core.esc(*ros_state.esc_sample(msg))
+                c0 = perf()
+                core.esc(*sample)
+                filter_time += perf() - c0
             else:
-                p, o = msg.pose.position, msg.pose.orientation
-                try:
-                    q = q_enu_flu_to_q_ned_frd((o.w, o.x, o.y, o.z))
-                except FrameError:
-                    q = np.full(4, np.nan)          # the core rejects and counts it
-                res = mocap.update(t, enu_to_ned((p.x, p.y, p.z)), q)
+                position_ned, q = sample
+                c0 = perf()
+                res = mocap.update(t, position_ned, q)
+                mocap_time += perf() - c0
                 if res.accepted:
                     bag.write('/uav/velocity/measured', vel_enc.mocap(res), ns)
                     counts['/uav/velocity/measured'] += 1
+                    c0 = perf()
                     core.velocity(VelocityInput(
                         t=t - res.delay,
                         velocity_ned=tuple(res.velocity_ned) if res.valid else None,
                         q_ned_frd=tuple(res.q_ned_frd), position_ned=tuple(res.position_ned),
                         t_pose=t))
+                    filter_time += perf() - c0
             if progress is not None and n % 2000 == 0:
                 progress((t - first_t) / span)
     if progress is not None:
         progress(1.0)
     steps = max(counts['/uav/estimator/state'], 1)
-    return ReplayResult(counts, time.perf_counter() - wall0, span, initialized_at,
-                        core.rejected_imu, core.rejected_velocity, core_time / steps * 1e6)
+    wall = time.perf_counter() - wall0
+    filters = core_time + filter_time
+    split = {'read': read_time, 'filters': filters, 'mocap velocity': mocap_time,
+             'write': wall - read_time - filters - mocap_time}
+    return ReplayResult(counts, wall, span, initialized_at, core.rejected_imu,
+                        core.rejected_velocity, core_time / steps * 1e6, split)
+
+
+def _read_events(in_bag: Path, wanted: dict[str, str]) -> list[tuple[float, int, str, Any]]:
+    """The wanted messages as ``(t, stamp_ns, kind, sample)``, sorted by header stamp.
+
+    The sensors are decoded from their bytes as the live estimator decodes
+    them (vaa_common.ros_raw, ros_state.EscDecoder: no rclpy message
+    objects); a pose becomes ``(position NED, q_ned_frd)``, NaN when its
+    quaternion is not a rotation (the mocap core rejects and counts it).
+    Equal stamps keep the bag's order.
+    """
+    imu, mag, esc = ImuDecoder(), MagDecoder(), ros_state.EscDecoder()
+    pose = CdrUnpacker(EXPECTED['mocap'])
+    sec, nsec = indices(pose, 'header.stamp.sec', 'header.stamp.nanosec')
+    xyz = indices(pose, 'pose.position.x', 'pose.position.y', 'pose.position.z')
+    wxyz = indices(pose, *(f'pose.orientation.{a}' for a in 'wxyz'))
+    events: list[tuple[float, int, int, str, Any]] = []
+    try:
+        for i, (topic, _type, data, _log, _pub) in enumerate(
+                iter_messages(in_bag, topics=list(wanted), in_order=False)):
+            kind = wanted[topic]
+            if kind == 'imu':
+                s = imu(data)
+                sample: Any = (s.t, tuple(flu_to_frd(s.gyro_flu)),
+                               tuple(flu_to_frd(s.accel_flu)))
+                ns = s.stamp_ns
+            elif kind == 'mag':
+                m = mag(data)
+                sample, ns = (m.t, tuple(flu_to_frd(m.field_flu))), m.stamp_ns
+            elif kind == 'esc':
+                sample = esc(data)
+                ns = int(round(sample[0] * 1e9))
+            else:
+                v = pose.unpack(data)
+                ns = v[sec] * 1_000_000_000 + v[nsec]
+                try:
+                    q = q_enu_flu_to_q_ned_frd(tuple(v[i] for i in wxyz))
+                except FrameError:
+                    q = np.full(4, np.nan)
+                sample = (enu_to_ned(tuple(v[i] for i in xyz)), q)
+            events.append((ns * 1e-9, ns, i, kind, sample))
+    except BagError as exc:
+        raise ReplayError(str(exc)) from None
+    events.sort(key=lambda e: (e[1], e[2]))
+    return [(t, ns, kind, sample) for t, ns, _, kind, sample in events]

@@ -37,7 +37,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description='Simulate a scenario, then on the same IMU/mag/mocap data time the '
                     'av_estimator core (both coupled filters, mag and mocap handling) per IMU '
                     'step and the ahrs Mahony MARG filter per sample, and time `vaa replay` of '
-                    'the whole bag. Targets: ours at most half of Mahony; a 60 s replay < 3 s.',
+                    'the whole bag, with where its time goes (read, filters, mocap velocity, write). '
+                    'Targets: ours at most half of Mahony; a 60 s replay < 2 s.',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     e.add_argument('--scenario', default='figure8')
     e.add_argument('--duration', type=float, default=60.0)
@@ -84,12 +85,13 @@ def bench_estimator(args: argparse.Namespace) -> int:
         ros_batch.run_batch(sc, args.duration, args.seed, bag)
         topics = {'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose',
                   'esc': '/uav/esc'}
-        replays, ours = [], []
+        replays, ours, splits = [], [], []
         for i in range(args.repeat):
             t0 = time.perf_counter()
             result = replay(bag, Path(tmp) / f'est{i}', topics)
             replays.append(time.perf_counter() - t0)
             ours.append(result.core_us_per_step)
+            splits.append(result.split)
         mahony = [run_mahony(bag)[1] for _ in range(args.repeat)]
     print(f'vaa bench estimator: scenario {sc.name}, {args.duration:.0f} s, '
           f'{result.counts["/uav/estimator/state"]} IMU steps, best of {args.repeat}')
@@ -97,6 +99,8 @@ def bench_estimator(args: argparse.Namespace) -> int:
     print(f'  ahrs Mahony MARG (attitude only)     : {min(mahony):6.1f} us per sample')
     print(f'  ratio ours / Mahony                  : {min(ours) / min(mahony):6.2f} '
           '(target <= 0.5)')
-    print(f'  vaa replay of {result.duration:.0f} s (read, both cores, write): '
-          f'{min(replays):.2f} s (target < 3 s)')
+    best = min(range(len(replays)), key=replays.__getitem__)
+    split = ', '.join(f'{name} {seconds:.2f} s' for name, seconds in splits[best].items())
+    print(f'  vaa replay of {result.duration:.0f} s: {replays[best]:.2f} s (target < 2 s): '
+          f'{split}')
     return 0

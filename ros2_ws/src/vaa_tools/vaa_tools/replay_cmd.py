@@ -52,8 +52,9 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     init = ('never' if result.initialized_at is None
             else f'{result.initialized_at:.2f} s after the first IMU sample')
-    print(f'replayed {result.duration:.1f} s of data in {result.wall_time:.2f} s; '
-          f'estimator initialised {init}')
+    print(f'replayed {result.duration:.1f} s of data in {result.wall_time:.2f} s ('
+          + ', '.join(f'{k} {v:.2f} s' for k, v in result.split.items())
+          + f'); estimator initialised {init}')
     for topic, count in result.counts.items():
         print(f'  {topic:24s} {count:7d}')
     print(f'rejected: {result.rejected_imu} IMU samples, {result.rejected_velocity} velocity '

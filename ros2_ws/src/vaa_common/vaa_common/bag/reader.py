@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import heapq
+import itertools
 import os
 import tempfile
 from collections.abc import Collection, Iterator
@@ -77,13 +78,14 @@ def open_mcap(path: Path) -> Iterator[IO[bytes]]:
 
 
 def _file_messages(path: Path, types: dict[str, str], topics: Collection[str] | None,
-                   start_ns: int | None, end_ns: int | None) -> Iterator[BagMessage]:
-    """Yield the messages of one MCAP file in log-time order; raise BagError if damaged."""
+                   start_ns: int | None, end_ns: int | None,
+                   in_order: bool = True) -> Iterator[BagMessage]:
+    """Yield the messages of one MCAP file (in log-time order); raise BagError if damaged."""
     with open_mcap(path) as stream:
         try:
             records = make_reader(stream).iter_messages(
                 topics=list(topics) if topics is not None else None, start_time=start_ns,
-                end_time=end_ns, log_time_order=True)
+                end_time=end_ns, log_time_order=in_order)
         except Exception as exc:  # mcap raises many types for damaged data
             raise BagError(f'{path} is not a readable MCAP file: {_reason(exc)}') from None
         while True:
@@ -134,8 +136,8 @@ def _topic_types(bag: Path) -> dict[str, str]:
 
 
 def iter_messages(bag_dir: str | os.PathLike[str], topics: Collection[str] | None = None,
-                  start_ns: int | None = None,
-                  end_ns: int | None = None) -> Iterator[BagMessage]:
+                  start_ns: int | None = None, end_ns: int | None = None,
+                  in_order: bool = True) -> Iterator[BagMessage]:
     """Iterate over the messages of a bag, in log-time order across all its files.
 
     The directory and ``metadata.yaml`` are checked at once; a damaged MCAP
@@ -146,6 +148,10 @@ def iter_messages(bag_dir: str | os.PathLike[str], topics: Collection[str] | Non
         topics: Only these topics (default all).
         start_ns: Only messages logged at or after this time [ns].
         end_ns: Only messages logged before this time [ns].
+        in_order: False: in the order they are stored (file by file, chunk by
+            chunk), for a reader that sorts them itself (``vaa replay`` sorts
+            by header stamp): the mcap library's log-time merge then costs
+            nothing (about a third of the reading time of a live bag).
 
     Returns:
         An iterator of ``(topic, type, cdr_bytes, log_time_ns, publish_time_ns)``
@@ -159,5 +165,7 @@ def iter_messages(bag_dir: str | os.PathLike[str], topics: Collection[str] | Non
     bag = Path(bag_dir)
     paths = bag_files(bag)
     types = _topic_types(bag)
-    return heapq.merge(*(_file_messages(p, types, topics, start_ns, end_ns) for p in paths),
-                       key=lambda m: m.log_time_ns)
+    files = [_file_messages(p, types, topics, start_ns, end_ns, in_order) for p in paths]
+    if not in_order:
+        return itertools.chain.from_iterable(files)
+    return heapq.merge(*files, key=lambda m: m.log_time_ns)
