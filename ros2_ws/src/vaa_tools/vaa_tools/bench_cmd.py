@@ -37,8 +37,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description='Simulate a scenario, then on the same IMU/mag/mocap data time the '
                     'av_estimator core (both coupled filters, mag and mocap handling) per IMU '
                     'step and the ahrs Mahony MARG filter per sample, and time `vaa replay` of '
-                    'the whole bag, with where its time goes (read, filters, mocap velocity, write). '
-                    'Targets: ours at most half of Mahony; a 60 s replay < 2 s.',
+                    'the whole bag, with where its time goes (read, filters, mocap velocity, '
+                    'write). Targets: ours at most half of Mahony; a 60 s replay < 2 s.',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     e.add_argument('--scenario', default='figure8')
     e.add_argument('--duration', type=float, default=60.0)
