@@ -11,11 +11,14 @@ the stub's /uav/* state (remapped from /gs/*: there is no radio here).
 from __future__ import annotations
 
 import json
+import os
+import random
 import socket
 import sys
 import time
 import urllib.request
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from test_fsm_wiring import NODES, Graph, Proc
@@ -90,6 +93,24 @@ class PhoneGraph(Graph):
         """Stop every process; their stderr by name."""
         return {name: getattr(self, name).stop()
                 for name in ('bridge', 'listener', 'stub', 'fsm')}
+
+
+@contextmanager
+def running_graph(tmp: Path, quiet: bool = True) -> Iterator[PhoneGraph]:
+    """A ready PhoneGraph on a DDS domain of its own, stopped after (a module fixture's body).
+
+    ``quiet=False`` prints the bridge's stderr at the end (its log lines).
+    """
+    env = dict(os.environ, PYTHONUNBUFFERED='1',
+               ROS_DOMAIN_ID=str(random.SystemRandom().randint(100, 199)))
+    graph = PhoneGraph(env, tmp)
+    try:
+        graph.ready()
+        yield graph
+    finally:
+        errors = graph.stop()
+        if not quiet:
+            print(errors['bridge'][-3000:])
 
 
 def hello(token: str = TOKEN, name: str = 'test phone') -> str:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import base64
 import json
 import os
-import random
 import socket
 import statistics
 import subprocess
@@ -21,7 +20,7 @@ import urllib.error
 import urllib.request
 
 import pytest
-from phone_graph import PhoneGraph, free_port, hello, velocity
+from phone_graph import PhoneGraph, free_port, hello, running_graph, velocity
 from test_fsm_wiring import Proc
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
@@ -30,15 +29,8 @@ from websockets.sync.client import connect
 @pytest.fixture(scope='module')
 def graph(tmp_path_factory):
     """One graph for the module (starting four processes takes seconds); see ``phone``."""
-    env = dict(os.environ, PYTHONUNBUFFERED='1',
-               ROS_DOMAIN_ID=str(random.SystemRandom().randint(100, 199)))
-    graph = PhoneGraph(env, tmp_path_factory.mktemp('phone'))
-    try:
-        graph.ready()
+    with running_graph(tmp_path_factory.mktemp('phone'), quiet=False) as graph:
         yield graph
-    finally:
-        errors = graph.stop()
-        print(errors['bridge'][-3000:])
 
 
 @pytest.fixture
@@ -205,9 +197,9 @@ def test_the_deadman_sends_zero_velocity_half_a_second_after_the_last_control(ph
     with connect(phone.ws_url) as ws:
         pair(ws)
         for seq in range(1, 11):
-            ws.send(velocity(seq, 0.8))
             time.sleep(0.05)
-        last_sent = time.monotonic()
+            ws.send(velocity(seq, 0.8))
+        last_sent = time.monotonic()          # right after the last control went out
         state = recv_until(ws, lambda m: m['type'] == 'state' and m['deadman'], timeout=5)
         assert state['deadman']
         zeros = [r for r in phone.heard() if r['t'] > last_sent and r['velocity'] == [0, 0, 0]]

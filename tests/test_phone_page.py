@@ -8,13 +8,11 @@ tests/test_phone_fly.py flies the full graph from the page.
 
 from __future__ import annotations
 
-import os
-import random
 import re
 
 import pytest
 from browser import phone_browser, screenshot, tilt
-from phone_graph import TOKEN, PhoneGraph
+from phone_graph import TOKEN, PhoneGraph, running_graph
 
 expect = pytest.importorskip('playwright.sync_api').expect
 NEUTRAL_BETA = 40.0        # [deg] how the pilot holds the phone: top edge up 40 deg
@@ -23,14 +21,8 @@ TIP = 23.0                 # [deg] = 0.40 rad: 0.78 m/s with the default mapping
 
 @pytest.fixture(scope='module')
 def graph(tmp_path_factory):
-    env = dict(os.environ, PYTHONUNBUFFERED='1',
-               ROS_DOMAIN_ID=str(random.SystemRandom().randint(100, 199)))
-    graph = PhoneGraph(env, tmp_path_factory.mktemp('page'))
-    try:
-        graph.ready()
+    with running_graph(tmp_path_factory.mktemp('page')) as graph:
         yield graph
-    finally:
-        graph.stop()
 
 
 @pytest.fixture

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
-import math
+import logging
 import mimetypes
 import os
 import secrets
@@ -50,6 +50,7 @@ from rclpy.serialization import deserialize_message
 from ground_station_fsm import phone_core as core
 from ground_station_fsm import phone_protocol as proto
 from ground_station_fsm.phone_page import LOOPBACK, page_url
+from ground_station_fsm.trajectories import rotate_z
 from vaa_common.qos import CONTROL, LATCHED
 from vaa_msgs.msg import (
     ControllerStatus,
@@ -70,6 +71,12 @@ START_TIMEOUT_S = 10.0
 PING_S = 5.0                # keepalive: a client that answers no ping for 5 s is dropped
 OUTBOX_LIMIT = 32           # messages waiting for a slow client; beyond: dropped, counted
 STATS_PERIOD_S = 10.0       # how often drop/refusal counters are logged (when they moved)
+
+
+#: websockets' logger: handshake failures of scanners and bad clients are not news
+_WEBSOCKETS_LOG = logging.getLogger('vaa.phone_bridge.websockets')
+_WEBSOCKETS_LOG.setLevel(logging.CRITICAL)
+_WEBSOCKETS_LOG.propagate = False
 
 
 class BridgeConfigError(ValueError):
@@ -362,7 +369,7 @@ class PhoneBridgeNode(Node):
                          process_request=self._http, compression=None,
                          max_size=proto.MAX_MESSAGE_BYTES, max_queue=16,
                          ping_interval=PING_S, ping_timeout=PING_S, close_timeout=2.0,
-                         server_header=None, logger=_QuietLogger()) as server:
+                         server_header=None, logger=_WEBSOCKETS_LOG) as server:
             sock = next(iter(server.sockets))
             self.port = sock.getsockname()[1]
             self.url = page_url(self.host, self.port, self.ssl is not None)
@@ -525,24 +532,6 @@ class PhoneBridgeNode(Node):
         super().destroy_node()
 
 
-class _QuietLogger:
-    """websockets' logger: handshake failures of scanners and bad clients are not news."""
-
-    def debug(self, *args: Any, **kwargs: Any) -> None:
-        pass
-
-    info = warning = debug
-
-    def error(self, *args: Any, **kwargs: Any) -> None:
-        pass
-
-    def exception(self, *args: Any, **kwargs: Any) -> None:
-        pass
-
-    def isEnabledFor(self, level: int) -> bool:  # noqa: N802 (logging API)
-        return False
-
-
 def _closed_error(error: Exception) -> bool:
     from websockets.exceptions import ConnectionClosed
 
@@ -568,11 +557,10 @@ def _rpy(w: float, x: float, y: float, z: float) -> list[float]:
 
 
 def _to_c(vn: float, ve: float, vd: float, yaw: float | None) -> list[float]:
-    """NED velocity -> {C} (rotated by -yaw about down): forward, right, down."""
+    """NED velocity -> {C} (forward, right, down): the FSM's rotate_z, inverted."""
     if yaw is None:
         return [vn, ve, vd]
-    c, s = math.cos(yaw), math.sin(yaw)
-    return [c * vn + s * ve, -s * vn + c * ve, vd]
+    return [float(x) for x in rotate_z(-yaw, (vn, ve, vd))]
 
 
 def _age(node: Node, stamp: Any) -> float:

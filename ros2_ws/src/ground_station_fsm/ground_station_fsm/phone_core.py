@@ -60,10 +60,7 @@ class BridgeParams:
 
     def check(self) -> None:
         """Raise ValueError naming the parameter when a value is outside its range."""
-        for name, (low, high) in self.RANGES.items():
-            value = getattr(self, name)
-            if not (math.isfinite(value) and low <= value <= high):
-                raise ValueError(f'{name} = {value!r}: expected {low:g} .. {high:g}')
+        proto.check_ranges(self, self.RANGES)
 
 
 class TokenBucket:

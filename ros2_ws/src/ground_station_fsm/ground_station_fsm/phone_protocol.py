@@ -265,6 +265,14 @@ def error(reason: str, field: str = '', of: str = '') -> dict[str, Any]:
 
 # ------------------------------------------------------------------ mapping (paper Fig. 4)
 
+def check_ranges(params: Any, ranges: dict[str, tuple[float, float]]) -> None:
+    """Raise ValueError naming the first attribute of ``params`` outside its ``ranges``."""
+    for name, (low, high) in ranges.items():
+        value = getattr(params, name)
+        if not (math.isfinite(value) and low <= value <= high):
+            raise ValueError(f'{name} = {value!r}: expected {low:g} .. {high:g}')
+
+
 @dataclass(frozen=True)
 class PhoneMapping:
     """Phone input -> command, with the parameter ranges the bridge declares.
@@ -290,10 +298,7 @@ class PhoneMapping:
 
     def check(self) -> None:
         """Raise ValueError naming the parameter when a value is outside its range."""
-        for name, (low, high) in self.RANGES.items():
-            value = getattr(self, name)
-            if not (math.isfinite(value) and low <= value <= high):
-                raise ValueError(f'{name} = {value!r}: expected {low:g} .. {high:g}')
+        check_ranges(self, self.RANGES)
         if self.full_tilt <= self.deadzone:
             raise ValueError(f'full_tilt = {self.full_tilt:g} must exceed deadzone = '
                              f'{self.deadzone:g}')

@@ -361,27 +361,27 @@ def test_iter_messages_returns_everything_in_log_time_order(tmp_path, recorded):
         (topic, msgtype, data, log, pub) for topic, msgtype, _, data, log, pub in written]
 
 
-def test_iter_messages_merges_the_files_listed_in_metadata(tmp_path):
-    first = write_imu_bag(tmp_path / 'a', [T0 + 0, T0 + 20])
-    second = write_imu_bag(tmp_path / 'b', [T0 + 10, T0 + 30])
+def two_file_bag(tmp_path, first_times, second_times) -> tuple[list[bytes], list[bytes]]:
+    """Bag ``tmp_path/a`` of two MCAP files (the second listed after the first); payloads."""
+    first = write_imu_bag(tmp_path / 'a', first_times)
+    second = write_imu_bag(tmp_path / 'b', second_times)
     shutil.move(tmp_path / 'b' / 'b_0.mcap', tmp_path / 'a' / 'a_1.mcap')
     meta_path = tmp_path / 'a' / 'metadata.yaml'
     meta = yaml.safe_load(meta_path.read_text(encoding='utf-8'))
     meta['rosbag2_bagfile_information']['relative_file_paths'].append('a_1.mcap')
     meta_path.write_text(yaml.safe_dump(meta, sort_keys=False), encoding='utf-8')
+    return first, second
+
+
+def test_iter_messages_merges_the_files_listed_in_metadata(tmp_path):
+    first, second = two_file_bag(tmp_path, [T0 + 0, T0 + 20], [T0 + 10, T0 + 30])
     got = list(iter_messages(tmp_path / 'a'))
     assert [m.log_time_ns - T0 for m in got] == [0, 10, 20, 30]
     assert [m.data for m in got] == [first[0], second[0], first[1], second[1]]
 
 
 def test_iter_messages_out_of_order_yields_the_same_messages_file_by_file(tmp_path):
-    first = write_imu_bag(tmp_path / 'a', [T0 + 20, T0 + 0])
-    second = write_imu_bag(tmp_path / 'b', [T0 + 10, T0 + 30])
-    shutil.move(tmp_path / 'b' / 'b_0.mcap', tmp_path / 'a' / 'a_1.mcap')
-    meta_path = tmp_path / 'a' / 'metadata.yaml'
-    meta = yaml.safe_load(meta_path.read_text(encoding='utf-8'))
-    meta['rosbag2_bagfile_information']['relative_file_paths'].append('a_1.mcap')
-    meta_path.write_text(yaml.safe_dump(meta, sort_keys=False), encoding='utf-8')
+    first, second = two_file_bag(tmp_path, [T0 + 20, T0 + 0], [T0 + 10, T0 + 30])
     stored = list(iter_messages(tmp_path / 'a', in_order=False))
     assert [m.log_time_ns - T0 for m in stored] == [20, 0, 10, 30]      # as written
     assert [m.data for m in stored] == [*first, *second]
