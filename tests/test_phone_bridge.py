@@ -202,8 +202,11 @@ def test_the_deadman_sends_zero_velocity_half_a_second_after_the_last_control(ph
         last_sent = time.monotonic()          # right after the last control went out
         state = recv_until(ws, lambda m: m['type'] == 'state' and m['deadman'], timeout=5)
         assert state['deadman']
-        zeros = [r for r in phone.heard() if r['t'] > last_sent and r['velocity'] == [0, 0, 0]]
-        assert zeros, 'no zero-velocity command after the controls stopped'
+        def found() -> list[dict]:
+            return [r for r in phone.heard() if r['t'] > last_sent and r['velocity'] == [0, 0, 0]]
+        # the state may say "deadman" before its first zero command reached the listener
+        phone.wait('a zero-velocity command after the controls stopped', lambda: bool(found()), 2)
+        zeros = found()
         assert 0.45 < zeros[0]['t'] - last_sent < 0.8
         moving = [r for r in phone.heard() if r['velocity'][0] > 0.5]
         assert moving and max(r['t'] for r in moving) < zeros[0]['t']
