@@ -143,3 +143,30 @@ def test_a_scenario_with_gps_records_enu_gps_velocity_at_its_rate(tmp_path):
     climbing = [m for _, m in gps if 1.5 < m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
                 - ros_batch.DEFAULT_START_TIME < 2.0]
     assert all(m.twist.linear.z > 0.2 for m in climbing)     # climbing = +z up in ENU
+
+
+def test_an_airborne_scenario_starts_in_steady_flight_armed_and_stays_in_the_air(tmp_path):
+    sc = scenario.load('foreign_figure8')
+    bag = tmp_path / 'air'
+    result = ros_batch.run_batch(sc, 3.0, 1, bag)
+    assert not result.landed and not result.crashed
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/sim/truth']
+        truth = [reader.deserialize(raw, c.msgtype)
+                 for c, _, raw in reader.messages(connections=conns)]
+    first = truth[0]
+    assert first.armed and not first.landed
+    assert first.position.z == pytest.approx(-1.5, abs=0.01)
+    assert first.velocity.y == pytest.approx(1.795, abs=0.01)     # moving, as configured
+    assert max(abs(t.position.z + 1.5) for t in truth) < 0.3      # no drop at the start
+
+
+def test_overrides_set_nested_values_and_unknown_names_are_still_refused():
+    sc = scenario.load('hover', {'sim.vehicle.mass': 1.95, 'sim.wind.mean_ned': [1, 2, 0]})
+    assert sc.sim.vehicle.mass == 1.95 and sc.sim.wind.mean_ned == (1.0, 2.0, 0.0)
+    with pytest.raises(ParameterError, match='masss'):
+        scenario.load('hover', {'sim.vehicle.masss': 1.0})
+    with pytest.raises(ParameterError, match='not a mapping'):
+        scenario.load('hover', {'duration.x': 1.0})
+    with pytest.raises(ParameterError, match='airborne'):
+        scenario.load('hover', {'sim.initial_velocity_ned': [1.0, 0.0, 0.0]})

@@ -146,3 +146,40 @@ def test_a_weak_motor_fault_reduces_that_motor_thrust_only_inside_its_window():
         sim.step([HOVER_EACH] * 4, True)
     assert sim.vehicle.thrust[2] == pytest.approx(0.5 * HOVER_EACH, rel=0.01)
     assert sim.vehicle.thrust[1] == pytest.approx(HOVER_EACH, rel=1e-3)
+
+
+def test_trim_puts_an_airborne_vehicle_in_steady_flight_in_the_wind():
+    q = Quadrotor(P, position_ned=(0.0, 0.0, -2.0), velocity_ned=(1.0, -0.5, 0.0))
+    wind = [3.0, 1.0, 0.0]
+    q.trim(wind)
+    r = rotation_matrix(np.array(q.q))
+    np.testing.assert_allclose(r @ np.array(q.f) + [0.0, 0.0, GRAVITY], 0.0, atol=1e-9)
+    assert len(set(q.thrust)) == 1                      # equal thrusts: no torque
+    tilt = math.degrees(math.acos(r[2, 2]))
+    # drag balance: tan(tilt) = c |V_air,xy| (body frame) for the thrust drag model
+    assert math.tan(math.radians(tilt)) == pytest.approx(
+        P.drag_coefficient * math.hypot(q.v_air[0], q.v_air[1]), rel=1e-9)
+    assert math.hypot(q.v_air[0], q.v_air[1]) == pytest.approx(2.5, rel=0.01)   # about |v - W|
+    before = list(q.v)
+    run(q, 0.5, list(q.thrust), wind=wind)
+    np.testing.assert_allclose(q.v, before, atol=1e-6)  # it stays in steady flight
+    assert not q.landed
+
+
+def test_trim_leaves_a_landed_vehicle_alone():
+    q = Quadrotor(P)
+    q.trim([5.0, 0.0, 0.0])
+    assert q.landed and q.thrust == [0.0] * 4 and q.q == [1.0, 0.0, 0.0, 0.0]
+
+
+def test_rotor_speed_drag_equals_thrust_drag_at_hover_and_grows_as_sqrt_thrust():
+    import dataclasses
+    rs = dataclasses.replace(P, drag_model='rotor_speed').validate()
+    a, b = Quadrotor(P, (0.0, 0.0, -5.0)), Quadrotor(rs, (0.0, 0.0, -5.0))
+    for k in (1.0, 1.44):
+        th = [k * HOVER_EACH] * 4
+        fa, fb = a._body_force(th, 2.0, 0.0, 0.0), b._body_force(th, 2.0, 0.0, 0.0)
+        assert fb[2] == fa[2]                              # same thrust
+        assert fb[0] == pytest.approx(fa[0] / math.sqrt(k), rel=1e-12)   # sqrt(T) vs T
+    with pytest.raises(ValueError, match='drag_model'):
+        dataclasses.replace(P, drag_model='quadratic').validate()

@@ -62,8 +62,14 @@ def _vec(item: Mapping[str, Any], key: str, default: Sequence[float]) -> Array:
 class Mission:
     """Turns the scenario's mission list into a setpoint at any time."""
 
-    def __init__(self, items: Sequence[Mapping[str, Any]], start_position_ned, start_yaw: float):
-        """Validate the items; ``start_*`` is where the vehicle rests at t = 0."""
+    def __init__(self, items: Sequence[Mapping[str, Any]], start_position_ned, start_yaw: float,
+                 airborne: bool = False):
+        """Validate the items; ``start_*`` is where the vehicle is at t = 0.
+
+        ``airborne``: the vehicle starts in flight (above the ground), so the
+        mission is armed from the start and holds the start position until
+        its first item.
+        """
         self.items = sorted((dict(i) for i in items), key=lambda i: float(i.get('at', 0.0)))
         for item in self.items:
             if item.get('do') not in ACTIONS:
@@ -71,7 +77,7 @@ class Mission:
         self._index = -1
         self._target = np.array(start_position_ned, dtype=float)
         self._yaw = float(start_yaw)
-        self._armed = False
+        self._armed = bool(airborne)
         self._t0 = 0.0
         self._from = self._target.copy()
 
@@ -100,7 +106,8 @@ class Mission:
             self._begin(self.items[self._index], t, np.asarray(vehicle_position_ned, float))
         zero = np.zeros(3)
         if self._index < 0:
-            return Setpoint(MODE_POSITION, self._target.copy(), zero, zero, self._yaw, armed=False)
+            return Setpoint(MODE_POSITION, self._target.copy(), zero, zero, self._yaw,
+                            armed=self._armed)
         item = self.items[self._index]
         do = item['do']
         tau = t - self._t0

@@ -53,6 +53,7 @@ class VehicleParams:
     min_thrust: float = 0.0                                  # [N] per motor when armed
     max_thrust: float = 10.34                                # [N] per motor (1100 rad/s)
     drag_coefficient: float = 0.05                           # [s/m] c of K_r = diag(c, c, 0)
+    drag_model: str = 'thrust'                               # 'thrust' (eq. 2) or 'rotor_speed'
     parasitic_drag: float = 0.0                              # [N/(m/s)^2] F = -k |V| V (0 = off)
     rotor_radius: float = 0.127                              # [m] for the ESC current model
     battery_voltage: float = 11.1                            # [V] 3S LiPo nominal
@@ -71,6 +72,8 @@ class VehicleParams:
         _check(0.0 <= self.min_thrust < self.max_thrust, 'need 0 <= min_thrust < max_thrust')
         _check(4 * self.max_thrust > self.mass * GRAVITY, 'max_thrust cannot lift the vehicle')
         _check(0.0 <= self.drag_coefficient <= 1.0, 'drag_coefficient not in [0, 1] s/m')
+        _check(self.drag_model in ('thrust', 'rotor_speed'),
+               f"drag_model {self.drag_model!r} is not 'thrust' or 'rotor_speed'")
         _check(self.parasitic_drag >= 0.0, 'parasitic_drag must be >= 0')
         _check(self.rotor_radius > 0.0 and self.battery_voltage > 0.0,
                'radius/voltage must be > 0')
@@ -208,6 +211,8 @@ class SimParams:
     mocap: MocapParams = dataclasses.field(default_factory=MocapParams)
     initial_position_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)   # [m] on the ground
     initial_yaw: float = 0.0                                             # [rad]
+    #: [m/s] NED; only above the ground (z < 0), where the vehicle starts flying at hover
+    initial_velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def validate(self) -> SimParams:
         """Validate every part; return self."""
@@ -219,6 +224,11 @@ class SimParams:
                            ('rc', self.mocap.rc_rate)):
             _check(rate <= self.physics_rate, f'{name} rate above the physics rate')
         _check(self.initial_position_ned[2] <= 0.0, 'initial position below the ground (z > 0)')
+        _check(self.initial_position_ned[2] < 0.0
+               or all(v == 0.0 for v in self.initial_velocity_ned),
+               'initial_velocity_ned needs an airborne start (initial_position_ned z < 0)')
+        _check(all(abs(v) <= 30.0 for v in self.initial_velocity_ned),
+               'initial_velocity_ned beyond 30 m/s')
         return self
 
 

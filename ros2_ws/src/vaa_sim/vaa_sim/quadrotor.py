@@ -19,7 +19,19 @@ position semi-implicitly, the attitude with the exponential map (exact for
 a constant rate over the step), the body rate with a midpoint step (keeps
 torque-free rotation energy and angular momentum to 1e-6 over 10 s at 1 kHz).
 The ground is the plane z = 0; the vehicle rests on it (zero velocity and
-rate, level with its yaw kept) until the thrust lifts it.
+rate, level with its yaw kept) until the thrust lifts it. A vehicle placed
+above the ground is in the air at the given velocity with its motors off;
+:meth:`Quadrotor.trim` (which the simulation calls) puts it in steady flight
+in the wind there (tilted and throttled so that thrust and drag balance
+gravity, rates zero, equal motor thrusts): an airborne start, for
+estimators that must initialise in the air.
+
+Two rotor-drag models (``VehicleParams.drag_model``): ``thrust`` is the
+paper's ``D = -T K_r V_air``; ``rotor_speed`` is the blade-flapping form
+``D_xy = -lambda (sum_i w_i) V_air`` (drag grows with the rotor speeds, i.e.
+with sqrt(T) at equal speeds, not with T), with lambda set so both agree at
+hover: ``sum_i c sqrt(T_i m g / 4)`` replaces ``c T``. A vehicle with it is
+not the estimator's model (eq. 4) away from hover thrust.
 """
 
 from __future__ import annotations
@@ -60,8 +72,9 @@ class Quadrotor:
     arrays); :meth:`snapshot` returns the state as numpy arrays.
     """
 
-    def __init__(self, params: VehicleParams, position_ned=(0.0, 0.0, 0.0), yaw: float = 0.0):
-        """Place the vehicle at rest, landed if ``position_ned`` is on the ground (z = 0)."""
+    def __init__(self, params: VehicleParams, position_ned=(0.0, 0.0, 0.0), yaw: float = 0.0,
+                 velocity_ned=(0.0, 0.0, 0.0)):
+        """Place the vehicle: landed at rest on the ground (z = 0), else in the air at ``v``."""
         self.params = params.validate()
         p = params
         self._inv_mass = 1.0 / p.mass
@@ -84,7 +97,9 @@ class Quadrotor:
         self._sum_f = [0.0, 0.0, 0.0]
         self._sum_w = [0.0, 0.0, 0.0]
         self._n_sum = 0
-        if not self.landed:
+        self._hover_quarter = p.mass * GRAVITY / 4.0    # [N] per motor (rotor_speed drag)
+        if not self.landed:                 # in the air, motors off until trim() or commands
+            self.v = [float(v) for v in velocity_ned]
             self.f = [0.0, 0.0, 0.0]
 
     @property
@@ -138,6 +153,56 @@ class Quadrotor:
         sw[2] += w[2]
         self._n_sum += 1
 
+    def trim(self, wind_ned) -> None:
+        """Airborne only: attitude (yaw kept) and equal thrusts with no net force at ``v``.
+
+        Fixed-point iteration on ``R f + g e3 = 0`` with the body force f of
+        :meth:`_body_force`: the body z axis is turned against f (the specific
+        force must point straight up in the world) and the thrust scaled until
+        ``|f| = g``. Converges in a few iterations for tilts below about 60 deg.
+        """
+        if self.landed:
+            return
+        p = self.params
+        yaw = rotation.yaw_of(np.array(self.q))
+        v_rel = np.array(self.v) - np.asarray(wind_ned, dtype=float)
+        share = min(p.max_thrust, self._hover_quarter)
+        q = np.array(self.q)
+        r = rotation.rotation_matrix(q)
+        for _ in range(50):
+            v_air = r.T @ v_rel
+            f = np.array(self._body_force([share] * 4, *v_air))
+            up_body = f / np.linalg.norm(f)             # the specific force, world up in FRD
+            q = _quat_from_yaw_and_down(yaw, -up_body)
+            r = rotation.rotation_matrix(q)
+            share = min(p.max_thrust, share * GRAVITY / float(np.linalg.norm(f)))
+        self.thrust = [share] * 4
+        self.q = [float(x) for x in q]
+        self.v_air = [float(x) for x in r.T @ v_rel]
+        self.f = [float(x) for x in self._body_force(self.thrust, *self.v_air)]
+
+    def _body_force(self, th, vb0: float, vb1: float, vb2: float) -> tuple[float, float, float]:
+        """Specific force [m/s^2, FRD]: thrust -T e3, rotor drag, parasitic drag, over m."""
+        p = self.params
+        total = th[0] + th[1] + th[2] + th[3]
+        c = p.drag_coefficient
+        if p.drag_model == 'rotor_speed':         # sum_i c sqrt(T_i T_hover_i) instead of c T
+            h = self._hover_quarter
+            k = c * (math.sqrt(max(th[0], 0.0) * h) + math.sqrt(max(th[1], 0.0) * h)
+                     + math.sqrt(max(th[2], 0.0) * h) + math.sqrt(max(th[3], 0.0) * h))
+        else:
+            k = c * total
+        f0 = -k * vb0
+        f1 = -k * vb1
+        f2 = -total
+        if p.parasitic_drag > 0.0:
+            kp = p.parasitic_drag * math.sqrt(vb0 * vb0 + vb1 * vb1 + vb2 * vb2)
+            f0 -= kp * vb0
+            f1 -= kp * vb1
+            f2 -= kp * vb2
+        im = self._inv_mass
+        return f0 * im, f1 * im, f2 * im
+
     def _physics(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
         p = self.params
         # Motor lag, exact first-order discretisation; disarmed -> commanded zero.
@@ -149,7 +214,6 @@ class Quadrotor:
                 cmd = min(max(float(thrust_command[i]), p.min_thrust), p.max_thrust)
                 cmd *= self.motor_efficiency[i]
             th[i] += alpha * (cmd - th[i])
-        total = th[0] + th[1] + th[2] + th[3]
 
         # Rotation matrix R (FRD -> NED) from q.
         qw, qx, qy, qz = self.q
@@ -172,17 +236,7 @@ class Quadrotor:
         self.v_air = [vb0, vb1, vb2]
 
         # Body force / m: thrust -T e3, rotor drag D = -T K_r V_air, parasitic drag.
-        c = p.drag_coefficient
-        f0 = -total * c * vb0
-        f1 = -total * c * vb1
-        f2 = -total
-        if p.parasitic_drag > 0.0:
-            k = p.parasitic_drag * math.sqrt(vb0 * vb0 + vb1 * vb1 + vb2 * vb2)
-            f0 -= k * vb0
-            f1 -= k * vb1
-            f2 -= k * vb2
-        im = self._inv_mass
-        f0, f1, f2 = f0 * im, f1 * im, f2 * im
+        f0, f1, f2 = self._body_force(th, vb0, vb1, vb2)
 
         # World acceleration a = R f + g e3.
         acc0 = r00 * f0 + r01 * f1 + r02 * f2
@@ -270,3 +324,19 @@ class Quadrotor:
         self.a = [0.0, 0.0, 0.0]
         self.p[2] = 0.0
         self.f = [0.0, 0.0, -GRAVITY]
+
+
+def _quat_from_yaw_and_down(yaw: float, down_frd) -> Array:
+    """The quaternion (FRD -> NED) of Rz(yaw) Ry(pitch) Rx(roll) with ``down_frd`` as R row 3.
+
+    The third row of R is world down seen in the body, ``(-sin pitch,
+    cos pitch sin roll, cos pitch cos roll)``, independent of the yaw.
+    """
+    d = np.asarray(down_frd, dtype=float)
+    d = d / np.linalg.norm(d)
+    pitch = math.asin(max(-1.0, min(1.0, -float(d[0]))))
+    roll = math.atan2(float(d[1]), float(d[2]))
+    qz = np.array([math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)])
+    qy = np.array([math.cos(0.5 * pitch), 0.0, math.sin(0.5 * pitch), 0.0])
+    qx = np.array([math.cos(0.5 * roll), math.sin(0.5 * roll), 0.0, 0.0])
+    return rotation.multiply(rotation.multiply(qz, qy), qx)

@@ -97,7 +97,7 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
     link = RadioLink(scenario.link, link_rng)
     stack = flight_stack or TruthAutopilot(scenario.sim.vehicle, rate=scenario.sim.imu.rate)
     mission = Mission(scenario.mission, scenario.sim.initial_position_ned,
-                      scenario.sim.initial_yaw)
+                      scenario.sim.initial_yaw, airborne=not sim.vehicle.landed)
     epoch = start_time
     bag = BagWriter(out_dir) if out_dir is not None else None
     wall0 = time.perf_counter()
@@ -110,7 +110,8 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
         next_status = 1.0
         ground_sp: Setpoint = mission.setpoint(0.0, np.array(sim.vehicle.p), True)
         vehicle_sp = ground_sp
-        thrust, armed = [0.0, 0.0, 0.0, 0.0], False
+        # an airborne start flies its trim thrust until the stack's first command
+        thrust, armed = list(sim.vehicle.thrust), not sim.vehicle.landed
         out = sim.step(thrust, armed)
         next_delivery = None            # earliest radio delivery still in flight [s]
         for _ in range(steps):

@@ -16,6 +16,7 @@ Unknown keys are errors (a typo must not silently fall back to a default).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
@@ -110,11 +111,41 @@ def from_dict(name: str, data: Mapping[str, Any]) -> Scenario:
                     tuple(data.get('mission') or ()), rc)
 
 
-def load(name_or_path: str) -> Scenario:
-    """Load a named scenario or a YAML file; ParameterError with the reason if invalid."""
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of a scenario mapping with dotted keys set (``sim.vehicle.mass: 1.95``).
+
+    Intermediate mappings are created when missing; a key that walks into a
+    value which is not a mapping is an error. The result is validated by
+    :func:`from_dict` like any scenario, so unknown names are refused there.
+    """
+    out: dict[str, Any] = copy.deepcopy(dict(data))
+    for dotted, value in overrides.items():
+        keys = dotted.split('.')
+        if not all(keys):
+            raise ParameterError(f'override {dotted!r}: empty name between dots')
+        node = out
+        for i, key in enumerate(keys[:-1]):
+            child = node.setdefault(key, {})
+            if child is None:
+                child = node[key] = {}
+            if not isinstance(child, dict):
+                raise ParameterError(f'override {dotted!r}: {".".join(keys[:i + 1])} is not a '
+                                     'mapping')
+            node = child
+        node[keys[-1]] = value
+    return out
+
+
+def load(name_or_path: str, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Load a named scenario or a YAML file, with optional dotted-key overrides.
+
+    ParameterError with the reason if anything is invalid.
+    """
     path = find(name_or_path)
     try:
         data = yaml.safe_load(path.read_text(encoding='utf-8'))
     except yaml.YAMLError as exc:
         raise ParameterError(f'{path}: not valid YAML: {exc}') from None
+    if overrides:
+        data = apply_overrides(data or {}, overrides)
     return from_dict(path.stem, data or {})

@@ -112,8 +112,10 @@ class Simulation:
         self.faults = faults or FaultSchedule()
         # Independent child generators: adding a sensor does not change the others' noise.
         seeds = rng.spawn(6)
-        self.vehicle = Quadrotor(params.vehicle, params.initial_position_ned, params.initial_yaw)
+        self.vehicle = Quadrotor(params.vehicle, params.initial_position_ned, params.initial_yaw,
+                                 params.initial_velocity_ned)
         self.wind = Wind(params.wind, seeds[0], self.dt)
+        self.vehicle.trim(self.wind.value)      # airborne start: steady flight in this wind
         self.imu = Imu(params.imu, seeds[1])
         self.mag = Magnetometer(params.mag, seeds[2])
         self.mocap = Mocap(params.mocap, seeds[3])

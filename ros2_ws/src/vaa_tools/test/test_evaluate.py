@@ -404,6 +404,34 @@ def test_mahony_converts_a_known_constant_attitude_to_q_ned_frd():
     assert 0.0 < us < 10_000.0
 
 
+def test_madgwick_converts_a_known_constant_attitude_to_q_ned_frd():
+    q_true = _ypr(-70.0, 8.0, -4.0)
+    est, us = baseline.madgwick_filter(_synthetic_samples(q_true, 5.0, [0.0, 0.0, 0.0]))
+    assert est.initialized.all()
+    tilt, yaw, angle = evaluate.attitude_errors(np.tile(q_true, (len(est), 1)), est.q_ned_frd)
+    assert angle[0] < 1e-6                          # the TRIAD start, frame conversion only
+    assert angle.max() < 1e-3                       # exact readings, no bias: it stays there
+    assert np.isnan(est.gyro_bias).all()            # Madgwick has no bias state
+    assert 0.0 < us < 10_000.0
+
+
+def test_madgwick_follows_a_turn_in_the_right_direction():
+    q0 = _ypr(10.0, 0.0, 0.0)
+    s = _synthetic_samples(q0, 2.0, [0.0, 0.0, 0.0])
+    # turn at 0.5 rad/s about FRD z (down) = -0.5 about FLU z, readings kept consistent
+    n = len(s.stamp_ns)
+    for k in range(n):
+        qk = _ypr(10.0 + math.degrees(0.5 * k / 200.0), 0.0, 0.0)
+        r = t3q.quat2mat(qk)
+        s.accel_flu[k] = FLU * (r.T @ np.array([0.0, 0.0, -G]))
+        s.mag_flu[k] = FLU * (r.T @ B_NED)
+        s.gyro_flu[k] = FLU * np.array([0.0, 0.0, 0.5])
+    est, _ = baseline.madgwick_filter(s)
+    q_end = _ypr(10.0 + math.degrees(0.5 * (n - 1) / 200.0), 0.0, 0.0)
+    _, _, angle = evaluate.attitude_errors(q_end[None], est.q_ned_frd[-1:])
+    assert angle[0] < 0.5
+
+
 def test_mahony_heading_without_the_declination_is_magnetic():
     q_true = _ypr(0.0, 0.0, 0.0)
     est, _ = baseline.mahony_filter(_synthetic_samples(q_true, 0.05, [1e-3, 0, 0]),

@@ -1,4 +1,4 @@
-"""The attitude-only baseline: ahrs' Mahony MARG filter on the bag's IMU and magnetometer.
+"""The attitude-only baselines: ahrs' Mahony and Madgwick MARG filters on a bag's IMU and mag.
 
 ``ahrs.filters.Mahony`` (the explicit complementary filter of Mahony et al.
 2008 with gyro-bias estimation) runs on ``/uav/imu`` (sensor_msgs/Imu) and
@@ -34,6 +34,16 @@ Conversion to the project's frames::
 The filter's gyro bias ``b`` is in FLU; in FRD it is ``(b_x, -b_y, -b_z)``.
 The test ``test_mahony_converts_a_known_constant_attitude_to_q_ned_frd``
 checks all of this on exact synthetic readings.
+
+Frames of ahrs' Madgwick (``ahrs/filters/madgwick.py``, ``updateMARG``, the
+gradient-descent filter of Madgwick et al. 2011, default MARG gain 0.041, no
+gyro-bias state): the same ``q_W_S`` convention; its objective drives
+``a / |a|`` to ``R^T e_z`` (z up) and the field to ``R^T (b_x, 0, b_z)``
+(horizontal field along +x). Its world W is magnetic north, magnetic west,
+up: ``x_W = (cos D, sin D, 0)``, ``y_W = (sin D, -cos D, 0)``, ``z_W = (0, 0, -1)``
+in NED. It starts from the same TRIAD attitude, turned from M to W
+(``q_W_M``: -90 deg about up). ``test_madgwick_converts_a_known_constant_attitude_to_q_ned_frd``
+checks it.
 """
 
 from __future__ import annotations
@@ -46,7 +56,7 @@ from pathlib import Path
 import numpy as np
 import transforms3d.quaternions as t3q
 from ahrs.common.orientation import am2q
-from ahrs.filters import Mahony
+from ahrs.filters import Madgwick, Mahony
 
 from vaa_tools.evaluate import Estimates, quat_multiply, quat_normalize, read_messages
 
@@ -151,6 +161,98 @@ def mahony_to_q_ned_frd(q_m_flu: np.ndarray, declination_rad: float) -> np.ndarr
     return np.where(q[..., :1] < 0.0, -q, q)
 
 
+def q_ned_w_madgwick(declination_rad: float) -> np.ndarray:
+    """``q_ned_W``: ahrs' Madgwick world W (magnetic north, magnetic west, up) -> NED."""
+    s, c = math.sin(declination_rad), math.cos(declination_rad)
+    r_ned_w = np.array([[c, s, 0.0],
+                        [s, -c, 0.0],
+                        [0.0, 0.0, -1.0]])
+    return quat_normalize(t3q.mat2quat(r_ned_w))
+
+
+#: Mahony's M (magnetic east, north, up) -> Madgwick's W (magnetic north, west, up).
+Q_W_M = quat_normalize(t3q.mat2quat(np.array([[0.0, 1.0, 0.0],
+                                               [-1.0, 0.0, 0.0],
+                                               [0.0, 0.0, 1.0]])))
+
+#: ahrs' default Madgwick MARG gain (Madgwick et al. 2011).
+DEFAULT_MADGWICK_GAIN = 0.041
+
+
+def madgwick_filter(samples: ImuMagSamples, gain: float = DEFAULT_MADGWICK_GAIN,
+                    declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+    """Run ``ahrs.filters.Madgwick.updateMARG`` like :func:`mahony_filter` (no gyro bias).
+
+    Returns:
+        ``(estimates, us_per_update)``: per IMU stamp ``q_ned_frd``, other fields NaN.
+    """
+    rate = _rate(samples)
+    filt = Madgwick(frequency=rate, gain=gain)
+
+    def start(acc, mag):
+        q_m = np.asarray(am2q(acc, mag, frame='ENU'), dtype=float)
+        return quat_normalize(quat_multiply(Q_W_M, q_m))
+
+    q_w_flu, _, initialized, us = _run(samples, start, filt.updateMARG, lambda: None)
+    q = quat_multiply(quat_multiply(q_ned_w_madgwick(math.radians(declination_deg)), q_w_flu),
+                      Q_FLU_FRD)
+    q = np.where(q[..., :1] < 0.0, -q, q)
+    return _estimates(samples, q, np.full((len(q), 3), np.nan), initialized), us
+
+
+def _rate(samples: ImuMagSamples) -> float:
+    dts = np.diff(samples.stamp_ns) * 1e-9
+    return 1.0 / float(np.median(dts)) if dts.size else 200.0
+
+
+def _run(samples: ImuMagSamples, start, update, bias) -> tuple[np.ndarray, np.ndarray,
+                                                                 np.ndarray, float]:
+    """The shared loop: start at the first finite sample, hold through bad ones, time updates."""
+    n = len(samples.stamp_ns)
+    mag_ut = samples.mag_flu * 1e6
+    finite = (np.isfinite(samples.gyro_flu).all(axis=1)
+              & np.isfinite(samples.accel_flu).all(axis=1) & np.isfinite(mag_ut).all(axis=1))
+    q_out = np.full((n, 4), np.nan)
+    bias_out = np.full((n, 3), np.nan)
+    initialized = np.zeros(n, dtype=bool)
+    q = None
+    last_ns = 0
+    spent, calls = 0.0, 0
+    for k in range(n):
+        if q is None:
+            if not finite[k]:
+                continue
+            q = start(samples.accel_flu[k], mag_ut[k])
+            last_ns = int(samples.stamp_ns[k])
+        elif finite[k] and samples.stamp_ns[k] > last_ns:
+            dt = (int(samples.stamp_ns[k]) - last_ns) * 1e-9
+            gyr, acc, mag = samples.gyro_flu[k], samples.accel_flu[k], mag_ut[k]
+            t0 = time.perf_counter()
+            q = update(q, gyr, acc, mag, dt=dt)
+            spent += time.perf_counter() - t0
+            calls += 1
+            last_ns = int(samples.stamp_ns[k])
+        q_out[k] = q
+        b = bias()
+        if b is not None:
+            bias_out[k] = b
+        initialized[k] = True
+    return q_out, bias_out, initialized, (1e6 * spent / calls if calls else math.nan)
+
+
+def _estimates(samples: ImuMagSamples, q_ned_frd: np.ndarray, gyro_bias_frd: np.ndarray,
+               initialized: np.ndarray) -> Estimates:
+    n = len(samples.stamp_ns)
+    nan3 = np.full((n, 3), np.nan)
+    nan4 = np.full((n, 4), np.nan)
+    return Estimates(
+        stamp_ns=samples.stamp_ns.copy(), t=samples.stamp_ns * 1e-9, q_ned_frd=q_ned_frd,
+        q_body_filter=nan4, q_inertial_filter=nan4.copy(), velocity_body_frd=nan3,
+        velocity_world_ned=nan3.copy(), wind_ned=nan3.copy(), gyro_bias=gyro_bias_frd,
+        accel_bias=nan3.copy(), initialized=initialized, inertial_aiding=np.zeros(n, dtype=bool),
+        drag_coefficient=np.full(n, np.nan))
+
+
 def mahony_filter(samples: ImuMagSamples, k_p: float = DEFAULT_K_P, k_i: float = DEFAULT_K_I,
                   declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
     """Run ``ahrs.filters.Mahony.updateMARG`` over IMU + held magnetometer samples.
@@ -172,47 +274,15 @@ def mahony_filter(samples: ImuMagSamples, k_p: float = DEFAULT_K_P, k_i: float =
         gyro bias (FRD), other fields NaN; and the mean wall time of one
         ``updateMARG`` call [us] (``time.perf_counter`` around the calls only).
     """
-    n = len(samples.stamp_ns)
-    mag_ut = samples.mag_flu * 1e6
-    finite = (np.isfinite(samples.gyro_flu).all(axis=1)
-              & np.isfinite(samples.accel_flu).all(axis=1) & np.isfinite(mag_ut).all(axis=1))
-    q_out = np.full((n, 4), np.nan)
-    bias_flu = np.full((n, 3), np.nan)
-    initialized = np.zeros(n, dtype=bool)
-    dts = np.diff(samples.stamp_ns) * 1e-9
-    rate = 1.0 / float(np.median(dts)) if dts.size else 200.0
-    filt = Mahony(frequency=rate, k_P=k_p, k_I=k_i)
-    q = None
-    last_ns = 0
-    spent, calls = 0.0, 0
-    for k in range(n):
-        if q is None:
-            if not finite[k]:
-                continue
-            q = np.asarray(am2q(samples.accel_flu[k], mag_ut[k], frame='ENU'), dtype=float)
-            last_ns = int(samples.stamp_ns[k])
-        elif finite[k] and samples.stamp_ns[k] > last_ns:
-            dt = (int(samples.stamp_ns[k]) - last_ns) * 1e-9
-            gyr, acc, mag = samples.gyro_flu[k], samples.accel_flu[k], mag_ut[k]
-            t0 = time.perf_counter()
-            q = filt.updateMARG(q, gyr, acc, mag, dt=dt)
-            spent += time.perf_counter() - t0
-            calls += 1
-            last_ns = int(samples.stamp_ns[k])
-        q_out[k] = q
-        bias_flu[k] = filt.b
-        initialized[k] = True
+    filt = Mahony(frequency=_rate(samples), k_P=k_p, k_I=k_i)
+
+    def start(acc, mag):
+        return np.asarray(am2q(acc, mag, frame='ENU'), dtype=float)
+
+    q_out, bias_flu, initialized, us = _run(samples, start, filt.updateMARG, lambda: filt.b)
     q_ned_frd = mahony_to_q_ned_frd(q_out, math.radians(declination_deg))
-    bias_frd = bias_flu * np.array([1.0, -1.0, -1.0])
-    nan3 = np.full((n, 3), np.nan)
-    nan4 = np.full((n, 4), np.nan)
-    est = Estimates(
-        stamp_ns=samples.stamp_ns.copy(), t=samples.stamp_ns * 1e-9, q_ned_frd=q_ned_frd,
-        q_body_filter=nan4, q_inertial_filter=nan4.copy(), velocity_body_frd=nan3,
-        velocity_world_ned=nan3.copy(), wind_ned=nan3.copy(), gyro_bias=bias_frd,
-        accel_bias=nan3.copy(), initialized=initialized, inertial_aiding=np.zeros(n, dtype=bool),
-        drag_coefficient=np.full(n, np.nan))
-    return est, (1e6 * spent / calls if calls else math.nan)
+    return _estimates(samples, q_ned_frd, bias_flu * np.array([1.0, -1.0, -1.0]),
+                      initialized), us
 
 
 def run_mahony(bag_dir: str | Path, k_p: float = DEFAULT_K_P, k_i: float = DEFAULT_K_I,
@@ -232,3 +302,9 @@ def run_mahony(bag_dir: str | Path, k_p: float = DEFAULT_K_P, k_i: float = DEFAU
         vaa_tools.evaluate.EvaluationError: If the bag or a topic is missing.
     """
     return mahony_filter(load_imu_mag(bag_dir), k_p, k_i, declination_deg)
+
+
+def run_madgwick(bag_dir: str | Path, gain: float = DEFAULT_MADGWICK_GAIN,
+                 declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+    """Run the Madgwick baseline on the IMU and magnetometer of a bag (see :func:`run_mahony`)."""
+    return madgwick_filter(load_imu_mag(bag_dir), gain, declination_deg)

@@ -2,6 +2,7 @@
 
 vaa bench sim         batch simulator speed as a multiple of real time
 vaa bench estimator   estimator time per step vs Mahony, replay time
+vaa bench foreign     estimator accuracy on vehicles it was not tuned for (vaa_tools.foreign)
 vaa bench controller  velocity-step and figure-eight tracking vs a PID baseline
 vaa bench bag         recorder throughput and loss, play timing error
 vaa bench graph       the live simulation graph: CPU per process, latency, real-time factor
@@ -45,6 +46,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     e.add_argument('--seed', type=int, default=1)
     e.add_argument('--repeat', type=int, default=3, help='timed passes (best is reported)')
     e.set_defaults(func=bench_estimator)
+    f = targets.add_parser(
+        'foreign', help='estimator accuracy on the foreign-vehicle set vs Mahony and Madgwick',
+        description='For each flight (foreign_* scenarios: started in the air, 3 m/s gusty '
+                    'wind, IMU biases 0.1 m/s^2 and 0.01 rad/s) and vehicle (light: -30 %% '
+                    'mass, c x2, rotor-speed drag; heavy: +30 %% mass, c x0.5), batch-simulate '
+                    'with the truth-fed autopilot, replay /uav/imu, /uav/mag and '
+                    '/uav/mocap/pose with the default estimator parameters (or --params) and '
+                    'print, after 10 s: tilt and yaw RMS [deg], the Mahony and Madgwick tilt '
+                    'RMS on the same data, the yaw RMS after the mocap is lost (15 s), the '
+                    'wind RMS [m/s] and the drag coefficient c [s/m] at 30 s and at the end.',
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    f.add_argument('--flights', default='hover,figure8,aggressive,mocap_lost',
+                   help='comma-separated flights')
+    f.add_argument('--vehicles', default='light,heavy', help='comma-separated vehicles')
+    f.add_argument('--seeds', default='11', help='comma-separated seeds')
+    f.add_argument('--params', type=Path, default=None, help='estimator parameter YAML')
+    f.add_argument('--jobs', type=int, default=2, help='cases run in parallel')
+    f.set_defaults(func=bench_foreign)
     from vaa_tools import bag_bench, controller_bench, graph_bench
     controller_bench.add_parser(targets)
     bag_bench.add_parser(targets)
@@ -103,4 +122,36 @@ def bench_estimator(args: argparse.Namespace) -> int:
     split = ', '.join(f'{name} {seconds:.2f} s' for name, seconds in splits[best].items())
     print(f'  vaa replay of {result.duration:.0f} s: {replays[best]:.2f} s (target < 2 s): '
           f'{split}')
+    return 0
+
+
+def bench_foreign(args: argparse.Namespace) -> int:
+    """Print the foreign-vehicle table."""
+    import concurrent.futures
+
+    from vaa_tools import foreign
+
+    try:
+        flights = [x for x in args.flights.split(',') if x]
+        vehicles = [x for x in args.vehicles.split(',') if x]
+        seeds = [int(x) for x in args.seeds.split(',') if x]
+    except ValueError:
+        print('vaa bench foreign: error: --seeds must be integers', file=__import__('sys').stderr)
+        return 2
+    bad = ([f for f in flights if f not in foreign.FLIGHTS]
+           + [v for v in vehicles if v not in foreign.VEHICLES])
+    if bad or not (flights and vehicles and seeds) or args.jobs < 1:
+        print(f'vaa bench foreign: error: unknown or empty choice {bad}; flights: '
+              f'{list(foreign.FLIGHTS)}, vehicles: {list(foreign.VEHICLES)}',
+              file=__import__('sys').stderr)
+        return 2
+    cases = [(fl, v, s, None, args.params) for fl in flights for v in vehicles for s in seeds]
+    with concurrent.futures.ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        results = list(pool.map(foreign.run_case_args, cases))
+    rows = [foreign.HEADER, *foreign.table_rows(results)]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(foreign.HEADER))]
+    print('vaa bench foreign: default estimator on vehicles it was not tuned for; '
+          'deg, m/s, s/m; after 10 s')
+    for r in rows:
+        print('  ' + '  '.join(c.rjust(w) for c, w in zip(r, widths, strict=True)))
     return 0

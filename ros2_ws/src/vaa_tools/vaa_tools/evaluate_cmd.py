@@ -1,7 +1,8 @@
 """``vaa evaluate``: estimate accuracy against the simulator's ground truth.
 
 vaa evaluate ESTIMATE_BAG --truth SIM_BAG [--start 10] [--end S] [--topic T] [--json]
-vaa evaluate --baseline mahony --truth SIM_BAG     the attitude-only baseline on SIM_BAG
+vaa evaluate --baseline mahony --truth SIM_BAG     an attitude-only baseline on SIM_BAG
+                                                   (mahony or madgwick)
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     'tilt, yaw and attitude RMS [deg], velocity, wind and bias RMS, over '
                     '[--start, --end) seconds since the first truth stamp, initialised samples '
                     'only, and the time after which the attitude error stays below 2 deg. '
-                    'With --baseline mahony, the attitude-only Mahony MARG filter of the '
+                    'With --baseline mahony or madgwick, that attitude-only MARG filter of the '
                     'ahrs package is run on the IMU and magnetometer of the truth bag instead.',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument('estimate', nargs='?', type=Path, metavar='ESTIMATE_BAG',
@@ -56,7 +57,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--end', type=float, default=None,
                    help='end of the evaluation [s], exclusive; None = the end of the record')
     p.add_argument('--topic', default='/uav/estimator/state', help='estimate topic')
-    p.add_argument('--baseline', choices=['mahony'], default=None,
+    p.add_argument('--baseline', choices=['mahony', 'madgwick'], default=None,
                    help='evaluate a baseline filter run on the truth bag\'s sensors')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=run)
@@ -113,7 +114,7 @@ def evaluate_bags(estimate: Path | None, truth_bag: Path, start: float, end: flo
         start: Start of the evaluation [s since the first truth stamp].
         end: Its end [s], or ``None``.
         topic: The estimate topic.
-        baseline: ``'mahony'`` or ``None``.
+        baseline: ``'mahony'``, ``'madgwick'`` or ``None``.
 
     Returns:
         ``estimate`` and ``truth`` (descriptions), the metrics of
@@ -131,6 +132,12 @@ def evaluate_bags(estimate: Path | None, truth_bag: Path, start: float, end: flo
             est, extra['us_per_update'] = baselines.run_mahony(truth_bag)
             label = (f'baseline mahony (ahrs Mahony MARG, k_P {baselines.DEFAULT_K_P}, '
                      f'k_I {baselines.DEFAULT_K_I}) on {truth_bag}')
+        elif baseline == 'madgwick':
+            from vaa_tools import baseline as baselines
+
+            est, extra['us_per_update'] = baselines.run_madgwick(truth_bag)
+            label = (f'baseline madgwick (ahrs Madgwick MARG, gain '
+                     f'{baselines.DEFAULT_MADGWICK_GAIN}) on {truth_bag}')
         else:
             est = evaluate.load_estimates(estimate, topic)
             label = f'{estimate} {topic} ({len(est)} messages)'

@@ -34,8 +34,30 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='Unix time [s] of simulation time 0 in the stamps (default 2026-01-01)')
     p.add_argument('--stack', choices=('truth', 'paper'), default='truth',
                    help='flight stack: truth-fed stand-in, or estimator + controller cores')
+    p.add_argument('--set', action='append', default=[], metavar='KEY=VALUE', dest='overrides',
+                   help='override a scenario value by its dotted name, the value in YAML '
+                        '(repeatable), e.g. --set sim.vehicle.mass=1.95 '
+                        '--set "sim.wind.mean_ned=[3, 0, 0]"')
     p.add_argument('--list', action='store_true', help='list the scenarios and exit')
     p.set_defaults(func=run)
+
+
+def parse_overrides(items: list[str]) -> dict[str, object]:
+    """``['sim.vehicle.mass=1.95']`` -> ``{'sim.vehicle.mass': 1.95}`` (values parsed as YAML)."""
+    import yaml
+
+    from vaa_sim.params import ParameterError
+
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, text = item.partition('=')
+        if not sep or not key.strip():
+            raise ParameterError(f'--set {item!r}: expected KEY=VALUE')
+        try:
+            out[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ParameterError(f'--set {item!r}: the value is not YAML: {exc}') from None
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     try:
-        sc = scenario.load(args.scenario)
+        sc = scenario.load(args.scenario, parse_overrides(args.overrides))
     except ParameterError as exc:
         print(f'vaa sim: error: {exc}', file=sys.stderr)
         return 1
