@@ -54,6 +54,7 @@ from collections.abc import Sequence
 
 from vaa_estimator import so3
 from vaa_estimator.drag import DragEstimator, body_velocity_from_drag
+from vaa_estimator.mag_online import OnlineMagCalibration
 from vaa_estimator.params import GRAVITY, EstimatorParams
 from vaa_estimator.so3 import Mat, Vec
 
@@ -127,6 +128,10 @@ class EstimatorOutput:
     rejected_imu: int
     rejected_velocity: int
     aiding_resets: int
+    accel_bias_observable: bool     # the accelerometer bias is being estimated now
+    drag_known: bool                # the c Filter 1 uses has a relative std < drag_confidence
+    drag_coefficient_std: float     # [s/m] of the online c; NaN before its first fit
+    wind_observable: bool           # aided and c trusted: the wind estimate means something
 
 
 class AvEstimator:
@@ -165,6 +170,7 @@ class AvEstimator:
         self.u1 = 1.0
         self.u2 = 1.0
         self.mag_ref: Vec | None = None     # learned world field [T] (set at start-up)
+        self.mag_cal = OnlineMagCalibration()   # field and offset, while the mocap pins R1
         self._t_prev: float | None = None
         self._t_first: float | None = None
         self._acc_sum = [0.0, 0.0, 0.0]
@@ -183,13 +189,17 @@ class AvEstimator:
         self._gate_since: float | None = None
         self._yaw_bias_rate = 0.0
         self._steps = 0
-        self._past_cache: tuple[Vec, float] | None = None
+        self._past_cache: tuple[Vec, float, Mat] | None = None
         self._mocap_yaw: float | None = None
+        self._mocap_r: Mat | None = None     # the mocap attitude of the last measurement
+        self._bias_rate_world: Vec = _ZERO   # [rad/s^2] gyro-bias rate from the mocap attitude
+        self._accel_bias_observable = False
+        self._excitation = 0.0               # [m/s^2] low-passed horizontal acceleration
         self._heading_from_mocap = False     # the heading has been set from a mocap attitude
         self._fine_pending = False           # collecting a still window for the fine alignment
         self._ground_z: float | None = None      # [m] NED height of the ground, from start-up
         self.on_ground = False
-        self._history: deque[tuple[float, Vec, float]] = deque(maxlen=_HISTORY)  # (t, v2, yaw1)
+        self._history: deque[tuple[float, Vec, Mat]] = deque(maxlen=_HISTORY)  # (t, v2, R1)
         self._innov_body = 0.0
         self._innov_world = math.nan
         self._mag_innov = 0.0
@@ -208,6 +218,9 @@ class AvEstimator:
             self.rejected_mag += 1
             return False
         m = self._compensate(t, (float(field_frd[0]), float(field_frd[1]), float(field_frd[2])))
+        if (self.initialized and self._mag is not None and self._aiding
+                and self._mocap_fresh(t) and 0.0 < t - self._mag[0] <= self.p.mag_timeout):
+            self.mag_cal.update(t, t - self._mag[0], m, self.r1)   # R1 pinned to the mocap
         self._mag = (t, m)
         if not self.initialized or self._fine_pending:
             for i in range(3):
@@ -231,9 +244,9 @@ class AvEstimator:
         if meas.q_ned_frd is not None and not _finite(meas.q_ned_frd):
             meas = dataclasses.replace(meas, q_ned_frd=None)
         self._vel = meas
-        self._past_cache = None            # (v2, yaw1) at the measurement's stamps, on first use
-        self._mocap_yaw = (None if meas.q_ned_frd is None
-                           else so3.yaw_of(so3.from_quaternion(meas.q_ned_frd)))
+        self._past_cache = None         # (v2, yaw1, R1) at the measurement's stamps, on first use
+        self._mocap_r = None if meas.q_ned_frd is None else so3.from_quaternion(meas.q_ned_frd)
+        self._mocap_yaw = None if self._mocap_r is None else so3.yaw_of(self._mocap_r)
         if (self.initialized and not self._heading_from_mocap and self._mocap_yaw is not None
                 and self.on_ground):
             self._realign_heading(meas)
@@ -271,14 +284,20 @@ class AvEstimator:
     def _still_window(self, t: float, gyro: Vec, accel: Vec) -> bool:
         """Add a raw IMU sample to the still window (restarted by motion); True once full.
 
-        Still: |gyro| below ``still_gyro`` and | |f| - g | below ``still_accel``;
-        full: still for ``init_duration`` (Remark 3). The magnetometer sums are
-        added by :meth:`mag` meanwhile.
+        Still: |gyro| below ``still_gyro``, | |f| - g | below ``still_accel`` and,
+        when a mocap/GPS velocity is fresh, its speed below ``still_velocity`` (steady
+        flight is as still as the ground to an IMU); full: still for
+        ``init_duration`` (Remark 3). The magnetometer sums are added by
+        :meth:`mag` meanwhile.
         """
         p = self.p
         norm_a = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
         norm_w = math.sqrt(gyro[0] ** 2 + gyro[1] ** 2 + gyro[2] ** 2)
-        if norm_w >= p.still_gyro or abs(norm_a - GRAVITY) >= p.still_accel:
+        meas = self._vel
+        moving = (meas is not None and meas.velocity_ned is not None
+                  and 0.0 <= t - meas.t <= p.aiding_timeout
+                  and math.sqrt(sum(v * v for v in meas.velocity_ned)) >= p.still_velocity)
+        if moving or norm_w >= p.still_gyro or abs(norm_a - GRAVITY) >= p.still_accel:
             self._restart_window()
             return False
         if self._still_since is None:
@@ -341,12 +360,23 @@ class AvEstimator:
 
     # ------------------------------------------------------------------ start-up
     def _try_initialize(self, t: float, gyro: Vec, accel: Vec) -> bool:
+        """Start-up anywhere: a still window, else at once in motion on the mocap attitude.
+
+        Still (on the ground or hovering steadily) for ``init_duration``: the
+        averaged attitude and the biases of Remark 3. In motion (the window
+        broken by the IMU or by the mocap/GPS speed) with a fresh mocap attitude:
+        that attitude, the measured velocity, biases zero; they converge in the
+        air. Neither after ``init_timeout``: the accelerometer/magnetometer
+        attitude of this sample (TRIAD; in steady flight, even in wind, the
+        specific force is -g R^T e3) with the heading from the magnetometer.
+        """
         p = self.p
         if self._t_first is None:
             self._t_first = t
         ready = self._still_window(t, gyro, accel)
         timed_out = t - self._t_first >= p.init_timeout
-        if not (ready or timed_out):
+        moving_on_mocap = (self._still_since is None and self._mocap_fresh(t))
+        if not (ready or timed_out or moving_on_mocap):
             return False
         if ready:
             acc = tuple(c / self._n_acc for c in self._acc_sum)
@@ -366,9 +396,9 @@ class AvEstimator:
         r = so3.from_yaw_and_down(yaw, down_body)
         mocap_q = self._vel.q_ned_frd if self._vel is not None else None
         self._heading_from_mocap = mocap_q is not None
+        if mocap_q is not None:
+            r = so3.from_quaternion(mocap_q)
         if ready:
-            if mocap_q is not None:
-                r = so3.from_quaternion(mocap_q)
             self._biases_from_window(r if mocap_q is not None else None)
         self.r1 = self.r2 = r
         if mag is not None:
@@ -408,7 +438,7 @@ class AvEstimator:
                 return self._output(t)
             dt = None
         if dt is None or dt > p.imu_dt_max:
-            self._history.append((t, self.v2, so3.yaw_of(self.r1)))
+            self._history.append((t, self.v2, self.r1))
             return self._output(t)
         self._step(t, dt, gyro, accel)
         if self._fine_pending:
@@ -467,7 +497,7 @@ class AvEstimator:
         # ---------------------------------------------------- Filter 1 (body frame)
         w1 = (gyro[0] - self.b1w[0], gyro[1] - self.b1w[1], gyro[2] - self.b1w[2])
         a1 = (accel[0] - self.b1a[0], accel[1] - self.b1a[1], accel[2] - self.b1a[2])
-        c = self.drag.c
+        c = self.drag.value
         self.on_ground = self._detect_ground(t)
         v_drag = (None if self.on_ground           # the ground, not the rotors, holds it up
                   else body_velocity_from_drag(a1, c, p.thrust_accel_min))      # eq. 4
@@ -475,14 +505,14 @@ class AvEstimator:
         if v_drag is not None:
             e1[0] = v1[0] - v_drag[0]
             e1[1] = v1[1] - v_drag[1]
-        leak_z = 0.0
+        leak_z = 0.0                          # [m/s^2] along the world vertical, see below
         if v_err is not None:                 # Remark 2: V_z from the rotated inertial velocity
             # (R1^T (v_meas - W))_z, v_meas ~ v2 - ~v2
             e1[2] = v1[2] - (r1[2] * (v2[0] - v_err[0] - wind[0])
                              + r1[5] * (v2[1] - v_err[1] - wind[1])
                              + r1[8] * (v2[2] - v_err[2] - wind[2]))
-        else:
-            leak_z = p.vz_leak * v1[2]
+        else:   # no V_z measurement: the air-relative climb rate (R1 V1)_z relaxes to 0
+            leak_z = p.vz_leak * (r1[6] * v1[0] + r1[7] * v1[1] + r1[8] * v1[2])
         self._innov_body = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
         down1 = so3.third_row(r1)                                         # R1^T e3
         gu1 = g * self.u1
@@ -494,9 +524,9 @@ class AvEstimator:
             d1vc = (v1[0] - rel[0], v1[1] - rel[1], v1[2] - rel[2])
         else:
             d1vc = _ZERO
-        dv1 = (-wxv[0] + gu1 * down1[0] + a1[0] - k1v * e1[0] - k1vc * d1vc[0],
-               -wxv[1] + gu1 * down1[1] + a1[1] - k1v * e1[1] - k1vc * d1vc[1],
-               -wxv[2] + gu1 * down1[2] + a1[2] - k1v * e1[2] - k1vc * d1vc[2] - leak_z)
+        dv1 = (-wxv[0] + gu1 * down1[0] + a1[0] - k1v * e1[0] - k1vc * d1vc[0] - leak_z * down1[0],
+               -wxv[1] + gu1 * down1[1] + a1[1] - k1v * e1[1] - k1vc * d1vc[1] - leak_z * down1[1],
+               -wxv[2] + gu1 * down1[2] + a1[2] - k1v * e1[2] - k1vc * d1vc[2] - leak_z * down1[2])
         # attitude innovation (7b), world frame: D1r = (g/u1) (R1 ~V1) x e3
         gu = g / self.u1
         re1x = r1[0] * e1[0] + r1[1] * e1[1] + r1[2] * e1[2]              # (R1 ~V1)_x
@@ -511,7 +541,8 @@ class AvEstimator:
             cy -= k1rc * pa[1]
             cz -= k1rc * pa[2]
         yaw_rate1 = self._yaw_corrections(t, r1)
-        corr1_body = so3.mul_t_vec(r1, (cx, cy, cz + yaw_rate1))
+        tilt = self._mocap_tilt(t)                                        # world frame
+        corr1_body = so3.mul_t_vec(r1, (cx + tilt[0], cy + tilt[1], cz + yaw_rate1))
         omega1 = (w1[0] + corr1_body[0], w1[1] + corr1_body[1], w1[2] + corr1_body[2])
 
         # ---------------------------------------------------- Filter 2 (inertial frame)
@@ -536,20 +567,27 @@ class AvEstimator:
         k2rc = p.k2_rc if aiding else p.coupling_dropout
         pa2 = so3.vee_pa_product_t(r2, r1) if k2rc else _ZERO
         k2r = p.k2_r
-        corr2 = (-k2r * d2r[0] - k2rc * pa2[0], -k2r * d2r[1] - k2rc * pa2[1],
+        corr2 = (-k2r * d2r[0] - k2rc * pa2[0] + tilt[0], -k2r * d2r[1] - k2rc * pa2[1] + tilt[1],
                  -k2rc * pa2[2] + (yaw_rate1 if aiding else 0.0))
         corr2_body = so3.mul_t_vec(r2, corr2)
         omega2 = (w2[0] + corr2_body[0], w2[1] + corr2_body[1], w2[2] + corr2_body[2])
 
         # ---------------------------------------------------- biases, scales, wind
-        ybr = self._yaw_bias_rate
-        yaw_bias = (ybr * down1[0], ybr * down1[1], ybr * down1[2])      # R1^T (ybr e3)
+        brw = (self._bias_rate_world[0], self._bias_rate_world[1], self._yaw_bias_rate)
+        yaw_bias = so3.mul_t_vec(r1, brw)              # gyro-bias rate from mocap/mag, body
+        # Accelerometer bias: observable with the tilt pinned by the mocap attitude, or from
+        # horizontal acceleration (a tilt error then shows in the vertical velocity);
+        # otherwise it is indistinguishable from tilt and is held.
+        self._excitation += min(1.0, dt / 2.0) * (math.hypot(r2a[0], r2a[1]) - self._excitation)
+        pinned = p.k_vicon_tilt > 0.0 and self._mocap_fresh(t)
+        observable = aiding and (pinned or self._excitation >= p.accel_excitation)
+        self._accel_bias_observable = observable
         kbac = p.k_bac
         if aiding:   # Filter 2's biases see no wind: Filter 1 takes them (docs/ESTIMATOR.md)
             b1a, b2a, kb = self.b1a, self.b2a, dt * kbac
             self.b1a = (b1a[0] + kb * (b2a[0] - b1a[0]), b1a[1] + kb * (b2a[1] - b1a[1]),
                         b1a[2] + kb * (b2a[2] - b1a[2]))
-        else:
+        elif self.drag.known:                             # held while c is a guess
             self.b1a = tuple(self.b1a[i] + dt * p.k1_ba * e1[i] for i in range(3))
         if aiding:   # Filter 2's (wind-free) bias is the better one; see docs/ESTIMATOR.md
             b1w, b2w, kb = self.b1w, self.b2w, dt * p.k_bwc
@@ -567,11 +605,11 @@ class AvEstimator:
             d2r_body = (gu_2 * (r2[0] * e2[1] - r2[3] * e2[0]),             # R2^T D2r
                         gu_2 * (r2[1] * e2[1] - r2[4] * e2[0]),
                         gu_2 * (r2[2] * e2[1] - r2[5] * e2[0]))
-            kb = dt * p.k2_ba
-            self.b2a = (self.b2a[0] + kb * e2_body[0], self.b2a[1] + kb * e2_body[1],
-                        self.b2a[2] + kb * e2_body[2])
-            down2 = so3.third_row(r2)
-            yaw_bias2 = (ybr * down2[0], ybr * down2[1], ybr * down2[2])
+            if observable:
+                kb = dt * (p.k2_ba_pinned if pinned else p.k2_ba)
+                self.b2a = (self.b2a[0] + kb * e2_body[0], self.b2a[1] + kb * e2_body[1],
+                            self.b2a[2] + kb * e2_body[2])
+            yaw_bias2 = so3.mul_t_vec(r2, brw)
             kb = p.k2_bw
             self.b2w = (self.b2w[0] + dt * (kb * d2r_body[0] + yaw_bias2[0]),
                         self.b2w[1] + dt * (kb * d2r_body[1] + yaw_bias2[1]),
@@ -580,10 +618,9 @@ class AvEstimator:
             kw = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
             self.wind = (wind[0] - dt * kw * (wind[0] - v2[0] + r1v1[0]),
                          wind[1] - dt * kw * (wind[1] - v2[1] + r1v1[1]), 0.0)
-            # Gusts push the vehicle, so its velocity correlates with the wind error and
-            # biases the fit (measured: c 20-60 % high in 3 m/s gusts): adapt in light air.
-            if (p.drag_adapt and v_drag is not None
-                    and math.hypot(wind[0], wind[1]) < p.drag_adapt_max_wind):
+            # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
+            # decides whether Filter 1 uses the result
+            if p.drag_adapt and v_drag is not None:
                 self.drag.update(dt, a1, v2, r1)   # v2: aided and current, unlike the raw mocap
             else:
                 self.drag.adapting = False
@@ -610,7 +647,7 @@ class AvEstimator:
             self.r1 = so3.orthonormalize(self.r1)
             self.r2 = so3.orthonormalize(self.r2)
         self._omega = w1
-        self._history.append((t, self.v2, so3.yaw_of(self.r1)))
+        self._history.append((t, self.v2, self.r1))
 
     def _position(self, t: float) -> Vec:
         meas = self._vel
@@ -635,19 +672,19 @@ class AvEstimator:
                     and math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) < 0.1)
         return False
 
-    def _past_values(self, meas: VelocityInput) -> tuple[Vec, float]:
-        """(v2 at the velocity's stamp, yaw1 at the pose's stamp), looked up once per sample."""
+    def _past_values(self, meas: VelocityInput) -> tuple[Vec, float, Mat]:
+        """(v2 at the velocity's stamp, yaw1 and R1 at the pose's stamp), looked up once."""
         if self._past_cache is None:
             v2 = self._past(meas.t)[0]
-            yaw = self._past(meas.t if meas.t_pose is None else meas.t_pose)[1]
-            self._past_cache = (v2, yaw)
+            r1 = self._past(meas.t if meas.t_pose is None else meas.t_pose)[1]
+            self._past_cache = (v2, so3.yaw_of(r1), r1)
         return self._past_cache
 
-    def _past(self, t_meas: float) -> tuple[Vec, float]:
-        """(v2, yaw1) of the estimate at the history entry closest to t_meas."""
+    def _past(self, t_meas: float) -> tuple[Vec, Mat]:
+        """(v2, R1) of the estimate at the history entry closest to t_meas."""
         hist = self._history
         if not hist or t_meas >= hist[-1][0]:
-            return self.v2, so3.yaw_of(self.r1)
+            return self.v2, self.r1
         best = hist[-1]
         for entry in reversed(hist):
             if entry[0] <= t_meas:
@@ -656,13 +693,40 @@ class AvEstimator:
             best = entry
         return best[1], best[2]
 
+    def _mocap_fresh(self, t: float) -> bool:
+        meas = self._vel
+        return (meas is not None and self._mocap_r is not None
+                and 0.0 <= t - meas.t <= self.p.aiding_timeout)
+
+    def _mocap_tilt(self, t: float) -> Vec:
+        """World-frame roll/pitch correction rate [rad/s] from the mocap attitude (0 without).
+
+        Beyond eq. 21 (which aligns e1, i.e. yaw and pitch): the whole small
+        rotation ``vee(Pa(R_v R1^T))`` from the estimate at the pose's stamp to
+        the mocap attitude, horizontal part, times ``k_vicon_tilt``. It pins the
+        tilt to the mocap's, which makes the accelerometer bias observable from
+        the velocity innovation in a steady hover (without it, a tilt error and
+        a horizontal bias look the same). Sets the gyro-bias rate of both axes.
+        """
+        p = self.p
+        self._bias_rate_world = _ZERO
+        if p.k_vicon_tilt <= 0.0 or not self._mocap_fresh(t):
+            return _ZERO
+        assert self._vel is not None and self._mocap_r is not None
+        e = so3.vee_pa_product_t(self._mocap_r, self._past_values(self._vel)[2])
+        if abs(e[0]) < 0.05 and abs(e[1]) < 0.05:     # near convergence only (anti-windup)
+            kb = p.k_vicon_bias
+            self._bias_rate_world = (-kb * e[0], -kb * e[1], 0.0)
+        k = p.k_vicon_tilt
+        return (k * e[0], k * e[1], 0.0)
+
     def _yaw_corrections(self, t: float, r1: Mat) -> float:
         """World-frame yaw rate [rad/s] from the mocap attitude (eq. 21) or the magnetometer."""
         p = self.p
         self._yaw_bias_rate = 0.0
         meas = self._vel
-        if (meas is not None and self._mocap_yaw is not None and p.k_vicon_yaw > 0.0
-                and 0.0 <= t - meas.t <= p.aiding_timeout):
+        if self._mocap_yaw is not None and p.k_vicon_yaw > 0.0 and self._mocap_fresh(t):
+            assert meas is not None
             err = _wrap(self._mocap_yaw - self._past_values(meas)[1])
             self._mag_innov = err
             # integrate the z bias only near convergence: a large yaw error (a bad start)
@@ -673,6 +737,11 @@ class AvEstimator:
             return 0.0
         m = self._mag[1]
         ref = self.mag_ref
+        cal = self.mag_cal
+        if cal.ready and cal.field_ned is not None:    # calibrated in flight on the mocap
+            o = cal.offset_frd
+            m = (m[0] - o[0], m[1] - o[1], m[2] - o[2])
+            ref = cal.field_ned
         norm_m = math.sqrt(m[0] ** 2 + m[1] ** 2 + m[2] ** 2)
         norm_ref = math.sqrt(ref[0] ** 2 + ref[1] ** 2 + ref[2] ** 2)
         if norm_ref <= 0.0 or abs(norm_m / norm_ref - 1.0) > p.mag_norm_tolerance:
@@ -707,6 +776,11 @@ class AvEstimator:
             mag_innovation=self._mag_innov,
             filter_disagreement=so3.angle_between(self.r1, self.r2),
             aiding_age=age, rejected_imu=self.rejected_imu,
-            rejected_velocity=self.rejected_velocity, aiding_resets=self.aiding_resets)
+            rejected_velocity=self.rejected_velocity, aiding_resets=self.aiding_resets,
+            accel_bias_observable=self.initialized and self._accel_bias_observable,
+            drag_known=self.drag.known,
+            drag_coefficient_std=self.drag.std,
+            wind_observable=(self.initialized and self._aiding and not self.on_ground
+                             and self.drag.known))
         self._last_output = out
         return out

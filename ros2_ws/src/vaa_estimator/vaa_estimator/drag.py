@@ -20,6 +20,7 @@ when aiding is lost so Filter 1 keeps the last good value.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 from vaa_estimator.params import EstimatorParams
 
@@ -47,15 +48,42 @@ class DragEstimator:
     (a wrong c makes a matching wrong wind). Normal equations with
     exponential forgetting (time constant ``drag_adapt_time``), solved by
     Cramer's rule every 20 samples once they are well conditioned.
+
+    Only the ground velocity's changes make c observable (in a steady hover
+    only the product c W is); gusts, which the fit takes for a constant wind,
+    make its residuals coloured for seconds. So the standard deviation of c is
+    the sandwich (heteroscedasticity and autocorrelation consistent) one,
+    ``[A^-1 S A^-1]_cc``: S is the Newey-West sum over 1 s blocks of the scores
+    ``g_k = b_k - A_k theta`` (each block's own normal equations, kept for
+    ``3 drag_adapt_time``, so the scores use the current theta), with Bartlett
+    weights ``1 - l / (L + 1)`` on the products of blocks ``l = 1 .. L = 5``
+    apart (longer than gusts stay correlated) and the squared weights of the
+    forgetting. ``trusted`` is the last online c whose standard deviation was
+    below the configured c's (``drag_coefficient_std``), with that deviation
+    (None before): Filter 1 uses it instead of the configured c, and a passing
+    wobble of the standard deviation does not switch back.
     """
 
+    BLOCK = 200                  # samples per score block (1 s at 200 Hz)
+    LAGS = 5                     # Newey-West lags [blocks]
+
     def __init__(self, params: EstimatorParams):
-        """Start at the configured c."""
+        """Start at the configured c, nothing learned."""
         self.p = params
         self.c = params.drag_coefficient
+        self.std = math.nan          # [s/m] NaN until the first fit
+        self.trusted: float | None = None   # [s/m] the last c more certain than the prior
+        self.trusted_std = params.drag_coefficient_std
         self.adapting = False
         self._a = [0.0] * 9          # 3x3 normal matrix, row major
         self._b = [0.0] * 3
+        self._theta = (params.drag_coefficient, 0.0, 0.0)
+        self._blk_a = [0.0] * 9      # the current block's normal equations
+        self._blk_b = [0.0] * 3
+        self._blk_n = 0
+        self._blocks: deque[tuple[list[float], list[float]]] = deque(
+            maxlen=max(2 * self.LAGS + 1, int(3.0 * params.drag_adapt_time)))
+        self._lam_block = 1.0
         self.samples = 0
 
     def update(self, dt: float, accel_frd: Vec, v_ned: Vec, r: tuple[float, ...]) -> None:
@@ -71,7 +99,7 @@ class DragEstimator:
         rows = ((a_z * vb_x, -a_z * r[0], -a_z * r[3], accel_frd[0]),
                 (a_z * vb_y, -a_z * r[1], -a_z * r[4], accel_frd[1]))
         lam = math.exp(-dt / p.drag_adapt_time)
-        a, b = self._a, self._b
+        a, b, ba, bb = self._a, self._b, self._blk_a, self._blk_b
         for i in range(9):
             a[i] *= lam
         for i in range(3):
@@ -80,21 +108,80 @@ class DragEstimator:
             x = (x0, x1, x2)
             for i in range(3):
                 b[i] += x[i] * y
+                bb[i] += x[i] * y
                 for j in range(3):
                     a[3 * i + j] += x[i] * x[j]
+                    ba[3 * i + j] += x[i] * x[j]
         self.samples += 1
+        self._blk_n += 1
         self.adapting = True
         if self.samples >= p.drag_adapt_min_samples and self.samples % 20 == 0:
             self._solve()
+        if self._blk_n == self.BLOCK:
+            self._blocks.append((self._blk_a, self._blk_b))
+            self._lam_block = lam ** self.BLOCK
+            self._blk_a, self._blk_b, self._blk_n = [0.0] * 9, [0.0] * 3, 0
+            if self.samples >= p.drag_adapt_min_samples:
+                self._update_std()
+
+    @property
+    def value(self) -> float:
+        """[s/m] the c Filter 1 uses: the trusted online one, else the configured one."""
+        return self.p.drag_coefficient if self.trusted is None else self.trusted
+
+    @property
+    def known(self) -> bool:
+        """That c's relative standard deviation is below ``drag_confidence``."""
+        std = self.p.drag_coefficient_std if self.trusted is None else self.trusted_std
+        return std <= self.p.drag_confidence * self.value
 
     def _solve(self) -> None:
         a, b = self._a, self._b
-        det = (a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6])
-               + a[2] * (a[3] * a[7] - a[4] * a[6]))
+        m00 = a[4] * a[8] - a[5] * a[7]
+        det = a[0] * m00 - a[1] * (a[3] * a[8] - a[5] * a[6]) + a[2] * (a[3] * a[7] - a[4] * a[6])
         scale = a[0] * a[4] * a[8]
         if scale <= 0.0 or det < 1e-6 * scale:       # not enough excitation yet
             return
-        det_c = (b[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (b[1] * a[8] - a[5] * b[2])
+        det_c = (b[0] * m00 - a[1] * (b[1] * a[8] - a[5] * b[2])
                  + a[2] * (b[1] * a[7] - a[4] * b[2]))
+        det_n = (a[0] * (b[1] * a[8] - a[5] * b[2]) - b[0] * (a[3] * a[8] - a[5] * a[6])
+                 + a[2] * (a[3] * b[2] - b[1] * a[6]))
+        det_e = (a[0] * (a[4] * b[2] - b[1] * a[7]) - a[1] * (a[3] * b[2] - b[1] * a[6])
+                 + b[0] * (a[3] * a[7] - a[4] * a[6]))
         c0, k = self.p.drag_coefficient, self.p.drag_adapt_range
         self.c = min(c0 * k, max(c0 / k, det_c / det))
+        self._theta = (det_c / det, det_n / det, det_e / det)
+        if self.std < self.p.drag_coefficient_std and c0 / k < self.c < c0 * k:
+            self.trusted, self.trusted_std = self.c, self.std
+
+    def _update_std(self) -> None:
+        """The sandwich standard deviation of c from the kept blocks (see the class)."""
+        if len(self._blocks) <= 2 * self.LAGS:
+            return
+        a = self._a
+        m00 = a[4] * a[8] - a[5] * a[7]
+        det = a[0] * m00 - a[1] * (a[3] * a[8] - a[5] * a[6]) + a[2] * (a[3] * a[7] - a[4] * a[6])
+        if det <= 0.0:
+            return
+        # r = row 0 of A^-1; only r . g_k is needed: var = sum_kl w_kl (r.g_k)(r.g_l)
+        r0 = m00 / det
+        r1 = -(a[1] * a[8] - a[2] * a[7]) / det
+        r2 = (a[1] * a[5] - a[2] * a[4]) / det
+        th = self._theta
+        lam2 = self._lam_block ** 2
+        proj = []
+        n = len(self._blocks)
+        for age, (ba, bb) in enumerate(reversed(self._blocks)):
+            g0 = bb[0] - (ba[0] * th[0] + ba[1] * th[1] + ba[2] * th[2])
+            g1 = bb[1] - (ba[3] * th[0] + ba[4] * th[1] + ba[5] * th[2])
+            g2 = bb[2] - (ba[6] * th[0] + ba[7] * th[1] + ba[8] * th[2])
+            proj.append((r0 * g0 + r1 * g1 + r2 * g2) * lam2 ** (0.5 * age))
+        var = 0.0
+        for k in range(n):
+            var += proj[k] * proj[k]
+            for lag in range(1, min(self.LAGS, n - 1 - k) + 1):
+                var += 2.0 * (1.0 - lag / (self.LAGS + 1)) * proj[k] * proj[k + lag]
+        self.std = math.sqrt(max(var, 0.0))
+        c0, k = self.p.drag_coefficient, self.p.drag_adapt_range
+        if self.std < self.p.drag_coefficient_std and c0 / k < self.c < c0 * k:
+            self.trusted, self.trusted_std = self.c, self.std

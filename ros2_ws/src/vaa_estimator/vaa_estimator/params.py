@@ -39,6 +39,7 @@ class EstimatorParams:
     k2_r: float = 0.042          # [s^2/m^2] attitude from velocity (9b, 10a)
     k2_u: float = 0.02           # [s/m^2] gravity scale u2 (9c)
     k2_ba: float = 0.05          # [1/s^2] accelerometer bias (9e)
+    k2_ba_pinned: float = 2.0    # [1/s^2] the same while the mocap attitude pins the tilt
     k2_bw: float = 0.02          # [s/m^2] gyro bias (9f)
     k2_vc: float = 0.0           # [1/s] coupling of v2 - W to R1 V1 (11a)
     k2_rc: float = 0.0           # [1/s] coupling of R2 to R1 (11b)
@@ -49,12 +50,17 @@ class EstimatorParams:
     k_mag: float = 0.1           # [1/s] magnetometer yaw correction (7c), rad/s per rad
     k_mag_bias: float = 0.0      # [1/s^2] gyro z bias from the magnetometer
     k_vicon_yaw: float = 1.5     # [1/s] motion-capture yaw alignment (eq. 21)
-    k_vicon_bias: float = 0.1    # [1/s^2] gyro z bias from the mocap yaw
+    k_vicon_bias: float = 1.5    # [1/s^2] gyro bias from the mocap attitude error
+    k_vicon_tilt: float = 5.0    # [1/s] mocap roll/pitch alignment (0: yaw only, as eq. 21)
     # drag model (eq. 4)
     drag_coefficient: float = 0.05      # [s/m] initial c of K_r = diag(c, c, 0)
     drag_adapt: bool = True             # estimate c online while aiding is valid
     drag_adapt_time: float = 20.0       # [s] forgetting time of the c estimate
-    drag_adapt_max_wind: float = 0.5    # [m/s] adapt only while the wind estimate is below this
+    drag_coefficient_std: float = 0.025  # [s/m] uncertainty of drag_coefficient (a guess by
+    #                                      default; vaa calibrate drag writes its own); the
+    #                                      online c replaces it once its std is smaller
+    drag_confidence: float = 0.1        # [-] relative std of c below which c (and the wind)
+    #                                     count as known
     drag_adapt_range: float = 3.0       # [-] adapted c stays within [c0 / k, c0 k]
     drag_adapt_min_samples: int = 1000  # [-] samples (5 s at 200 Hz) before the first fit
     thrust_accel_min: float = 4.0       # [m/s^2] drag inversion only when -a_z exceeds this
@@ -71,6 +77,9 @@ class EstimatorParams:
     init_timeout: float = 3.0           # [s] initialise anyway (in motion) after this
     still_gyro: float = 0.1             # [rad/s] max |gyro| to count as still
     still_accel: float = 0.5            # [m/s^2] max | |a| - g | to count as still
+    still_velocity: float = 0.1         # [m/s] max mocap/GPS speed to count as still
+    accel_excitation: float = 1.0       # [m/s^2] horizontal acceleration that makes the
+    #                                     accelerometer bias observable without mocap attitude
     imu_dt_max: float = 0.05            # [s] larger gaps are not integrated (counted)
     gyro_bias_max: float = 0.35         # [rad/s] bias estimates clamped here (MPU-6000: 20 deg/s)
     accel_bias_max: float = 1.0         # [m/s^2] (MPU-6000: 80 mg)
@@ -117,6 +126,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'k2_r': (0.0, 10.0, 'Filter 2 attitude-from-velocity gain'),
     'k2_u': (0.0, 10.0, 'Filter 2 gravity-scale gain'),
     'k2_ba': (0.0, 10.0, 'Filter 2 accelerometer-bias gain'),
+    'k2_ba_pinned': (0.0, 10.0, 'Filter 2 accelerometer-bias gain, tilt pinned by mocap'),
     'k2_bw': (0.0, 10.0, 'Filter 2 gyro-bias gain'),
     'k2_vc': (0.0, 100.0, '1/s, Filter 2 velocity coupling'),
     'k2_rc': (0.0, 100.0, '1/s, Filter 2 attitude coupling'),
@@ -126,12 +136,14 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'k_mag': (0.0, 100.0, '1/s, magnetometer yaw gain'),
     'k_mag_bias': (0.0, 10.0, '1/s^2, gyro bias from magnetometer'),
     'k_vicon_yaw': (0.0, 100.0, '1/s, mocap yaw gain (eq. 21)'),
-    'k_vicon_bias': (0.0, 10.0, '1/s^2, gyro bias from mocap yaw'),
+    'k_vicon_bias': (0.0, 10.0, '1/s^2, gyro bias from the mocap attitude'),
+    'k_vicon_tilt': (0.0, 100.0, '1/s, mocap roll/pitch gain (0 = yaw only)'),
     'drag_coefficient': (0.001, 2.0, 's/m, rotor-drag coefficient c'),
     'drag_adapt_time': (0.5, 1000.0, 's, forgetting time of c'),
     'drag_adapt_range': (1.0, 100.0, '-, bound factor of the adapted c'),
     'drag_adapt_min_samples': (1, 10**7, '-, samples before the first fit of c'),
-    'drag_adapt_max_wind': (0.0, 50.0, 'm/s, adapt c only in lighter wind'),
+    'drag_coefficient_std': (0.0, 2.0, 's/m, uncertainty of the configured c'),
+    'drag_confidence': (0.0, 1.0, '-, relative std of c below which c and wind are known'),
     'thrust_accel_min': (0.0, 20.0, 'm/s^2, minimum -a_z for the drag inversion'),
     'flight_current_min': (0.0, 1000.0, 'A, total ESC current below which it is landed'),
     'ground_margin': (0.0, 5.0, 'm, height band of ground detection'),
@@ -145,6 +157,8 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'init_timeout': (0.1, 60.0, 's, start-up in motion after this'),
     'still_gyro': (0.0, 10.0, 'rad/s, stillness threshold'),
     'still_accel': (0.0, 10.0, 'm/s^2, stillness threshold'),
+    'still_velocity': (0.0, 10.0, 'm/s, stillness threshold on the mocap/GPS speed'),
+    'accel_excitation': (0.0, 50.0, 'm/s^2, acceleration for accel-bias observability'),
     'imu_dt_max': (0.001, 1.0, 's, largest IMU gap integrated'),
     'gyro_bias_max': (0.0, 10.0, 'rad/s, gyro bias clamp'),
     'accel_bias_max': (0.0, 10.0, 'm/s^2, accelerometer bias clamp'),

@@ -101,7 +101,8 @@ class EstimatorEncoder:
             o.scale_body, o.scale_inertial, o.drag_coefficient, o.drag_adapting,
             o.innovation_body, o.innovation_world, o.mag_innovation, o.filter_disagreement,
             o.aiding_age, min(o.rejected_imu, 2**32 - 1), min(o.rejected_velocity, 2**32 - 1),
-            min(o.aiding_resets, 2**32 - 1)))
+            min(o.aiding_resets, 2**32 - 1), o.accel_bias_observable,
+            o.drag_coefficient_std, o.drag_known, o.wind_observable))
 
     def odom(self, o: EstimatorOutput) -> bytes:
         """nav_msgs/Odometry: pose map ENU, twist base_link FLU (ground velocity in the body)."""

@@ -49,3 +49,9 @@ float64 aiding_age                  # [s] age of the last accepted velocity meas
 uint32 rejected_imu_samples         # NaN/Inf/out-of-range IMU samples dropped since start
 uint32 rejected_velocity_measurements  # velocity measurements gated out since start
 uint32 aiding_resets                # times aiding was lost and regained since start
+
+# what is observable now (docs/ESTIMATOR.md, "Observability")
+bool accel_bias_observable          # the accelerometer bias is being estimated (aided, and the mocap attitude pins the tilt or the vehicle accelerates); held otherwise
+float64 drag_coefficient_std        # [s/m] standard deviation of the online drag_coefficient; NaN before its first fit
+bool drag_known                     # the c Filter 1 uses (the online one once it is more certain than the configured one) has a relative std below drag_confidence
+bool wind_observable                # aided, in the air, and c trusted: wind_world means something (in a steady hover only c W is observable)

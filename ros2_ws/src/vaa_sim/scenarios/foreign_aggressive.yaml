@@ -1,16 +1,16 @@
 description: >-
-  Foreign vehicle (see foreign_hover), aggressive figure-eight (2 m, 7 s: up to about
-  4 m/s and 35 deg of tilt) in a 3 m/s gusty wind, started in the air and moving.
+  Foreign vehicle (see foreign_hover), aggressive figure-eight (2.5 m, 8 s: up to about
+  4 m/s and 35 deg of tilt) at 4 m in a 3 m/s gusty wind, started in the air and moving.
 duration: 60.0
 sim:
-  initial_position_ned: [0.0, 0.0, -2.0]
-  initial_velocity_ned: [0.0, 3.590, 0.0]   # 2 A w
+  initial_position_ned: [0.0, 0.0, -4.0]
+  initial_velocity_ned: [0.0, 3.927, 0.0]   # 2 A w
   vehicle:   # "light": not the estimator's vehicle (Iris, 1.5 kg, c 0.05, thrust drag model)
     mass: 1.05                       # -30 %
     inertia: [0.0204, 0.0204, 0.0387]
     drag_coefficient: 0.1            # x2
     drag_model: rotor_speed          # another rotor model
-    motor_time_constant: 0.035
+    motor_time_constant: 0.02        # the Iris' (the stand-in autopilot cannot fly 35 ms at 35 deg)
     max_thrust: 7.0
     rotor_radius: 0.1
   imu: {accel_turn_on_bias_std: 0.1, gyro_turn_on_bias_std: 0.01}
@@ -20,4 +20,4 @@ sim:
   # L_u = h_ft / (0.177 + 0.000823 h_ft)^1.2 = 12 m, tau = L_u / W = 4 s
   wind: {mean_ned: [2.4, 1.8, 0.0], gust_std: [0.6, 0.6, 0.3], gust_time_constant: 4.0}
 mission:
-  - {at: 0.0, do: figure8, amplitude: 2.0, period: 7.0}
+  - {at: 0.0, do: figure8, amplitude: 2.5, period: 8.0}

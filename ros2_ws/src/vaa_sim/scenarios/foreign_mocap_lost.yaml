@@ -10,7 +10,7 @@ sim:
     inertia: [0.0204, 0.0204, 0.0387]
     drag_coefficient: 0.1            # x2
     drag_model: rotor_speed          # another rotor model
-    motor_time_constant: 0.035
+    motor_time_constant: 0.02        # the Iris' (the stand-in autopilot cannot fly 35 ms at 35 deg)
     max_thrust: 7.0
     rotor_radius: 0.1
   imu: {accel_turn_on_bias_std: 0.1, gyro_turn_on_bias_std: 0.01}

@@ -86,12 +86,15 @@ class TruthAutopilot:
             acc = setpoint.acceleration_ned - 6.25 * e_p - 4.5 * e_v - 1.5 * self._integral
         force = m * (acc - np.array([0.0, 0.0, GRAVITY]))     # desired -T z_b (NED)
         z_b = -force / np.linalg.norm(force)
+        r = rotation.rotation_matrix(s.q_ned_frd)
         if z_b[2] < self._tilt_cos:                            # tilt limit
             horiz = z_b[:2] / max(np.linalg.norm(z_b[:2]), 1e-9)
             sin_t = math.sqrt(1.0 - self._tilt_cos ** 2)
             z_b = np.array([horiz[0] * sin_t, horiz[1] * sin_t, self._tilt_cos])
-        r = rotation.rotation_matrix(s.q_ned_frd)
-        thrust = max(0.0, float(-force @ r[:, 2]))
+            # saturated: hold the height first (the vertical force), give up the horizontal
+            thrust = max(0.0, float(-force[2]) / max(float(r[2, 2]), 0.5))
+        else:
+            thrust = max(0.0, float(-force @ r[:, 2]))
         x_c = np.array([math.cos(setpoint.yaw), math.sin(setpoint.yaw), 0.0])
         y_b = rotation.cross(z_b, x_c)
         y_b /= np.linalg.norm(y_b)
@@ -100,6 +103,26 @@ class TruthAutopilot:
         e_r = np.array([e_m[2, 1], e_m[0, 2], e_m[1, 0]])
         w = s.omega_frd
         torque = self._j * (-225.0 * e_r - 24.0 * w) + rotation.cross(w, self._j * w)
-        cmd = self._mix_inv @ np.array([thrust, *torque])
-        self._thrust = np.clip(cmd, self.vehicle.min_thrust, self.vehicle.max_thrust).tolist()
+        self._thrust = self._mix(thrust, torque).tolist()
         return self._thrust, True
+
+    def _mix(self, thrust: float, torque: Array) -> Array:
+        """Motor thrusts with flight-controller priorities: roll/pitch, collective, then yaw.
+
+        Roll and pitch are mixed with the collective shifted (all motors together)
+        back into range; the yaw torque is then added only as far as it fits.
+        """
+        low, high = self.vehicle.min_thrust, self.vehicle.max_thrust
+        cmd = self._mix_inv @ np.array([thrust, torque[0], torque[1], 0.0])
+        if cmd.min() < low:
+            cmd = cmd + (low - cmd.min())
+        if cmd.max() > high:
+            cmd = cmd - (cmd.max() - high)
+        yaw = self._mix_inv[:, 3] * torque[2]
+        scale = 1.0
+        for c, y in zip(cmd, yaw, strict=True):
+            if y > 0.0 and c + y > high:
+                scale = min(scale, max(0.0, (high - c) / y))
+            elif y < 0.0 and c + y < low:
+                scale = min(scale, max(0.0, (low - c) / y))
+        return np.clip(cmd + scale * yaw, low, high)
