@@ -58,14 +58,27 @@ class DragEstimator:
     ``3 drag_adapt_time``, so the scores use the current theta), with Bartlett
     weights ``1 - l / (L + 1)`` on the products of blocks ``l = 1 .. L = 5``
     apart (longer than gusts stay correlated) and the squared weights of the
-    forgetting. ``trusted`` is the last online c whose standard deviation was
-    below the configured c's (``drag_coefficient_std``), with that deviation
-    (None before): Filter 1 uses it instead of the configured c, and a passing
-    wobble of the standard deviation does not switch back.
+    forgetting.
+
+    That deviation does not see a bias: a gust pushes the vehicle, so its
+    velocity is correlated with the gust the fit cannot see, which biases c by
+    about that correlation times ``sigma_gust / sigma_v`` (measured: +40 to +70 %
+    in a slow figure-eight in 0.5 m/s gusts). So the fit is also required to
+    be excited: ``excitation``, the ratio of the body ground velocity's
+    standard deviation to the gusts' (``c`` times the regressor's standard
+    deviation over that of the 1 s block means of the residual, in which the
+    accelerometer noise has averaged out and the gusts have not), at least
+    ``EXCITATION_MIN``.
+
+    ``trusted`` is the last online c that was excited and had a standard
+    deviation below the configured c's (``drag_coefficient_std``), with that
+    deviation (None before): Filter 1 uses it instead of the configured c, and
+    a passing wobble does not switch back.
     """
 
     BLOCK = 200                  # samples per score block (1 s at 200 Hz)
     LAGS = 5                     # Newey-West lags [blocks]
+    EXCITATION_MIN = 2.5         # [-] sigma_v / sigma_gust (measured: 1.1-2.3 with 40-70 % bias)
 
     def __init__(self, params: EstimatorParams):
         """Start at the configured c, nothing learned."""
@@ -84,6 +97,8 @@ class DragEstimator:
         self._blocks: deque[tuple[list[float], list[float]]] = deque(
             maxlen=max(2 * self.LAGS + 1, int(3.0 * params.drag_adapt_time)))
         self._lam_block = 1.0
+        self._blk_m = [0.0] * 10       # the block's sum x0, x0^2; per axis sum y, x0, x1, x2
+        self.excitation = 0.0
         self.samples = 0
 
     def update(self, dt: float, accel_frd: Vec, v_ned: Vec, r: tuple[float, ...]) -> None:
@@ -99,13 +114,20 @@ class DragEstimator:
         rows = ((a_z * vb_x, -a_z * r[0], -a_z * r[3], accel_frd[0]),
                 (a_z * vb_y, -a_z * r[1], -a_z * r[4], accel_frd[1]))
         lam = math.exp(-dt / p.drag_adapt_time)
-        a, b, ba, bb = self._a, self._b, self._blk_a, self._blk_b
+        a, b, ba, bb, bm = self._a, self._b, self._blk_a, self._blk_b, self._blk_m
         for i in range(9):
             a[i] *= lam
         for i in range(3):
             b[i] *= lam
-        for x0, x1, x2, y in rows:
+        for axis, (x0, x1, x2, y) in enumerate(rows):
             x = (x0, x1, x2)
+            bm[0] += x0
+            bm[1] += x0 * x0
+            o = 2 + 4 * axis
+            bm[o] += y
+            bm[o + 1] += x0
+            bm[o + 2] += x1
+            bm[o + 3] += x2
             for i in range(3):
                 b[i] += x[i] * y
                 bb[i] += x[i] * y
@@ -118,9 +140,10 @@ class DragEstimator:
         if self.samples >= p.drag_adapt_min_samples and self.samples % 20 == 0:
             self._solve()
         if self._blk_n == self.BLOCK:
-            self._blocks.append((self._blk_a, self._blk_b))
+            self._blocks.append((self._blk_a, self._blk_b, self._blk_m))
             self._lam_block = lam ** self.BLOCK
             self._blk_a, self._blk_b, self._blk_n = [0.0] * 9, [0.0] * 3, 0
+            self._blk_m = [0.0] * 10
             if self.samples >= p.drag_adapt_min_samples:
                 self._update_std()
 
@@ -151,7 +174,8 @@ class DragEstimator:
         c0, k = self.p.drag_coefficient, self.p.drag_adapt_range
         self.c = min(c0 * k, max(c0 / k, det_c / det))
         self._theta = (det_c / det, det_n / det, det_e / det)
-        if self.std < self.p.drag_coefficient_std and c0 / k < self.c < c0 * k:
+        if (self.std < self.p.drag_coefficient_std and c0 / k < self.c < c0 * k
+                and self.excitation >= self.EXCITATION_MIN):
             self.trusted, self.trusted_std = self.c, self.std
 
     def _update_std(self) -> None:
@@ -171,17 +195,33 @@ class DragEstimator:
         lam2 = self._lam_block ** 2
         proj = []
         n = len(self._blocks)
-        for age, (ba, bb) in enumerate(reversed(self._blocks)):
+        w_sum = rr = sx = sxx = 0.0                  # for the excitation: forgotten moments
+        for age, (ba, bb, bm) in enumerate(reversed(self._blocks)):
             g0 = bb[0] - (ba[0] * th[0] + ba[1] * th[1] + ba[2] * th[2])
             g1 = bb[1] - (ba[3] * th[0] + ba[4] * th[1] + ba[5] * th[2])
             g2 = bb[2] - (ba[6] * th[0] + ba[7] * th[1] + ba[8] * th[2])
             proj.append((r0 * g0 + r1 * g1 + r2 * g2) * lam2 ** (0.5 * age))
+            w = lam2 ** (0.5 * age)
+            # block-mean residuals per axis at the current theta: white noise averages out
+            # over the block, what is left is what the constant-wind model misses (gusts)
+            for o in (2, 6):
+                mean = (bm[o] - th[0] * bm[o + 1] - th[1] * bm[o + 2] - th[2] * bm[o + 3]) / \
+                    self.BLOCK
+                rr += w * mean * mean
+            sx += w * bm[0]
+            sxx += w * bm[1]
+            w_sum += w
         var = 0.0
         for k in range(n):
             var += proj[k] * proj[k]
             for lag in range(1, min(self.LAGS, n - 1 - k) + 1):
                 var += 2.0 * (1.0 - lag / (self.LAGS + 1)) * proj[k] * proj[k + lag]
         self.std = math.sqrt(max(var, 0.0))
+        if rr > 0.0:
+            n_x = 2.0 * self.BLOCK * w_sum                    # samples of x0 (two axes)
+            var_x = max(0.0, sxx / n_x - (sx / n_x) ** 2)
+            self.excitation = abs(self.c) * math.sqrt(var_x / (rr / (2.0 * w_sum)))
         c0, k = self.p.drag_coefficient, self.p.drag_adapt_range
-        if self.std < self.p.drag_coefficient_std and c0 / k < self.c < c0 * k:
+        if (self.std < self.p.drag_coefficient_std and c0 / k < self.c < c0 * k
+                and self.excitation >= self.EXCITATION_MIN):
             self.trusted, self.trusted_std = self.c, self.std
