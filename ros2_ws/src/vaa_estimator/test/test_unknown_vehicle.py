@@ -24,7 +24,7 @@ def tilt_deg(q1, q2) -> float:
     """Angle between the body z axes of two attitudes [deg]."""
     z1 = so3.third_column(so3.from_quaternion(q1))
     z2 = so3.third_column(so3.from_quaternion(q2))
-    return math.degrees(math.acos(max(-1.0, min(1.0, sum(a * b for a, b in zip(z1, z2))))))
+    return math.degrees(math.acos(max(-1.0, min(1.0, sum(a * b for a, b in zip(z1, z2, strict=True))))))
 
 
 def test_the_shipped_parameter_file_is_the_one_generated_from_the_defaults():
@@ -136,8 +136,8 @@ def test_the_drag_standard_deviation_covers_the_error_in_gusts():
         errors.append(abs(est.c - 0.1))
         stds.append(est.std)
     # a standard deviation: about two thirds of the errors within one, all within three
-    assert sum(e < s for e, s in zip(errors, stds)) >= 3
-    assert all(e < 3.0 * s for e, s in zip(errors, stds))
+    assert sum(e < s for e, s in zip(errors, stds, strict=True)) >= 3
+    assert all(e < 3.0 * s for e, s in zip(errors, stds, strict=True))
 
 
 def test_the_online_magnetometer_calibration_separates_an_offset_from_the_field():
