@@ -24,7 +24,8 @@ def tilt_deg(q1, q2) -> float:
     """Angle between the body z axes of two attitudes [deg]."""
     z1 = so3.third_column(so3.from_quaternion(q1))
     z2 = so3.third_column(so3.from_quaternion(q2))
-    return math.degrees(math.acos(max(-1.0, min(1.0, sum(a * b for a, b in zip(z1, z2, strict=True))))))
+    cos = sum(a * b for a, b in zip(z1, z2, strict=True))
+    return math.degrees(math.acos(max(-1.0, min(1.0, cos))))
 
 
 def test_the_shipped_parameter_file_is_the_one_generated_from_the_defaults():
