@@ -70,6 +70,8 @@ class TruthAutopilot:
             return self._thrust, self._armed
         self._next = out.t + self.period - 1e-6
         s = out.truth.state
+        if setpoint.motor_test is not None:
+            return self._motor_test(setpoint)
         self._armed = setpoint.armed and not (setpoint.land and s.landed)
         if not self._armed:
             self._integral[:] = 0.0
@@ -104,6 +106,22 @@ class TruthAutopilot:
         w = s.omega_frd
         torque = self._j * (-225.0 * e_r - 24.0 * w) + rotation.cross(w, self._j * w)
         self._thrust = self._mix(thrust, torque).tolist()
+        return self._thrust, True
+
+    def _motor_test(self, setpoint: Setpoint) -> tuple[list[float], bool]:
+        """Each motor in turn: a triangle up to peak x the hover share, the others at 10 %."""
+        tau, duration, peak = setpoint.motor_test
+        self._armed = setpoint.armed
+        if not self._armed:
+            self._thrust = [0.0, 0.0, 0.0, 0.0]
+            return self._thrust, False
+        share = self.vehicle.mass * GRAVITY / 4.0
+        slot = duration / 4.0
+        k = min(3, int(tau // slot))
+        phase = (tau - k * slot) / slot                       # 0 .. 1 within the slot
+        ramp = 1.0 - abs(2.0 * phase - 1.0)
+        self._thrust = [0.1 * share] * 4
+        self._thrust[k] = (0.1 + (peak - 0.1) * ramp) * share
         return self._thrust, True
 
     def _mix(self, thrust: float, torque: Array) -> Array:

@@ -15,6 +15,7 @@ Each item starts at ``at`` seconds and lasts until the next item:
 | ``shuttle`` | axis x/y, speed [m/s] (0.3), distance [m] (2.0) | back and forth, constant speed |
 | ``land`` | speed [m/s] (0.4) | descend at the current x, y; disarm on touchdown |
 | ``disarm`` | | motors off |
+| ``motor_test`` | duration [s] (40), peak (0.8) | on the ground: each motor in turn ramped up to peak x its hover share and down, the others idle (magnetometer current calibration) |
 
 The figure-eight has w = 2 pi / period, starts at (c_x + A, c_y) = the
 current target and keeps its altitude. Position, velocity and acceleration
@@ -36,7 +37,8 @@ from vaa_sim.rotation import Array
 MODE_POSITION = 1
 MODE_VELOCITY = 2
 MODE_POSITION_VELOCITY = 3
-ACTIONS = ('takeoff', 'hover', 'goto', 'figure8', 'velocity', 'yaw', 'shuttle', 'land', 'disarm')
+ACTIONS = ('takeoff', 'hover', 'goto', 'figure8', 'velocity', 'yaw', 'shuttle', 'land', 'disarm',
+           'motor_test')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,6 +52,9 @@ class Setpoint:
     yaw: float                      # [rad]
     armed: bool = True
     land: bool = False              # descending to touchdown; disarm when landed
+    #: on the ground, each motor ramped in turn: (seconds into the test, its duration, the
+    #: peak thrust as a fraction of the hover share); the stand-in autopilot plays it
+    motor_test: tuple[float, float, float] | None = None
 
 
 def _vec(item: Mapping[str, Any], key: str, default: Sequence[float]) -> Array:
@@ -157,6 +162,10 @@ class Mission:
             self._armed = armed
             return Setpoint(MODE_POSITION_VELOCITY, pos, np.array([0.0, 0.0, speed]), zero,
                             self._yaw, armed, land=True)
+        if do == 'motor_test':
+            test = (tau, float(item.get('duration', 40.0)), float(item.get('peak', 0.8)))
+            return Setpoint(MODE_POSITION, self._target.copy(), zero, zero, self._yaw,
+                            armed=tau < test[1], motor_test=test)
         if do == 'disarm':
             self._armed = False
         return Setpoint(MODE_POSITION, self._target.copy(), zero, zero, self._yaw, self._armed)

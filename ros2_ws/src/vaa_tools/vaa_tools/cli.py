@@ -7,8 +7,9 @@ Subcommands so far:
     vaa evaluate  estimator accuracy against the simulator's truth
     vaa bench     benchmarks that print numbers (``vaa bench sim``)
     vaa bag       bag tools (``vaa bag repair DIR`` after a killed recorder)
+    vaa calibrate drag coefficient and magnetometer calibration from a bag
 
-Later issues add ``plot`` and ``calibrate``.
+A later issue adds ``plot``.
 """
 
 from __future__ import annotations
@@ -17,7 +18,15 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from vaa_tools import bench_cmd, cli_bag, evaluate_cmd, replay_cmd, ros_doctor, sim_cmd
+from vaa_tools import (
+    bench_cmd,
+    calibrate_cmd,
+    cli_bag,
+    evaluate_cmd,
+    replay_cmd,
+    ros_doctor,
+    sim_cmd,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_cmd.add_parser(sub)
     bench_cmd.add_parser(sub)
     cli_bag.add_vaa_parser(sub)
+    calibrate_cmd.add_parser(sub)
     return parser
 
 
