@@ -15,7 +15,8 @@ Each item starts at ``at`` seconds and lasts until the next item:
 | ``shuttle`` | axis x/y, speed [m/s] (0.3), distance [m] (2.0) | back and forth, constant speed |
 | ``land`` | speed [m/s] (0.4) | descend at the current x, y; disarm on touchdown |
 | ``disarm`` | | motors off |
-| ``motor_test`` | duration [s] (40), peak (0.8) | on the ground: each motor in turn ramped up to peak x its hover share and down, the others idle (magnetometer current calibration) |
+| ``motor_test`` | duration [s] (40), peak (0.8) | on the ground: each motor in turn up to |
+| | | peak x its hover share and down, the others idle (mag current calibration) |
 
 The figure-eight has w = 2 pi / period, starts at (c_x + A, c_y) = the
 current target and keeps its altitude. Position, velocity and acceleration

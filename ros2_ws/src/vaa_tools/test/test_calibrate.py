@@ -82,8 +82,8 @@ def test_a_flight_with_turns_recovers_the_hard_iron_too():
     field = np.array([22.6e-6, 5.0e-6, -52.6e-6])
     hard = np.array([2e-6, -1.5e-6, 3e-6])
     k_true = np.array(MagParams().current_coupling)
-    ang = np.column_stack([0.3 * np.sin(np.linspace(0, 40, n)), 0.3 * np.cos(np.linspace(0, 31, n)),
-                           np.linspace(0, 6.0, n)])
+    ang = np.column_stack([0.3 * np.sin(np.linspace(0, 40, n)),
+                           0.3 * np.cos(np.linspace(0, 31, n)), np.linspace(0, 6.0, n)])
     r = np.array([_rot(a) for a in ang])
     cur = 3.0 + rng.normal(0, 0.7, (n, 4))
     m = np.einsum('nji,j->ni', r, field) + hard + cur @ k_true.T + rng.normal(0, 0.2e-6, (n, 3))

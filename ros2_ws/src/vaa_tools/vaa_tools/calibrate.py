@@ -181,8 +181,9 @@ def calibrate_drag(bag: str | Path) -> DragFit:
     counts = np.bincount(bins)
     keep = counts >= 0.8 * counts.max()                  # whole bins only
     mean_t = np.bincount(bins, t_i) / np.maximum(counts, 1)
+    per_bin = np.maximum(counts, 1)[:, None]
     ratio = np.column_stack([np.bincount(bins, a[:, 0] / a[:, 2]),
-                             np.bincount(bins, a[:, 1] / a[:, 2])]) / np.maximum(counts, 1)[:, None]
+                             np.bincount(bins, a[:, 1] / a[:, 2])]) / per_bin
     # the mocap velocity averaged over the same bins (its differencing noise would
     # attenuate c: errors in the regressor), interpolated where a bin has no pose
     pbin = np.floor((t_p - t_i[0]) / BIN).astype(int)
