@@ -192,6 +192,7 @@ class AvEstimator:
         self._past_cache: tuple[Vec, float, Mat] | None = None
         self._mocap_yaw: float | None = None
         self._mocap_r: Mat | None = None     # the mocap attitude of the last measurement
+        self._tilt_cache: Vec | None = None  # its rotation from R1 at its stamp (world)
         self._bias_rate_world: Vec = _ZERO   # [rad/s^2] gyro-bias rate from the mocap attitude
         self._accel_bias_observable = False
         self._excitation = 0.0               # [m/s^2] low-passed horizontal acceleration
@@ -245,6 +246,7 @@ class AvEstimator:
             meas = dataclasses.replace(meas, q_ned_frd=None)
         self._vel = meas
         self._past_cache = None         # (v2, yaw1, R1) at the measurement's stamps, on first use
+        self._tilt_cache = None
         self._mocap_r = None if meas.q_ned_frd is None else so3.from_quaternion(meas.q_ned_frd)
         self._mocap_yaw = None if self._mocap_r is None else so3.yaw_of(self._mocap_r)
         if (self.initialized and not self._heading_from_mocap and self._mocap_yaw is not None
@@ -267,6 +269,7 @@ class AvEstimator:
             self._ground_z = float(meas.position_ned[2])
         self._history.clear()
         self._past_cache = None
+        self._tilt_cache = None
         self._heading_from_mocap = True
         self.yaw_realignments += 1
         self.last_yaw_realignment = err
@@ -344,6 +347,7 @@ class AvEstimator:
             self.mag_ref = so3.mul_vec(r, tuple(c / self._n_mag for c in self._mag_sum))
         self._history.clear()
         self._past_cache = None
+        self._tilt_cache = None
         self._fine_pending = False
         self.fine_alignments += 1
 
@@ -464,6 +468,7 @@ class AvEstimator:
                 v2 = (vm[0], vm[1], vm[2])
                 self._history.clear()
                 self._past_cache = None
+                self._tilt_cache = None
             past_v2 = self._past_values(meas)[0]
             e = (past_v2[0] - vm[0], past_v2[1] - vm[1], past_v2[2] - vm[2])
             norm = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
@@ -713,7 +718,10 @@ class AvEstimator:
         if p.k_vicon_tilt <= 0.0 or not self._mocap_fresh(t):
             return _ZERO
         assert self._vel is not None and self._mocap_r is not None
-        e = so3.vee_pa_product_t(self._mocap_r, self._past_values(self._vel)[2])
+        if self._tilt_cache is None:       # once per measurement: both attitudes are fixed
+            self._tilt_cache = so3.vee_pa_product_t(self._mocap_r,
+                                                    self._past_values(self._vel)[2])
+        e = self._tilt_cache
         if abs(e[0]) < 0.05 and abs(e[1]) < 0.05:     # near convergence only (anti-windup)
             kb = p.k_vicon_bias
             self._bias_rate_world = (-kb * e[0], -kb * e[1], 0.0)

@@ -99,6 +99,7 @@ class DragEstimator:
         self._lam_block = 1.0
         self._blk_m = [0.0] * 10       # the block's sum x0, x0^2; per axis sum y, x0, x1, x2
         self.excitation = 0.0
+        self._dt = self._lam = math.nan
         self.samples = 0
 
     def update(self, dt: float, accel_frd: Vec, v_ned: Vec, r: tuple[float, ...]) -> None:
@@ -113,27 +114,38 @@ class DragEstimator:
         vb_y = r[1] * v_ned[0] + r[4] * v_ned[1] + r[7] * v_ned[2]
         rows = ((a_z * vb_x, -a_z * r[0], -a_z * r[3], accel_frd[0]),
                 (a_z * vb_y, -a_z * r[1], -a_z * r[4], accel_frd[1]))
-        lam = math.exp(-dt / p.drag_adapt_time)
+        if dt != self._dt:                       # the IMU period rarely changes
+            self._dt, self._lam = dt, math.exp(-dt / p.drag_adapt_time)
+        lam = self._lam
         a, b, ba, bb, bm = self._a, self._b, self._blk_a, self._blk_b, self._blk_m
-        for i in range(9):
-            a[i] *= lam
-        for i in range(3):
-            b[i] *= lam
-        for axis, (x0, x1, x2, y) in enumerate(rows):
-            x = (x0, x1, x2)
-            bm[0] += x0
-            bm[1] += x0 * x0
-            o = 2 + 4 * axis
-            bm[o] += y
-            bm[o + 1] += x0
-            bm[o + 2] += x1
-            bm[o + 3] += x2
-            for i in range(3):
-                b[i] += x[i] * y
-                bb[i] += x[i] * y
-                for j in range(3):
-                    a[3 * i + j] += x[i] * x[j]
-                    ba[3 * i + j] += x[i] * x[j]
+        # both rows at once, the symmetric 3x3 written out (this runs at 200 Hz)
+        (x0, x1, x2, y), (z0, z1, z2, w) = rows
+        s00, s01, s02 = x0 * x0 + z0 * z0, x0 * x1 + z0 * z1, x0 * x2 + z0 * z2
+        s11, s12, s22 = x1 * x1 + z1 * z1, x1 * x2 + z1 * z2, x2 * x2 + z2 * z2
+        t0, t1, t2 = x0 * y + z0 * w, x1 * y + z1 * w, x2 * y + z2 * w
+        for m, k in ((a, lam), (ba, 1.0)):
+            m[0] = k * m[0] + s00
+            m[1] = m[3] = k * m[1] + s01
+            m[2] = m[6] = k * m[2] + s02
+            m[4] = k * m[4] + s11
+            m[5] = m[7] = k * m[5] + s12
+            m[8] = k * m[8] + s22
+        b[0] = lam * b[0] + t0
+        b[1] = lam * b[1] + t1
+        b[2] = lam * b[2] + t2
+        bb[0] += t0
+        bb[1] += t1
+        bb[2] += t2
+        bm[0] += x0 + z0
+        bm[1] += x0 * x0 + z0 * z0
+        bm[2] += y
+        bm[3] += x0
+        bm[4] += x1
+        bm[5] += x2
+        bm[6] += w
+        bm[7] += z0
+        bm[8] += z1
+        bm[9] += z2
         self.samples += 1
         self._blk_n += 1
         self.adapting = True

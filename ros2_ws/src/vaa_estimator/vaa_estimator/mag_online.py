@@ -33,7 +33,11 @@ class OnlineMagCalibration:
         self.tau = tau
         self.min_samples = min_samples
         self._w0 = 1.0 / (prior_std * prior_std) * 1e-12   # in the scaled unknowns below
-        self._a = [0.0] * 36
+        # The normal equations have a fixed structure, since the rows of one sample are
+        # x_k = (R_0k, R_1k, R_2k, e_k) and R is orthonormal: sum_k x_k x_k^T =
+        # [[I, R], [R^T, I]]; so only n, the sum of R and the right-hand side are kept.
+        self._n = 0.0
+        self._sum_r = [0.0] * 9
         self._b = [0.0] * 6
         self._prior: list[float] | None = None
         self.samples = 0
@@ -49,30 +53,23 @@ class OnlineMagCalibration:
     def update(self, t: float, dt: float, m_frd: Vec, r: Mat) -> None:
         """Add one sample: field [T, FRD], mocap attitude R (FRD -> NED, row major)."""
         # unknowns scaled to microtesla so the normal equations are well scaled
-        m = (m_frd[0] * 1e6, m_frd[1] * 1e6, m_frd[2] * 1e6)
+        m0, m1, m2 = m_frd[0] * 1e6, m_frd[1] * 1e6, m_frd[2] * 1e6
+        rm = (r[0] * m0 + r[1] * m1 + r[2] * m2, r[3] * m0 + r[4] * m1 + r[5] * m2,
+              r[6] * m0 + r[7] * m1 + r[8] * m2)                     # R m: the B rows
         if self._prior is None:
-            b0 = (r[0] * m[0] + r[1] * m[1] + r[2] * m[2],
-                  r[3] * m[0] + r[4] * m[1] + r[5] * m[2],
-                  r[6] * m[0] + r[7] * m[1] + r[8] * m[2])
-            self._prior = [b0[0], b0[1], b0[2], 0.0, 0.0, 0.0]
+            self._prior = [rm[0], rm[1], rm[2], 0.0, 0.0, 0.0]
         lam = math.exp(-dt / self.tau)
-        a, b = self._a, self._b
-        for i in range(36):
-            a[i] *= lam
-        for i in range(6):
-            b[i] *= lam
-        for k in range(3):                   # row k: m_k = sum_j R_jk B_j + o_k
-            x = (r[k], r[3 + k], r[6 + k], 1.0 if k == 0 else 0.0, 1.0 if k == 1 else 0.0,
-                 1.0 if k == 2 else 0.0)
-            y = m[k]
-            for i in range(6):
-                xi = x[i]
-                if xi == 0.0:
-                    continue
-                b[i] += xi * y
-                row = 6 * i
-                for j in range(6):
-                    a[row + j] += xi * x[j]
+        self._n = lam * self._n + 1.0
+        sr = self._sum_r
+        for i in range(9):
+            sr[i] = lam * sr[i] + r[i]
+        b = self._b
+        b[0] = lam * b[0] + rm[0]
+        b[1] = lam * b[1] + rm[1]
+        b[2] = lam * b[2] + rm[2]
+        b[3] = lam * b[3] + m0
+        b[4] = lam * b[4] + m1
+        b[5] = lam * b[5] + m2
         self.samples += 1
         if t - self._t_solve >= 1.0:
             self._t_solve = t
@@ -80,22 +77,28 @@ class OnlineMagCalibration:
 
     def _solve(self) -> None:
         assert self._prior is not None
-        w = self._w0
-        n = 6
-        aug = [[self._a[6 * i + j] + (w if i == j else 0.0) for j in range(n)]
-               + [self._b[i] + w * self._prior[i]] for i in range(n)]
-        for col in range(n):                 # Gaussian elimination, partial pivoting
-            piv = max(range(col, n), key=lambda i: abs(aug[i][col]))
+        w, n, sr = self._w0, self._n, self._sum_r
+        a = [[0.0] * 6 for _ in range(6)]
+        for i in range(3):
+            a[i][i] = a[3 + i][3 + i] = n
+            for j in range(3):
+                a[i][3 + j] = sr[3 * i + j]          # sum of R_ij: B_i meets o_j
+                a[3 + j][i] = sr[3 * i + j]
+        size = 6
+        aug = [[a[i][j] + (w if i == j else 0.0) for j in range(size)]
+               + [self._b[i] + w * self._prior[i]] for i in range(size)]
+        for col in range(size):              # Gaussian elimination, partial pivoting
+            piv = max(range(col, size), key=lambda i: abs(aug[i][col]))
             if abs(aug[piv][col]) < 1e-12:
                 return
             aug[col], aug[piv] = aug[piv], aug[col]
-            for i in range(col + 1, n):
+            for i in range(col + 1, size):
                 f = aug[i][col] / aug[col][col]
                 if f:
-                    for j in range(col, n + 1):
+                    for j in range(col, size + 1):
                         aug[i][j] -= f * aug[col][j]
-        x = [0.0] * n
-        for i in range(n - 1, -1, -1):
-            x[i] = (aug[i][n] - sum(aug[i][j] * x[j] for j in range(i + 1, n))) / aug[i][i]
+        x = [0.0] * size
+        for i in range(size - 1, -1, -1):
+            x[i] = (aug[i][size] - sum(aug[i][j] * x[j] for j in range(i + 1, size))) / aug[i][i]
         self.field_ned = (x[0] * 1e-6, x[1] * 1e-6, x[2] * 1e-6)
         self.offset_frd = (x[3] * 1e-6, x[4] * 1e-6, x[5] * 1e-6)
