@@ -56,7 +56,8 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
         try:
             out[key.strip()] = yaml.safe_load(text)
         except yaml.YAMLError as exc:
-            raise ParameterError(f'--set {item!r}: the value is not YAML: {exc}') from None
+            reason = ' '.join(str(getattr(exc, 'problem', None) or exc).split())
+            raise ParameterError(f'--set {item!r}: the value is not YAML ({reason})') from None
     return out
 
 
