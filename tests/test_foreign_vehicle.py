@@ -23,14 +23,14 @@ def cases():
     return {}
 
 
-def case(cases, flight, vehicle):
+def case(cases, flight, vehicle, baselines=False):
     if (flight, vehicle) not in cases:
-        cases[(flight, vehicle)] = foreign.run_case(flight, vehicle, SEED)
+        cases[(flight, vehicle)] = foreign.run_case(flight, vehicle, SEED, baselines=baselines)
     return cases[(flight, vehicle)]
 
 
 def test_a_hover_in_gusts_started_in_the_air_has_less_tilt_error_than_the_ahrs_filters(cases):
-    r = case(cases, 'hover', 'light')
+    r = case(cases, 'hover', 'light', baselines=True)
     assert r.tilt_rms < 0.5
     assert r.tilt_rms < r.mahony_tilt_rms and r.tilt_rms < r.madgwick_tilt_rms
     # only c W is observable in a steady hover: the estimator must say so, not guess

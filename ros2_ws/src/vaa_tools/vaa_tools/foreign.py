@@ -92,8 +92,11 @@ class CaseResult:
 
 def run_case(flight: str, vehicle: str, seed: int, workdir: str | Path | None = None,
              params_file: str | Path | None = None,
-             overrides: Mapping[str, Any] | None = None) -> CaseResult:
-    """Simulate, replay and score one case (a temporary directory unless ``workdir``)."""
+             overrides: Mapping[str, Any] | None = None, baselines: bool = True) -> CaseResult:
+    """Simulate, replay and score one case (a temporary directory unless ``workdir``).
+
+    ``baselines=False`` skips the Mahony and Madgwick runs (their fields are NaN).
+    """
     from vaa_estimator.ros_replay import replay
     from vaa_sim import ros_batch, scenario
     from vaa_tools import baseline, evaluate
@@ -112,9 +115,11 @@ def run_case(flight: str, vehicle: str, seed: int, workdir: str | Path | None = 
         est = evaluate.load_estimates(est_bag)
         wind_obs = _observable_wind_rms(truth, est_bag, est)
         ours = evaluate.metrics(truth, est, start=SCORE_START)
-        mahony = evaluate.metrics(truth, baseline.run_mahony(sim_bag)[0], start=SCORE_START)
-        madgwick = evaluate.metrics(truth, baseline.run_madgwick(sim_bag)[0],
-                                    start=SCORE_START)
+        nan = {'tilt_rms_deg': math.nan}
+        mahony = (evaluate.metrics(truth, baseline.run_mahony(sim_bag)[0], start=SCORE_START)
+                  if baselines else nan)
+        madgwick = (evaluate.metrics(truth, baseline.run_madgwick(sim_bag)[0],
+                                     start=SCORE_START) if baselines else nan)
         lost = math.nan
         if any(f.kind == 'mocap_dropout' for f in sc.faults.faults):
             lost = evaluate.metrics(truth, est, start=MOCAP_LOST_AT)['yaw_rms_deg']
