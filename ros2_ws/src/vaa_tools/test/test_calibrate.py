@@ -55,7 +55,7 @@ def test_vaa_calibrate_drag_on_the_shuttle_recovers_the_simulated_c(shuttle, tmp
     assert params.drag_coefficient_std == pytest.approx(fit.c_std, rel=1e-2)
 
 
-def test_vaa_calibrate_names_what_the_bag_lacks_in_one_line(motor_test, tmp_path, capsys):
+def test_a_bag_that_never_flew_or_no_bag_is_a_one_line_error(motor_test, tmp_path, capsys):
     assert cli.main(['calibrate', 'drag', str(motor_test)]) == 1     # never flew
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and 'in flight' in err

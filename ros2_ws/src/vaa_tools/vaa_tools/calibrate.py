@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vaa_common.frames import q_enu_flu_to_q_ned_frd
+from vaa_common.frames import enu_to_ned, flu_to_frd, q_enu_flu_to_q_ned_frd
 from vaa_tools.evaluate import EvaluationError, quat_slerp, quat_to_matrix, read_messages
 
 IMU_TOPIC = '/uav/imu'
@@ -83,18 +83,6 @@ class MagFit:
     with_attitude: bool
 
 
-def _newey_west_cov(x: np.ndarray, resid: np.ndarray, lags: int) -> np.ndarray:
-    """HAC covariance of OLS coefficients (rows of x are observations)."""
-    xtx_inv = np.linalg.inv(x.T @ x)
-    u = x * resid[:, None]
-    s = u.T @ u
-    for lag in range(1, lags + 1):
-        w = 1.0 - lag / (lags + 1.0)
-        g = u[lag:].T @ u[:-lag]
-        s += w * (g + g.T)
-    return xtx_inv @ s @ xtx_inv
-
-
 def _newey_west_cov_axes(x: np.ndarray, resid: np.ndarray, lags: int, axes: int
                          ) -> np.ndarray:
     """HAC covariance when the rows are ``axes`` stacked time series of equal length."""
@@ -137,9 +125,8 @@ def _poses(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t [s], position NED (N, 3), q_ned_frd (N, 4)) of the mocap poses."""
     rows = read_messages(bag, MOCAP_TOPIC, 'geometry_msgs/msg/PoseStamped')
     t = np.array([s for s, _ in rows]) * 1e-9
-    p_enu = np.array([(m.pose.position.x, m.pose.position.y, m.pose.position.z)
+    p_ned = np.array([enu_to_ned((m.pose.position.x, m.pose.position.y, m.pose.position.z))
                       for _, m in rows])
-    p_ned = np.column_stack([p_enu[:, 1], p_enu[:, 0], -p_enu[:, 2]])
     q = np.array([q_enu_flu_to_q_ned_frd((m.pose.orientation.w, m.pose.orientation.x,
                                           m.pose.orientation.y, m.pose.orientation.z))
                   for _, m in rows])
@@ -167,9 +154,8 @@ def calibrate_drag(bag: str | Path) -> DragFit:
     v_body = np.einsum('nji,nj->ni', r, v)
     t_i = np.array([s for s, _ in imu]) * 1e-9
     height = np.interp(t_i, t_p, p[:, 2].max() - p[:, 2])        # above the lowest point
-    # FLU -> FRD: (x, -y, -z)
-    a = np.array([(m.linear_acceleration.x, -m.linear_acceleration.y, -m.linear_acceleration.z)
-                  for _, m in imu])
+    a = np.array([flu_to_frd((m.linear_acceleration.x, m.linear_acceleration.y,
+                              m.linear_acceleration.z)) for _, m in imu])
     flying = ((-a[:, 2] > THRUST_ACCEL_MIN) & (t_i >= t_p[0]) & (t_i <= t_p[-1])
               & (height > AIRBORNE))
     if flying.sum() < 1000:
@@ -238,7 +224,7 @@ def calibrate_mag_current(bag: str | Path) -> MagFit:
     mag = _need(bag, MAG_TOPIC, 'the fit needs the magnetometer (sensor_msgs/MagneticField)')
     esc = _need(bag, ESC_TOPIC, 'the fit needs the ESC currents (vaa_msgs/EscStatus)')
     t_m = np.array([s for s, _ in mag]) * 1e-9
-    m = np.array([(f.magnetic_field.x, -f.magnetic_field.y, -f.magnetic_field.z)
+    m = np.array([flu_to_frd((f.magnetic_field.x, f.magnetic_field.y, f.magnetic_field.z))
                   for _, f in mag])
     t_e = np.array([s for s, _ in esc]) * 1e-9
     cur = np.array([tuple(e.current) for _, e in esc], dtype=float)
