@@ -130,7 +130,9 @@ def _swap_frames(q: ArrayLike) -> FloatArray:
     their own inverse up to sign, so the same map converts back.
     """
     try:
-        w, x, y, z = (float(c) for c in q)  # type: ignore[union-attr]
+        if len(q) != 4:  # type: ignore[arg-type]
+            raise ValueError
+        w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])  # type: ignore[index]
     except (TypeError, ValueError):
         raise FrameError(f'expected a quaternion (w, x, y, z), got {q!r}') from None
     n = math.sqrt(w * w + x * x + y * y + z * z)

@@ -1,4 +1,4 @@
-"""The estimator's rotation helpers and the drag-model inversion (eq. 4) are exact."""
+"""The estimator's rotation helpers, the drag-model inversion (eq. 4) and the online fit of c."""
 
 import math
 
@@ -8,7 +8,8 @@ import transforms3d.euler as te
 import transforms3d.quaternions as tq
 
 from vaa_estimator import so3
-from vaa_estimator.drag import body_velocity_from_drag
+from vaa_estimator.drag import DragEstimator, body_velocity_from_drag
+from vaa_estimator.params import EstimatorParams
 
 
 def test_rotation_helpers_agree_with_transforms3d():
@@ -39,8 +40,18 @@ def test_pa_of_two_rotations_is_the_small_rotation_between_them():
     rotated = so3.matmul(delta, base)
     np.testing.assert_allclose(so3.vee_pa_product_t(rotated, base), (0.01, -0.02, 0.005),
                                atol=1e-5)           # sin(angle) ~ angle to second order
-    assert so3.angle_between(rotated, base) == pytest.approx(math.sqrt(0.01**2 + 0.02**2
-                                                                       + 0.005**2), rel=1e-6)
+    angle = math.sqrt(0.01**2 + 0.02**2 + 0.005**2)
+    q_rotated, q_base = so3.to_quaternion(rotated), so3.to_quaternion(base)
+    assert so3.quaternion_angle(q_rotated, q_base) == pytest.approx(angle, rel=1e-6)
+    assert so3.quaternion_angle(q_rotated, tuple(-c for c in q_base)) == pytest.approx(
+        angle, rel=1e-6)                                   # q and -q are the same attitude
+
+
+def test_a_step_is_the_product_with_the_exponential():
+    r = so3.from_quaternion(te.euler2quat(0.4, -0.1, 0.2, 'rzyx'))
+    for omega in ((0.3, -1.2, 2.5), (1e-8, 0.0, -1e-8)):
+        np.testing.assert_allclose(so3.step(r, omega, 0.005), so3.matmul(
+            r, so3.exp_rotation(tuple(w * 0.005 for w in omega))), atol=1e-15)
 
 
 def test_forward_air_speed_reads_negative_ax_and_inverts_to_the_speed():
@@ -54,3 +65,25 @@ def test_forward_air_speed_reads_negative_ax_and_inverts_to_the_speed():
 def test_the_drag_inversion_is_refused_without_thrust():
     assert body_velocity_from_drag((0.1, 0.1, -1.0), 0.05, 4.0) is None     # free fall
     assert body_velocity_from_drag((0.1, 0.1, 2.0), 0.05, 4.0) is None      # upside down
+
+
+def test_the_online_fit_recovers_c_and_the_wind_through_pauses():
+    """Noise-free rows a_xy = c a_z [R^T (v - W)]_xy, yawing and tilting, every 7th sample
+    without aiding (``pause``): the 20 ms means still give c and c W."""
+    c, wind = 0.08, (2.0, -1.0, 0.0)
+    drag = DragEstimator(EstimatorParams(drag_coefficient=0.05))
+    dt = 0.005
+    for k in range(int(30.0 / dt)):
+        t = k * dt
+        if k % 7 == 3:
+            drag.pause()
+            continue
+        r = so3.from_quaternion(te.euler2quat(0.5 * t, 0.1 * math.sin(t), 0.1 * math.cos(t),
+                                              'rzyx'))
+        v = (3.0 * math.sin(2 * math.pi * t / 6.0), 2.0 * math.cos(2 * math.pi * t / 9.0), 0.0)
+        a_z = -9.81
+        air_body = so3.mul_t_vec(r, tuple(vi - wi for vi, wi in zip(v, wind, strict=True)))
+        drag.update(dt, (c * a_z * air_body[0], c * a_z * air_body[1], a_z), v, r)
+    assert drag.c == pytest.approx(c, rel=0.01)
+    assert drag._theta[1] / drag.c == pytest.approx(wind[0], abs=0.05)
+    assert drag._theta[2] / drag.c == pytest.approx(wind[1], abs=0.05)

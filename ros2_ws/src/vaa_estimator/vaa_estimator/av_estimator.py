@@ -42,7 +42,14 @@ Mocap/GPS measurements are compared with the estimate at their own stamp
 (a one-second history), so radio latency does not bias the innovation.
 The published attitude is Filter 1's (continuous through aiding changes).
 Attitude is integrated on SO(3) with the exponential map (Rodrigues).
-All arithmetic is on floats (``so3``): about 30 us per 200 Hz step.
+
+Rates: attitude and velocity (6a, 6c, 9a, 9b) and the roll/pitch pinning to
+the mocap take every IMU sample; the biases, scales and wind (6d-f, 9d, 11a)
+and the slower corrections (the yaw rate from mocap/magnetometer, the
+coupling Pa(R1 R2^T) of 8b/11b) are computed once per ``SLOW_EVERY`` = 4
+samples (50 Hz, above the 40 Hz mocap) over the accumulated interval and
+held in between, as PX4 EKF2 fuses slower than its IMU. All arithmetic is
+on floats (``so3``); ``vaa bench estimator`` prints the time per step.
 """
 
 from __future__ import annotations
@@ -66,6 +73,7 @@ STATUS_FAULT = 4
 
 _E3: Vec = (0.0, 0.0, 1.0)
 _ZERO: Vec = (0.0, 0.0, 0.0)
+SLOW_EVERY = 4           # IMU steps per update of the biases, scales and wind (50 Hz)
 _HISTORY = 256           # IMU steps of estimate history for delayed measurements (> 1 s at 200 Hz)
 
 
@@ -145,6 +153,8 @@ class AvEstimator:
     def __init__(self, params: EstimatorParams | None = None):
         """Start uninitialised; attitude comes from the start-up alignment."""
         self.p = (params or EstimatorParams()).validate()
+        self._accel_limit2 = self.p.accel_limit ** 2
+        self._gyro_limit2 = self.p.gyro_limit ** 2
         self.drag = DragEstimator(self.p)
         self._reset_state()
         self.rejected_imu = 0
@@ -189,6 +199,10 @@ class AvEstimator:
         self._gate_since: float | None = None
         self._yaw_bias_rate = 0.0
         self._steps = 0
+        self._slow_n = 0                     # IMU steps since the last _slow_states
+        self._slow_dt = 0.0                  # [s] their intervals
+        self._yaw_rate_held = 0.0            # [rad/s] world vertical, this slow window's
+        self._pa_held: Vec = _ZERO           # vee(Pa(R1 R2^T)) [-], this slow window's
         self._past_cache: tuple[Vec, float, Mat] | None = None
         self._mocap_yaw: float | None = None
         self._mocap_r: Mat | None = None     # the mocap attitude of the last measurement
@@ -421,15 +435,17 @@ class AvEstimator:
         """Advance by one IMU sample (rad/s, m/s^2 specific force, FRD) at time t [s]."""
         p = self.p
         try:
-            if len(gyro_frd) != 3 or len(accel_frd) != 3:
-                raise ValueError
-            gx, gy, gz = float(gyro_frd[0]), float(gyro_frd[1]), float(gyro_frd[2])
-            ax, ay, az = float(accel_frd[0]), float(accel_frd[1]), float(accel_frd[2])
+            gx, gy, gz = gyro_frd
+            ax, ay, az = accel_frd
+            if not (type(gx) is type(gy) is type(gz) is type(ax) is type(ay) is type(az)
+                    is float):                      # numpy, int, str: plain floats or reject
+                gx, gy, gz = float(gx), float(gy), float(gz)
+                ax, ay, az = float(ax), float(ay), float(az)
         except (TypeError, ValueError):
             gx = gy = gz = ax = ay = az = math.nan
         if (not math.isfinite(gx + gy + gz + ax + ay + az + t)
-                or ax * ax + ay * ay + az * az > p.accel_limit ** 2
-                or gx * gx + gy * gy + gz * gz > p.gyro_limit ** 2
+                or ax * ax + ay * ay + az * az > self._accel_limit2
+                or gx * gx + gy * gy + gz * gz > self._gyro_limit2
                 or (self._t_prev is not None and t <= self._t_prev)):
             self.rejected_imu += 1
             return self._output(t, rejected=True)
@@ -519,7 +535,7 @@ class AvEstimator:
         else:   # no V_z measurement: the air-relative climb rate (R1 V1)_z relaxes to 0
             leak_z = p.vz_leak * (r1[6] * v1[0] + r1[7] * v1[1] + r1[8] * v1[2])
         self._innov_body = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-        down1 = so3.third_row(r1)                                         # R1^T e3
+        down1 = (r1[6], r1[7], r1[8])                                     # R1^T e3
         gu1 = g * self.u1
         wxv = so3.cross(w1, v1)
         k1v = p.k1_v
@@ -539,14 +555,17 @@ class AvEstimator:
         d1r = (gu * re1y, -gu * re1x, 0.0)
         k1r = p.k1_r_aided if aiding else p.k1_r
         cx, cy, cz = -k1r * d1r[0], -k1r * d1r[1], 0.0                    # world-frame rate
+        mocap_fresh = self._mocap_fresh(t)
+        tilt = self._mocap_tilt(mocap_fresh)                              # world frame
+        if self._slow_n == 0:   # yaw and coupling corrections, held for SLOW_EVERY steps
+            self._yaw_rate_held = self._yaw_corrections(t, r1, mocap_fresh)
+            self._pa_held = so3.vee_pa_product_t(r1, r2) if p.k1_rc or p.k2_rc else _ZERO
+        yaw_rate1, pa = self._yaw_rate_held, self._pa_held
         k1rc = p.k1_rc
-        if aiding and k1rc:
-            pa = so3.vee_pa_product_t(r1, r2)
+        if aiding and k1rc:     # eq. 8b: the coupling Pa(R1 R2^T)
             cx -= k1rc * pa[0]
             cy -= k1rc * pa[1]
             cz -= k1rc * pa[2]
-        yaw_rate1 = self._yaw_corrections(t, r1)
-        tilt = self._mocap_tilt(t)                                        # world frame
         corr1_body = so3.mul_t_vec(r1, (cx + tilt[0], cy + tilt[1], cz + yaw_rate1))
         omega1 = (w1[0] + corr1_body[0], w1[1] + corr1_body[1], w1[2] + corr1_body[2])
 
@@ -570,7 +589,8 @@ class AvEstimator:
         gu_2 = g / self.u2
         d2r = (gu_2 * e2[1], -gu_2 * e2[0], 0.0)                           # ~v2 x e3
         k2rc = p.k2_rc if aiding else p.coupling_dropout
-        pa2 = so3.vee_pa_product_t(r2, r1) if k2rc else _ZERO
+        # vee(Pa(R2 R1^T)) = -vee(Pa(R1 R2^T)) (the transpose)
+        pa2 = (-pa[0], -pa[1], -pa[2]) if k2rc else _ZERO
         k2r = p.k2_r
         corr2 = (-k2r * d2r[0] - k2rc * pa2[0] + tilt[0], -k2r * d2r[1] - k2rc * pa2[1] + tilt[1],
                  -k2rc * pa2[2] + (yaw_rate1 if aiding else 0.0))
@@ -578,63 +598,18 @@ class AvEstimator:
         omega2 = (w2[0] + corr2_body[0], w2[1] + corr2_body[1], w2[2] + corr2_body[2])
 
         # ---------------------------------------------------- biases, scales, wind
-        brw = (self._bias_rate_world[0], self._bias_rate_world[1], self._yaw_bias_rate)
-        yaw_bias = so3.mul_t_vec(r1, brw)              # gyro-bias rate from mocap/mag, body
-        # Accelerometer bias: observable with the tilt pinned by the mocap attitude, or from
-        # horizontal acceleration (a tilt error then shows in the vertical velocity);
-        # otherwise it is indistinguishable from tilt and is held.
-        self._excitation += min(1.0, dt / 2.0) * (math.hypot(r2a[0], r2a[1]) - self._excitation)
-        pinned = p.k_vicon_tilt > 0.0 and self._mocap_fresh(t)
-        observable = aiding and (pinned or self._excitation >= p.accel_excitation)
-        self._accel_bias_observable = observable
-        kbac = p.k_bac
-        if aiding:   # Filter 2's biases see no wind: Filter 1 takes them (docs/ESTIMATOR.md)
-            b1a, b2a, kb = self.b1a, self.b2a, dt * kbac
-            self.b1a = (b1a[0] + kb * (b2a[0] - b1a[0]), b1a[1] + kb * (b2a[1] - b1a[1]),
-                        b1a[2] + kb * (b2a[2] - b1a[2]))
-        elif self.drag.known:                             # held while c is a guess
-            self.b1a = tuple(self.b1a[i] + dt * p.k1_ba * e1[i] for i in range(3))
-        if aiding:   # Filter 2's (wind-free) bias is the better one; see docs/ESTIMATOR.md
-            b1w, b2w, kb = self.b1w, self.b2w, dt * p.k_bwc
-            self.b1w = (b1w[0] + kb * (b2w[0] - b1w[0]) + dt * yaw_bias[0],
-                        b1w[1] + kb * (b2w[1] - b1w[1]) + dt * yaw_bias[1],
-                        b1w[2] + kb * (b2w[2] - b1w[2]) + dt * yaw_bias[2])
-        else:
-            d1r_body = so3.mul_t_vec(r1, d1r) if p.k1_bw else _ZERO
-            self.b1w = tuple(self.b1w[i] + dt * (p.k1_bw * d1r_body[i] + yaw_bias[i])
-                             for i in range(3))
-        self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * g * (
-            e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
-        if v_err is not None and not saturated:
-            e2_body = so3.mul_t_vec(r2, e2)
-            d2r_body = (gu_2 * (r2[0] * e2[1] - r2[3] * e2[0]),             # R2^T D2r
-                        gu_2 * (r2[1] * e2[1] - r2[4] * e2[0]),
-                        gu_2 * (r2[2] * e2[1] - r2[5] * e2[0]))
-            if observable:
-                kb = dt * (p.k2_ba_pinned if pinned else p.k2_ba)
-                self.b2a = (self.b2a[0] + kb * e2_body[0], self.b2a[1] + kb * e2_body[1],
-                            self.b2a[2] + kb * e2_body[2])
-            yaw_bias2 = so3.mul_t_vec(r2, brw)
-            kb = p.k2_bw
-            self.b2w = (self.b2w[0] + dt * (kb * d2r_body[0] + yaw_bias2[0]),
-                        self.b2w[1] + dt * (kb * d2r_body[1] + yaw_bias2[1]),
-                        self.b2w[2] + dt * (kb * d2r_body[2] + yaw_bias2[2]))
-            self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * g * e2[2]))
-            kw = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
-            self.wind = (wind[0] - dt * kw * (wind[0] - v2[0] + r1v1[0]),
-                         wind[1] - dt * kw * (wind[1] - v2[1] + r1v1[1]), 0.0)
-            # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
-            # decides whether Filter 1 uses the result
-            if p.drag_adapt and v_drag is not None:
-                self.drag.update(dt, a1, v2, r1)   # v2: aided and current, unlike the raw mocap
-            else:
-                self.drag.adapting = False
-        elif v_err is None:
-            self.drag.adapting = False   # frozen without aiding: Filter 1 keeps the last c
-            self.b2w = tuple(self.b2w[i] + dt * p.k_bwc * (self.b1w[i] - self.b2w[i])
-                             for i in range(3))
-            self.b2a = tuple(self.b2a[i] + dt * kbac * (self.b1a[i] - self.b2a[i])
-                             for i in range(3))
+        # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
+        # decides whether Filter 1 uses the result. Every sample (it averages them itself).
+        if v_err is not None and not saturated and p.drag_adapt and v_drag is not None:
+            self.drag.update(dt, a1, v2, r1)   # v2: aided and current, unlike the raw mocap
+        elif not saturated:
+            self.drag.pause()   # without aiding it is frozen: Filter 1 keeps the last c
+        self._slow_dt += dt
+        self._slow_n += 1
+        if self._slow_n == SLOW_EVERY:
+            self._slow_states(self._slow_dt, mocap_fresh, e1, v_err, saturated, d1r, down1, r1v1,
+                              r2a)
+            self._slow_n, self._slow_dt = 0, 0.0
 
         if self._steps % 20 == 0:         # clamp the biases (cheap enough at 10 Hz)
             self.b1w = _clamp(self.b1w, p.gyro_bias_max)
@@ -653,6 +628,79 @@ class AvEstimator:
             self.r2 = so3.orthonormalize(self.r2)
         self._omega = w1
         self._history.append((t, self.v2, self.r1))
+
+    def _slow_states(self, dt: float, mocap_fresh: bool, e1: list[float], v_err: Vec | None,
+                     saturated: bool, d1r: Vec, down1: Vec, r1v1: Vec, r2a: Vec) -> None:
+        """Biases, scales and wind (6e-f, 6d, 9d, 11a) over ``dt``: ``SLOW_EVERY`` IMU samples.
+
+        These states move with time constants of seconds, so they are
+        integrated at a quarter of the IMU rate with the innovations of the
+        last sample, as PX4 EKF2 fuses slower than its IMU; attitude and
+        velocity take every sample. (It halves the cost of a step.)
+        """
+        p = self.p
+        g = GRAVITY
+        r1, r2, v2, wind = self.r1, self.r2, self.v2, self.wind
+        aiding = v_err is not None
+        brw = (self._bias_rate_world[0], self._bias_rate_world[1], self._yaw_bias_rate)
+        yaw_bias = so3.mul_t_vec(r1, brw)              # gyro-bias rate from mocap/mag, body
+        # Accelerometer bias: observable with the tilt pinned by the mocap attitude, or from
+        # horizontal acceleration (a tilt error then shows in the vertical velocity);
+        # otherwise it is indistinguishable from tilt and is held.
+        self._excitation += min(1.0, dt / 2.0) * (math.hypot(r2a[0], r2a[1]) - self._excitation)
+        pinned = p.k_vicon_tilt > 0.0 and mocap_fresh
+        observable = aiding and (pinned or self._excitation >= p.accel_excitation)
+        self._accel_bias_observable = observable
+        kbac = p.k_bac
+        if aiding:   # Filter 2's biases see no wind: Filter 1 takes them (docs/ESTIMATOR.md)
+            b1a, b2a, kb = self.b1a, self.b2a, dt * kbac
+            self.b1a = (b1a[0] + kb * (b2a[0] - b1a[0]), b1a[1] + kb * (b2a[1] - b1a[1]),
+                        b1a[2] + kb * (b2a[2] - b1a[2]))
+        elif self.drag.known:                             # held while c is a guess
+            kb = dt * p.k1_ba
+            b1a = self.b1a
+            self.b1a = (b1a[0] + kb * e1[0], b1a[1] + kb * e1[1], b1a[2] + kb * e1[2])
+        b1w = self.b1w
+        if aiding:   # Filter 2's (wind-free) bias is the better one; see docs/ESTIMATOR.md
+            b2w, kb = self.b2w, dt * p.k_bwc
+            self.b1w = (b1w[0] + kb * (b2w[0] - b1w[0]) + dt * yaw_bias[0],
+                        b1w[1] + kb * (b2w[1] - b1w[1]) + dt * yaw_bias[1],
+                        b1w[2] + kb * (b2w[2] - b1w[2]) + dt * yaw_bias[2])
+        else:
+            kb = p.k1_bw
+            d1r_body = so3.mul_t_vec(r1, d1r) if kb else _ZERO
+            self.b1w = (b1w[0] + dt * (kb * d1r_body[0] + yaw_bias[0]),
+                        b1w[1] + dt * (kb * d1r_body[1] + yaw_bias[1]),
+                        b1w[2] + dt * (kb * d1r_body[2] + yaw_bias[2]))
+        self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * g * (
+            e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
+        if v_err is not None and not saturated:
+            e2 = v_err
+            gu_2 = g / self.u2
+            e2_body = so3.mul_t_vec(r2, e2)
+            d2r_body = (gu_2 * (r2[0] * e2[1] - r2[3] * e2[0]),             # R2^T D2r
+                        gu_2 * (r2[1] * e2[1] - r2[4] * e2[0]),
+                        gu_2 * (r2[2] * e2[1] - r2[5] * e2[0]))
+            if observable:
+                kb = dt * (p.k2_ba_pinned if pinned else p.k2_ba)
+                self.b2a = (self.b2a[0] + kb * e2_body[0], self.b2a[1] + kb * e2_body[1],
+                            self.b2a[2] + kb * e2_body[2])
+            yaw_bias2 = so3.mul_t_vec(r2, brw)
+            kb = p.k2_bw
+            self.b2w = (self.b2w[0] + dt * (kb * d2r_body[0] + yaw_bias2[0]),
+                        self.b2w[1] + dt * (kb * d2r_body[1] + yaw_bias2[1]),
+                        self.b2w[2] + dt * (kb * d2r_body[2] + yaw_bias2[2]))
+            self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * g * e2[2]))
+            kw = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
+            self.wind = (wind[0] - dt * kw * (wind[0] - v2[0] + r1v1[0]),
+                         wind[1] - dt * kw * (wind[1] - v2[1] + r1v1[1]), 0.0)
+        elif v_err is None:   # Filter 2's biases follow Filter 1's
+            b1w, b2w, kb = self.b1w, self.b2w, dt * p.k_bwc
+            self.b2w = (b2w[0] + kb * (b1w[0] - b2w[0]), b2w[1] + kb * (b1w[1] - b2w[1]),
+                        b2w[2] + kb * (b1w[2] - b2w[2]))
+            b1a, b2a, kb = self.b1a, self.b2a, dt * kbac
+            self.b2a = (b2a[0] + kb * (b1a[0] - b2a[0]), b2a[1] + kb * (b1a[1] - b2a[1]),
+                        b2a[2] + kb * (b1a[2] - b2a[2]))
 
     def _position(self, t: float) -> Vec:
         meas = self._vel
@@ -703,7 +751,7 @@ class AvEstimator:
         return (meas is not None and self._mocap_r is not None
                 and 0.0 <= t - meas.t <= self.p.aiding_timeout)
 
-    def _mocap_tilt(self, t: float) -> Vec:
+    def _mocap_tilt(self, mocap_fresh: bool) -> Vec:
         """World-frame roll/pitch correction rate [rad/s] from the mocap attitude (0 without).
 
         Beyond eq. 21 (which aligns e1, i.e. yaw and pitch): the whole small
@@ -715,7 +763,7 @@ class AvEstimator:
         """
         p = self.p
         self._bias_rate_world = _ZERO
-        if p.k_vicon_tilt <= 0.0 or not self._mocap_fresh(t):
+        if p.k_vicon_tilt <= 0.0 or not mocap_fresh:
             return _ZERO
         assert self._vel is not None and self._mocap_r is not None
         if self._tilt_cache is None:       # once per measurement: both attitudes are fixed
@@ -728,12 +776,12 @@ class AvEstimator:
         k = p.k_vicon_tilt
         return (k * e[0], k * e[1], 0.0)
 
-    def _yaw_corrections(self, t: float, r1: Mat) -> float:
+    def _yaw_corrections(self, t: float, r1: Mat, mocap_fresh: bool) -> float:
         """World-frame yaw rate [rad/s] from the mocap attitude (eq. 21) or the magnetometer."""
         p = self.p
         self._yaw_bias_rate = 0.0
         meas = self._vel
-        if self._mocap_yaw is not None and p.k_vicon_yaw > 0.0 and self._mocap_fresh(t):
+        if self._mocap_yaw is not None and p.k_vicon_yaw > 0.0 and mocap_fresh:
             assert meas is not None
             err = _wrap(self._mocap_yaw - self._past_values(meas)[1])
             self._mag_innov = err
@@ -770,10 +818,11 @@ class AvEstimator:
             status = STATUS_DEGRADED
         age = (t - self._vel_consumed_t) if self._vel_consumed_t > -math.inf else math.inf
         q1 = so3.to_quaternion(self.r1)
+        q2 = so3.to_quaternion(self.r2)
         out = EstimatorOutput(
             t=t, status=status, initialized=self.initialized,
             inertial_aiding=self.initialized and self._aiding,
-            q_ned_frd=q1, q_body_filter=q1, q_inertial_filter=so3.to_quaternion(self.r2),
+            q_ned_frd=q1, q_body_filter=q1, q_inertial_filter=q2,
             velocity_body_frd=self.v1, velocity_world_ned=self.v2, position_ned=self._position(t),
             wind_ned=self.wind,
             angular_velocity_frd=self._omega, gyro_bias=self.b1w, accel_bias=self.b1a,
@@ -782,7 +831,7 @@ class AvEstimator:
             drag_coefficient=self.drag.c, drag_adapting=self.drag.adapting,
             innovation_body=self._innov_body, innovation_world=self._innov_world,
             mag_innovation=self._mag_innov,
-            filter_disagreement=so3.angle_between(self.r1, self.r2),
+            filter_disagreement=so3.quaternion_angle(q1, q2),
             aiding_age=age, rejected_imu=self.rejected_imu,
             rejected_velocity=self.rejected_velocity, aiding_resets=self.aiding_resets,
             accel_bias_observable=self.initialized and self._accel_bias_observable,

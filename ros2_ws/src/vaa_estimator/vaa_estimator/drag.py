@@ -41,13 +41,15 @@ class DragEstimator:
     """Least squares of c and the wind in ``a_xy = c a_z [R^T (v - W)]_xy``, forgetting.
 
     Unknowns ``theta = (c, c W_n, c W_e)`` (W_z = 0): each IMU sample gives
-    two linear equations, ``a_x = c a_z (R^T v)_x - a_z (R^T)_{x,n} (c W_n)
-    - a_z (R^T)_{x,e} (c W_e)`` and the same for y, with the ground velocity v
+    two linear equations (their means over ``FIT_EVERY`` samples are fitted),
+    ``a_x = c a_z (R^T v)_x - a_z (R^T)_{x,n} (c W_n) - a_z (R^T)_{x,e} (c W_e)``
+    and the same for y, with the ground velocity v
     from mocap/GPS. Fitting the wind jointly keeps c observable: fitted
     against the filter's own wind estimate instead, any c is self-consistent
     (a wrong c makes a matching wrong wind). Normal equations with
     exponential forgetting (time constant ``drag_adapt_time``), solved by
-    Cramer's rule every 20 samples once they are well conditioned.
+    Cramer's rule every 0.1 s (``SOLVE_EVERY`` means) once they are well
+    conditioned.
 
     Only the ground velocity's changes make c observable (in a steady hover
     only the product c W is); gusts, which the fit takes for a constant wind,
@@ -76,7 +78,9 @@ class DragEstimator:
     a passing wobble does not switch back.
     """
 
-    BLOCK = 200                  # samples per score block (1 s at 200 Hz)
+    BLOCK = 200                  # IMU samples per score block (1 s at 200 Hz)
+    FIT_EVERY = 4                # IMU samples per mean row of the fit (20 ms at 200 Hz)
+    SOLVE_EVERY = 5              # mean rows per solution (0.1 s at 200 Hz)
     LAGS = 5                     # Newey-West lags [blocks]
     EXCITATION_MIN = 2.5         # [-] sigma_v / sigma_gust (measured: 1.1-2.3 with 40-70 % bias)
 
@@ -100,60 +104,97 @@ class DragEstimator:
         self._blk_m = [0.0] * 10       # the block's sum x0, x0^2; per axis sum y, x0, x1, x2
         self.excitation = 0.0
         self._dt = self._lam = math.nan
-        self.samples = 0
+        self.samples = 0             # IMU samples taken
+        self._mean = [0.0] * 4       # sums of a_x, a_y, a_z and dt of this mean
+        self._mean_n = 0
+        self._fits = 0               # mean rows taken
 
     def update(self, dt: float, accel_frd: Vec, v_ned: Vec, r: tuple[float, ...]) -> None:
-        """Add one sample: bias-corrected specific force (FRD), ground velocity (NED), R."""
+        """Add one IMU sample: bias-corrected specific force (FRD), ground velocity (NED), R.
+
+        The specific force is averaged over ``FIT_EVERY`` samples (20 ms, in
+        which v and R change little: the aided v2 is smooth); each mean, with
+        v and R of its last sample, gives two rows of weight ``FIT_EVERY`` (the
+        scale of a fit sample by sample), at a quarter of the cost.
+        """
         p = self.p
         a_z = accel_frd[2]
         if not p.drag_adapt or -a_z < p.thrust_accel_min:
-            self.adapting = False
+            self.pause()
             return
-        # body-frame ground velocity and the world->body rows used
+        m = self._mean
+        m[0] += accel_frd[0]
+        m[1] += accel_frd[1]
+        m[2] += a_z
+        m[3] += dt
+        self.samples += 1
+        self.adapting = True
+        self._mean_n += 1
+        if self._mean_n == self.FIT_EVERY:
+            self._add_rows(v_ned, r)
+
+    def pause(self) -> None:
+        """No sample this step (no aiding, low thrust): drop the partial mean."""
+        self.adapting = False
+        if self._mean_n:
+            self._mean, self._mean_n = [0.0] * 4, 0
+
+    def _add_rows(self, v_ned: Vec, r: tuple[float, ...]) -> None:
+        """Two rows from the mean specific force, into the forgotten normal equations."""
+        p = self.p
+        n = self.FIT_EVERY
+        m = self._mean
+        a_x, a_y, a_z, dt = m[0] / n, m[1] / n, m[2] / n, m[3]
+        self._mean, self._mean_n = [0.0] * 4, 0
+        # body-frame ground velocity, and the rows
+        # a_x = c a_z vb_x - a_z r00 (c W_n) - a_z r10 (c W_e), the same for y
         vb_x = r[0] * v_ned[0] + r[3] * v_ned[1] + r[6] * v_ned[2]
         vb_y = r[1] * v_ned[0] + r[4] * v_ned[1] + r[7] * v_ned[2]
-        rows = ((a_z * vb_x, -a_z * r[0], -a_z * r[3], accel_frd[0]),
-                (a_z * vb_y, -a_z * r[1], -a_z * r[4], accel_frd[1]))
+        x0, x1, x2, y = a_z * vb_x, -a_z * r[0], -a_z * r[3], a_x
+        z0, z1, z2, w = a_z * vb_y, -a_z * r[1], -a_z * r[4], a_y
         if dt != self._dt:                       # the IMU period rarely changes
             self._dt, self._lam = dt, math.exp(-dt / p.drag_adapt_time)
         lam = self._lam
         a, b, ba, bb, bm = self._a, self._b, self._blk_a, self._blk_b, self._blk_m
-        # both rows at once, the symmetric 3x3 written out (this runs at 200 Hz)
-        (x0, x1, x2, y), (z0, z1, z2, w) = rows
-        s00, s01, s02 = x0 * x0 + z0 * z0, x0 * x1 + z0 * z1, x0 * x2 + z0 * z2
-        s11, s12, s22 = x1 * x1 + z1 * z1, x1 * x2 + z1 * z2, x2 * x2 + z2 * z2
-        t0, t1, t2 = x0 * y + z0 * w, x1 * y + z1 * w, x2 * y + z2 * w
-        for m, k in ((a, lam), (ba, 1.0)):
-            m[0] = k * m[0] + s00
-            m[1] = m[3] = k * m[1] + s01
-            m[2] = m[6] = k * m[2] + s02
-            m[4] = k * m[4] + s11
-            m[5] = m[7] = k * m[5] + s12
-            m[8] = k * m[8] + s22
+        # both rows at once, weight n, the symmetric 3x3 written out
+        s00, s01, s02 = n * (x0 * x0 + z0 * z0), n * (x0 * x1 + z0 * z1), n * (x0 * x2 + z0 * z2)
+        s11, s12, s22 = n * (x1 * x1 + z1 * z1), n * (x1 * x2 + z1 * z2), n * (x2 * x2 + z2 * z2)
+        t0, t1, t2 = n * (x0 * y + z0 * w), n * (x1 * y + z1 * w), n * (x2 * y + z2 * w)
+        a[0] = lam * a[0] + s00
+        a[1] = a[3] = lam * a[1] + s01
+        a[2] = a[6] = lam * a[2] + s02
+        a[4] = lam * a[4] + s11
+        a[5] = a[7] = lam * a[5] + s12
+        a[8] = lam * a[8] + s22
+        ba[0] += s00
+        ba[1] = ba[3] = ba[1] + s01
+        ba[2] = ba[6] = ba[2] + s02
+        ba[4] += s11
+        ba[5] = ba[7] = ba[5] + s12
+        ba[8] += s22
         b[0] = lam * b[0] + t0
         b[1] = lam * b[1] + t1
         b[2] = lam * b[2] + t2
         bb[0] += t0
         bb[1] += t1
         bb[2] += t2
-        bm[0] += x0 + z0
-        bm[1] += x0 * x0 + z0 * z0
-        bm[2] += y
-        bm[3] += x0
-        bm[4] += x1
-        bm[5] += x2
-        bm[6] += w
-        bm[7] += z0
-        bm[8] += z1
-        bm[9] += z2
-        self.samples += 1
-        self._blk_n += 1
-        self.adapting = True
-        if self.samples >= p.drag_adapt_min_samples and self.samples % 20 == 0:
+        bm[0] += n * (x0 + z0)
+        bm[1] += n * (x0 * x0 + z0 * z0)
+        bm[2] += n * y
+        bm[3] += n * x0
+        bm[4] += n * x1
+        bm[5] += n * x2
+        bm[6] += n * w
+        bm[7] += n * z0
+        bm[8] += n * z1
+        bm[9] += n * z2
+        self._fits += 1
+        self._blk_n += n
+        if self.samples >= p.drag_adapt_min_samples and self._fits % self.SOLVE_EVERY == 0:
             self._solve()
-        if self._blk_n == self.BLOCK:
+        if self._blk_n >= self.BLOCK:
             self._blocks.append((self._blk_a, self._blk_b, self._blk_m))
-            self._lam_block = lam ** self.BLOCK
+            self._lam_block = lam ** (self.BLOCK // n)
             self._blk_a, self._blk_b, self._blk_n = [0.0] * 9, [0.0] * 3, 0
             self._blk_m = [0.0] * 10
             if self.samples >= p.drag_adapt_min_samples:

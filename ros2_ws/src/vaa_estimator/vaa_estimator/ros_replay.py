@@ -225,12 +225,12 @@ def _read_events(in_bag: Path, wanted: dict[str, str]) -> list[tuple[float, int,
             kind = wanted[topic]
             if kind == 'imu':
                 s = imu(data)
-                sample: Any = (s.t, tuple(flu_to_frd(s.gyro_flu)),
-                               tuple(flu_to_frd(s.accel_flu)))
+                sample: Any = (s.t, tuple(flu_to_frd(s.gyro_flu).tolist()),
+                               tuple(flu_to_frd(s.accel_flu).tolist()))
                 ns = s.stamp_ns
             elif kind == 'mag':
                 m = mag(data)
-                sample, ns = (m.t, tuple(flu_to_frd(m.field_flu))), m.stamp_ns
+                sample, ns = (m.t, tuple(flu_to_frd(m.field_flu).tolist())), m.stamp_ns
             elif kind == 'esc':
                 sample = esc(data)
                 ns = int(round(sample[0] * 1e9))

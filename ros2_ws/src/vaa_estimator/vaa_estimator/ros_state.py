@@ -77,6 +77,9 @@ def pose_seconds(msg: PoseStamped) -> float:
     return seconds(msg.header.stamp)
 
 
+_COVARIANCE = (0.0,) * 36     # Odometry covariances: not estimated (all zero = unknown)
+
+
 def _xyzw(q) -> tuple[float, float, float, float]:
     return (q[1], q[2], q[3], q[0])
 
@@ -108,10 +111,12 @@ class EstimatorEncoder:
         """nav_msgs/Odometry: pose map ENU, twist base_link FLU (ground velocity in the body)."""
         r = so3.from_quaternion(o.q_ned_frd)
         v_body = so3.mul_t_vec(r, o.velocity_world_ned)
+        w, x, y, z = q_ned_frd_to_q_enu_flu(o.q_ned_frd).tolist()
+        # .tolist(): unpacking a numpy array element by element costs about 10x more
         return self._odom.pack((
-            *stamp_parts(o.t), *ned_to_enu(o.position_ned),
-            *_xyzw(q_ned_frd_to_q_enu_flu(o.q_ned_frd)), *([0.0] * 36),
-            *frd_to_flu(v_body), *frd_to_flu(o.angular_velocity_frd), *([0.0] * 36)))
+            *stamp_parts(o.t), *ned_to_enu(o.position_ned).tolist(), x, y, z, w, *_COVARIANCE,
+            *frd_to_flu(v_body).tolist(), *frd_to_flu(o.angular_velocity_frd).tolist(),
+            *_COVARIANCE))
 
 
 class VelocityEncoder:

@@ -91,8 +91,25 @@ def orthonormalize(r: Mat) -> Mat:
 
 
 def step(r: Mat, omega_body: Vec, dt: float) -> Mat:
-    """R exp([omega dt]x): integrate a body rate over dt on SO(3)."""
-    return matmul(r, exp_rotation((omega_body[0] * dt, omega_body[1] * dt, omega_body[2] * dt)))
+    """R exp([omega dt]x): integrate a body rate over dt on SO(3).
+
+    The same arithmetic as ``matmul(r, exp_rotation(omega dt))``, written out
+    in one function (it runs twice per 200 Hz step).
+    """
+    x, y, z = omega_body[0] * dt, omega_body[1] * dt, omega_body[2] * dt
+    theta2 = x * x + y * y + z * z
+    if theta2 < 1e-12:
+        a, b = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0
+    else:
+        theta = math.sqrt(theta2)
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta2
+    e0, e1, e2 = 1.0 - b * (y * y + z * z), -a * z + b * x * y, a * y + b * x * z
+    e3, e4, e5 = a * z + b * x * y, 1.0 - b * (x * x + z * z), -a * x + b * y * z
+    e6, e7, e8 = -a * y + b * x * z, a * x + b * y * z, 1.0 - b * (x * x + y * y)
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = r
+    return (r0 * e0 + r1 * e3 + r2 * e6, r0 * e1 + r1 * e4 + r2 * e7, r0 * e2 + r1 * e5 + r2 * e8,
+            r3 * e0 + r4 * e3 + r5 * e6, r3 * e1 + r4 * e4 + r5 * e7, r3 * e2 + r4 * e5 + r5 * e8,
+            r6 * e0 + r7 * e3 + r8 * e6, r6 * e1 + r7 * e4 + r8 * e7, r6 * e2 + r7 * e5 + r8 * e8)
 
 
 def vee_pa_product_t(a: Mat, b: Mat) -> Vec:
@@ -107,21 +124,20 @@ def vee_pa_product_t(a: Mat, b: Mat) -> Vec:
     return (0.5 * (h21 - h12), 0.5 * (h02 - h20), 0.5 * (h10 - h01))
 
 
-def angle_between(a: Mat, b: Mat) -> float:
-    """Rotation angle of A B^T [rad]."""
-    trace = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4]
-             + a[5] * b[5] + a[6] * b[6] + a[7] * b[7] + a[8] * b[8])
-    return math.acos(max(-1.0, min(1.0, 0.5 * (trace - 1.0))))
+def quaternion_angle(p: tuple[float, float, float, float],
+                     q: tuple[float, float, float, float]) -> float:
+    """Rotation angle between two unit quaternions [rad], either sign of each."""
+    d = abs(p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3])
+    return 2.0 * math.acos(min(1.0, d))
 
 
-def to_quaternion(r: Mat) -> tuple[float, float, float, float]:
-    """(w, x, y, z) of R with w >= 0 (Shepperd's method, vaa_common.rotations)."""
-    return matrix_to_quaternion(r)
+to_quaternion = matrix_to_quaternion
+"""(w, x, y, z) of R with w >= 0 (Shepperd's method, vaa_common.rotations)."""
 
 
 def from_quaternion(q) -> Mat:
     """R of a (w, x, y, z) quaternion (normalised first)."""
-    w, x, y, z = (float(c) for c in q)
+    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
     n = math.sqrt(w * w + x * x + y * y + z * z)
     w, x, y, z = w / n, x / n, y / n, z / n
     return (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),

@@ -3,8 +3,9 @@
 A small helper for tools and tests: it reads ``metadata.yaml`` for the list
 of MCAP files (``.mcap``, or ``.mcap.zstd`` when rosbag2 file compression is
 on) and yields every message of all of them in log-time order, using the
-``mcap`` package. A single ``.mcap`` file without a bag directory is read
-too (its summary gives the topics). Times are integer nanoseconds.
+``mcap`` package (in stored order, the faster :mod:`mcap_scan`). A single
+``.mcap`` file without a bag directory is read too (its summary gives the
+topics). Times are integer nanoseconds.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import IO, Any, NamedTuple
 from mcap.reader import make_reader
 
 from vaa_common.bag.errors import BagError
+from vaa_common.bag.mcap_scan import McapScanError, UnsupportedChunkError, scan_messages
 from vaa_common.bag.metadata import read_metadata
 
 
@@ -80,7 +82,26 @@ def open_mcap(path: Path) -> Iterator[IO[bytes]]:
 def _file_messages(path: Path, types: dict[str, str], topics: Collection[str] | None,
                    start_ns: int | None, end_ns: int | None,
                    in_order: bool = True) -> Iterator[BagMessage]:
-    """Yield the messages of one MCAP file (in log-time order); raise BagError if damaged."""
+    """Yield the messages of one MCAP file (in log-time order); raise BagError if damaged.
+
+    In stored order (``in_order`` False) the file is read by :mod:`mcap_scan`
+    (about 20x faster than the ``mcap`` package's stream reader), except from
+    a chunk compression it does not read (lz4), where the ``mcap`` package
+    takes over.
+    """
+    done = 0
+    if not in_order:
+        with open_mcap(path) as stream:
+            try:
+                for message in scan_messages(stream, topics, start_ns, end_ns, types):
+                    yield BagMessage(*message)
+                    done += 1
+                return
+            except UnsupportedChunkError:
+                pass
+            except McapScanError as exc:
+                raise BagError(f'{path} is corrupt or truncated: {exc} (try `vaa bag repair '
+                               f'{path.parent}`)') from None
     with open_mcap(path) as stream:
         try:
             records = make_reader(stream).iter_messages(
@@ -96,6 +117,9 @@ def _file_messages(path: Path, types: dict[str, str], topics: Collection[str] | 
             except Exception as exc:  # McapError, OSError, struct.error, zstd errors, ...
                 raise BagError(f'{path} is corrupt or truncated: {_reason(exc)} (try `vaa bag '
                                f'repair {path.parent}`)') from None
+            if done:               # already yielded by the scan before an lz4 chunk
+                done -= 1
+                continue
             type_name = schema.name if schema is not None else types.get(channel.topic, '')
             yield BagMessage(channel.topic, type_name, message.data, message.log_time,
                              message.publish_time)

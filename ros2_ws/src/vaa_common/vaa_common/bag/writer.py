@@ -79,6 +79,8 @@ class _Topic:
 
 def _time_ns(value: Any, what: str) -> int:
     """Return ``value`` as an MCAP timestamp [ns] (unsigned 64-bit), or raise BagError."""
+    if type(value) is int and 0 <= value <= _MAX_TIME_NS:   # the common case, quickly
+        return value
     if isinstance(value, bool):
         raise BagError(f'{what} must be an integer [ns], got {value!r}')
     try:
