@@ -67,23 +67,26 @@ def test_the_drag_inversion_is_refused_without_thrust():
     assert body_velocity_from_drag((0.1, 0.1, 2.0), 0.05, 4.0) is None      # upside down
 
 
-def test_the_online_fit_recovers_c_and_the_wind_through_pauses():
-    """Noise-free rows a_xy = c a_z [R^T (v - W)]_xy, yawing and tilting, every 7th sample
-    without aiding (``pause``): the 20 ms means still give c and c W."""
+def test_the_online_fit_recovers_c_and_the_wind_from_20_ms_means():
+    """Noise-free rows a_xy = c a_z [R^T (v - W)]_xy while yawing and tilting, passed as the
+    estimator passes them: means of 4 IMU samples with v and R of the last one."""
     c, wind = 0.08, (2.0, -1.0, 0.0)
     drag = DragEstimator(EstimatorParams(drag_coefficient=0.05))
     dt = 0.005
+    mean = [0.0, 0.0, 0.0]
     for k in range(int(30.0 / dt)):
         t = k * dt
-        if k % 7 == 3:
-            drag.pause()
-            continue
         r = so3.from_quaternion(te.euler2quat(0.5 * t, 0.1 * math.sin(t), 0.1 * math.cos(t),
                                               'rzyx'))
         v = (3.0 * math.sin(2 * math.pi * t / 6.0), 2.0 * math.cos(2 * math.pi * t / 9.0), 0.0)
         a_z = -9.81
         air_body = so3.mul_t_vec(r, tuple(vi - wi for vi, wi in zip(v, wind, strict=True)))
-        drag.update(dt, (c * a_z * air_body[0], c * a_z * air_body[1], a_z), v, r)
+        for i, a in enumerate((c * a_z * air_body[0], c * a_z * air_body[1], a_z)):
+            mean[i] += a / 4
+        if k % 4 == 3:
+            drag.update(4 * dt, tuple(mean), v, r, 4)
+            mean = [0.0, 0.0, 0.0]
+    assert drag.samples == int(30.0 / dt)
     assert drag.c == pytest.approx(c, rel=0.01)
     assert drag._theta[1] / drag.c == pytest.approx(wind[0], abs=0.05)
     assert drag._theta[2] / drag.c == pytest.approx(wind[1], abs=0.05)

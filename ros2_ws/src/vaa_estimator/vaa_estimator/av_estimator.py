@@ -47,9 +47,10 @@ Rates: attitude and velocity (6a, 6c, 9a, 9b) and the roll/pitch pinning to
 the mocap take every IMU sample; the biases, scales and wind (6d-f, 9d, 11a)
 and the slower corrections (the yaw rate from mocap/magnetometer, the
 coupling Pa(R1 R2^T) of 8b/11b) are computed once per ``SLOW_EVERY`` = 4
-samples (50 Hz, above the 40 Hz mocap) over the accumulated interval and
-held in between, as PX4 EKF2 fuses slower than its IMU. All arithmetic is
-on floats (``so3``); ``vaa bench estimator`` prints the time per step.
+samples (50 Hz, above the 40 Hz mocap) over the accumulated interval, from
+the window's mean innovations, and held in between, as PX4 EKF2 fuses slower
+than its IMU. All arithmetic is on floats (``so3``); ``vaa bench estimator``
+prints the time per step.
 """
 
 from __future__ import annotations
@@ -201,13 +202,14 @@ class AvEstimator:
         self._steps = 0
         self._slow_n = 0                     # IMU steps since the last _slow_states
         self._slow_dt = 0.0                  # [s] their intervals
+        self._slow_sums = [0.0] * 15         # their sums: ~V1, mocap bias rate, ~v2, v2 - R1 V1,
+        #                                      aided steps; specific force of the drag fit, steps
         self._yaw_rate_held = 0.0            # [rad/s] world vertical, this slow window's
         self._pa_held: Vec = _ZERO           # vee(Pa(R1 R2^T)) [-], this slow window's
         self._past_cache: tuple[Vec, float, Mat] | None = None
         self._mocap_yaw: float | None = None
         self._mocap_r: Mat | None = None     # the mocap attitude of the last measurement
-        self._tilt_cache: Vec | None = None  # its rotation from R1 at its stamp (world)
-        self._bias_rate_world: Vec = _ZERO   # [rad/s^2] gyro-bias rate from the mocap attitude
+        self._tilt_cache: tuple[Vec, Vec] | None = None   # its tilt and bias rates (world)
         self._accel_bias_observable = False
         self._excitation = 0.0               # [m/s^2] low-passed horizontal acceleration
         self._heading_from_mocap = False     # the heading has been set from a mocap attitude
@@ -556,7 +558,10 @@ class AvEstimator:
         k1r = p.k1_r_aided if aiding else p.k1_r
         cx, cy, cz = -k1r * d1r[0], -k1r * d1r[1], 0.0                    # world-frame rate
         mocap_fresh = self._mocap_fresh(t)
-        tilt = self._mocap_tilt(mocap_fresh)                              # world frame
+        if mocap_fresh and p.k_vicon_tilt > 0.0:                          # world frame
+            tilt, tilt_bias_rate = self._mocap_tilt()
+        else:
+            tilt = tilt_bias_rate = _ZERO
         if self._slow_n == 0:   # yaw and coupling corrections, held for SLOW_EVERY steps
             self._yaw_rate_held = self._yaw_corrections(t, r1, mocap_fresh)
             self._pa_held = so3.vee_pa_product_t(r1, r2) if p.k1_rc or p.k2_rc else _ZERO
@@ -598,18 +603,30 @@ class AvEstimator:
         omega2 = (w2[0] + corr2_body[0], w2[1] + corr2_body[1], w2[2] + corr2_body[2])
 
         # ---------------------------------------------------- biases, scales, wind
-        # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
-        # decides whether Filter 1 uses the result. Every sample (it averages them itself).
-        if v_err is not None and not saturated and p.drag_adapt and v_drag is not None:
-            self.drag.update(dt, a1, v2, r1)   # v2: aided and current, unlike the raw mocap
-        elif not saturated:
-            self.drag.pause()   # without aiding it is frozen: Filter 1 keeps the last c
         self._slow_dt += dt
         self._slow_n += 1
+        # the slow states take the means over their window of what changes faster
+        es = self._slow_sums             # ~V1 (noisy: the drag model), the mocap bias rate
+        es[0] += e1[0]
+        es[1] += e1[1]
+        es[2] += e1[2]
+        es[3] += tilt_bias_rate[0]
+        es[4] += tilt_bias_rate[1]
+        if v_err is not None:            # ~v2 and the wind's target v2 - R1 V1 (9d)
+            es[5] += v_err[0]
+            es[6] += v_err[1]
+            es[7] += v_err[2]
+            es[8] += v2[0] - r1v1[0]
+            es[9] += v2[1] - r1v1[1]
+            es[10] += 1.0
+            if not saturated and v_drag is not None:   # the drag fit's specific force
+                es[11] += a1[0]
+                es[12] += a1[1]
+                es[13] += a1[2]
+                es[14] += 1.0
         if self._slow_n == SLOW_EVERY:
-            self._slow_states(self._slow_dt, mocap_fresh, e1, v_err, saturated, d1r, down1, r1v1,
-                              r2a)
-            self._slow_n, self._slow_dt = 0, 0.0
+            self._slow_states(self._slow_dt, mocap_fresh, v_err, saturated, down1, r2a)
+            self._slow_n, self._slow_dt, self._slow_sums = 0, 0.0, [0.0] * 15
 
         if self._steps % 20 == 0:         # clamp the biases (cheap enough at 10 Hz)
             self.b1w = _clamp(self.b1w, p.gyro_bias_max)
@@ -629,20 +646,29 @@ class AvEstimator:
         self._omega = w1
         self._history.append((t, self.v2, self.r1))
 
-    def _slow_states(self, dt: float, mocap_fresh: bool, e1: list[float], v_err: Vec | None,
-                     saturated: bool, d1r: Vec, down1: Vec, r1v1: Vec, r2a: Vec) -> None:
+    def _slow_states(self, dt: float, mocap_fresh: bool, v_err: Vec | None,
+                     saturated: bool, down1: Vec, r2a: Vec) -> None:
         """Biases, scales and wind (6e-f, 6d, 9d, 11a) over ``dt``: ``SLOW_EVERY`` IMU samples.
 
         These states move with time constants of seconds, so they are
-        integrated at a quarter of the IMU rate with the innovations of the
-        last sample, as PX4 EKF2 fuses slower than its IMU; attitude and
-        velocity take every sample. (It halves the cost of a step.)
+        integrated at a quarter of the IMU rate, as PX4 EKF2 fuses slower than
+        its IMU; attitude and velocity take every sample. What changes faster
+        enters as its mean over the window (``_slow_sums``): the body-velocity
+        innovation (noisy: the drag model), the mocap gyro-bias rate and the
+        velocity innovation (both change at the 40 Hz of the mocap, which a
+        50 Hz sample would alias), the wind's target v2 - R1 V1, and the
+        specific force of the drag fit (windows aided throughout). Sampled
+        instead, the mocap-lost tilt and yaw of the foreign set were up to 0.1
+        and 0.3 deg worse.
         """
         p = self.p
         g = GRAVITY
-        r1, r2, v2, wind = self.r1, self.r2, self.v2, self.wind
+        r1, r2, wind = self.r1, self.r2, self.wind
         aiding = v_err is not None
-        brw = (self._bias_rate_world[0], self._bias_rate_world[1], self._yaw_bias_rate)
+        sums = self._slow_sums
+        k = 1.0 / SLOW_EVERY
+        e1 = (sums[0] * k, sums[1] * k, sums[2] * k)                  # mean ~V1
+        brw = (sums[3] * k, sums[4] * k, self._yaw_bias_rate)        # mean bias rate, world
         yaw_bias = so3.mul_t_vec(r1, brw)              # gyro-bias rate from mocap/mag, body
         # Accelerometer bias: observable with the tilt pinned by the mocap attitude, or from
         # horizontal acceleration (a tilt error then shows in the vertical velocity);
@@ -668,14 +694,22 @@ class AvEstimator:
                         b1w[2] + kb * (b2w[2] - b1w[2]) + dt * yaw_bias[2])
         else:
             kb = p.k1_bw
-            d1r_body = so3.mul_t_vec(r1, d1r) if kb else _ZERO
+            if kb:   # R1^T D1r (7b) of the mean innovation
+                gu = g / self.u1
+                d1r = (gu * (r1[3] * e1[0] + r1[4] * e1[1] + r1[5] * e1[2]),
+                       -gu * (r1[0] * e1[0] + r1[1] * e1[1] + r1[2] * e1[2]), 0.0)
+                d1r_body = so3.mul_t_vec(r1, d1r)
+            else:
+                d1r_body = _ZERO
             self.b1w = (b1w[0] + dt * (kb * d1r_body[0] + yaw_bias[0]),
                         b1w[1] + dt * (kb * d1r_body[1] + yaw_bias[1]),
                         b1w[2] + dt * (kb * d1r_body[2] + yaw_bias[2]))
         self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * g * (
             e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
         if v_err is not None and not saturated:
-            e2 = v_err
+            k = 1.0 / sums[10]           # the aided steps of the window (>= 1: this one)
+            e2 = (sums[5] * k, sums[6] * k, sums[7] * k)              # mean ~v2
+            target = (sums[8] * k, sums[9] * k)                       # mean v2 - R1 V1
             gu_2 = g / self.u2
             e2_body = so3.mul_t_vec(r2, e2)
             d2r_body = (gu_2 * (r2[0] * e2[1] - r2[3] * e2[0]),             # R2^T D2r
@@ -692,9 +726,18 @@ class AvEstimator:
                         self.b2w[2] + dt * (kb * d2r_body[2] + yaw_bias2[2]))
             self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * g * e2[2]))
             kw = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
-            self.wind = (wind[0] - dt * kw * (wind[0] - v2[0] + r1v1[0]),
-                         wind[1] - dt * kw * (wind[1] - v2[1] + r1v1[1]), 0.0)
+            self.wind = (wind[0] - dt * kw * (wind[0] - target[0]),
+                         wind[1] - dt * kw * (wind[1] - target[1]), 0.0)
+            # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
+            # decides whether Filter 1 uses the result. Only windows aided throughout.
+            if p.drag_adapt and sums[14] == SLOW_EVERY:
+                k = 1.0 / SLOW_EVERY
+                self.drag.update(dt, (sums[11] * k, sums[12] * k, sums[13] * k), self.v2, r1,
+                                 SLOW_EVERY)   # v2: aided and current, unlike the raw mocap
+            else:
+                self.drag.adapting = False
         elif v_err is None:   # Filter 2's biases follow Filter 1's
+            self.drag.adapting = False   # frozen without aiding: Filter 1 keeps the last c
             b1w, b2w, kb = self.b1w, self.b2w, dt * p.k_bwc
             self.b2w = (b2w[0] + kb * (b1w[0] - b2w[0]), b2w[1] + kb * (b1w[1] - b2w[1]),
                         b2w[2] + kb * (b1w[2] - b2w[2]))
@@ -751,30 +794,28 @@ class AvEstimator:
         return (meas is not None and self._mocap_r is not None
                 and 0.0 <= t - meas.t <= self.p.aiding_timeout)
 
-    def _mocap_tilt(self, mocap_fresh: bool) -> Vec:
-        """World-frame roll/pitch correction rate [rad/s] from the mocap attitude (0 without).
+    def _mocap_tilt(self) -> tuple[Vec, Vec]:
+        """(roll/pitch correction rate [rad/s], gyro-bias rate [rad/s^2]), world, from the mocap.
+
+        Computed once per measurement (both attitudes are fixed) and cached.
 
         Beyond eq. 21 (which aligns e1, i.e. yaw and pitch): the whole small
         rotation ``vee(Pa(R_v R1^T))`` from the estimate at the pose's stamp to
         the mocap attitude, horizontal part, times ``k_vicon_tilt``. It pins the
         tilt to the mocap's, which makes the accelerometer bias observable from
         the velocity innovation in a steady hover (without it, a tilt error and
-        a horizontal bias look the same). Sets the gyro-bias rate of both axes.
+        a horizontal bias look the same). The bias rate, of both axes, only near
+        convergence (anti-windup). Call only while the mocap is fresh.
         """
-        p = self.p
-        self._bias_rate_world = _ZERO
-        if p.k_vicon_tilt <= 0.0 or not mocap_fresh:
-            return _ZERO
-        assert self._vel is not None and self._mocap_r is not None
-        if self._tilt_cache is None:       # once per measurement: both attitudes are fixed
-            self._tilt_cache = so3.vee_pa_product_t(self._mocap_r,
-                                                    self._past_values(self._vel)[2])
-        e = self._tilt_cache
-        if abs(e[0]) < 0.05 and abs(e[1]) < 0.05:     # near convergence only (anti-windup)
-            kb = p.k_vicon_bias
-            self._bias_rate_world = (-kb * e[0], -kb * e[1], 0.0)
-        k = p.k_vicon_tilt
-        return (k * e[0], k * e[1], 0.0)
+        if self._tilt_cache is None:
+            p = self.p
+            assert self._vel is not None and self._mocap_r is not None
+            e = so3.vee_pa_product_t(self._mocap_r, self._past_values(self._vel)[2])
+            k, kb = p.k_vicon_tilt, p.k_vicon_bias
+            bias_rate = ((-kb * e[0], -kb * e[1], 0.0) if abs(e[0]) < 0.05 and abs(e[1]) < 0.05
+                         else _ZERO)
+            self._tilt_cache = ((k * e[0], k * e[1], 0.0), bias_rate)
+        return self._tilt_cache
 
     def _yaw_corrections(self, t: float, r1: Mat, mocap_fresh: bool) -> float:
         """World-frame yaw rate [rad/s] from the mocap attitude (eq. 21) or the magnetometer."""

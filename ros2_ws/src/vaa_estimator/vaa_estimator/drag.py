@@ -41,14 +41,14 @@ class DragEstimator:
     """Least squares of c and the wind in ``a_xy = c a_z [R^T (v - W)]_xy``, forgetting.
 
     Unknowns ``theta = (c, c W_n, c W_e)`` (W_z = 0): each IMU sample gives
-    two linear equations (their means over ``FIT_EVERY`` samples are fitted),
+    two linear equations (the estimator passes their means over 20 ms),
     ``a_x = c a_z (R^T v)_x - a_z (R^T)_{x,n} (c W_n) - a_z (R^T)_{x,e} (c W_e)``
     and the same for y, with the ground velocity v
     from mocap/GPS. Fitting the wind jointly keeps c observable: fitted
     against the filter's own wind estimate instead, any c is self-consistent
     (a wrong c makes a matching wrong wind). Normal equations with
     exponential forgetting (time constant ``drag_adapt_time``), solved by
-    Cramer's rule every 0.1 s (``SOLVE_EVERY`` means) once they are well
+    Cramer's rule every 0.1 s (``SOLVE_SAMPLES``) once they are well
     conditioned.
 
     Only the ground velocity's changes make c observable (in a steady hover
@@ -79,8 +79,7 @@ class DragEstimator:
     """
 
     BLOCK = 200                  # IMU samples per score block (1 s at 200 Hz)
-    FIT_EVERY = 4                # IMU samples per mean row of the fit (20 ms at 200 Hz)
-    SOLVE_EVERY = 5              # mean rows per solution (0.1 s at 200 Hz)
+    SOLVE_SAMPLES = 20           # IMU samples per solution (0.1 s at 200 Hz)
     LAGS = 5                     # Newey-West lags [blocks]
     EXCITATION_MIN = 2.5         # [-] sigma_v / sigma_gust (measured: 1.1-2.3 with 40-70 % bias)
 
@@ -105,47 +104,24 @@ class DragEstimator:
         self.excitation = 0.0
         self._dt = self._lam = math.nan
         self.samples = 0             # IMU samples taken
-        self._mean = [0.0] * 4       # sums of a_x, a_y, a_z and dt of this mean
-        self._mean_n = 0
-        self._fits = 0               # mean rows taken
+        self._blk_t = 0.0            # [s] the current block's duration
 
-    def update(self, dt: float, accel_frd: Vec, v_ned: Vec, r: tuple[float, ...]) -> None:
-        """Add one IMU sample: bias-corrected specific force (FRD), ground velocity (NED), R.
+    def update(self, dt: float, accel_frd: Vec, v_ned: Vec, r: tuple[float, ...],
+               n: int = 1) -> None:
+        """Add the mean of ``n`` IMU samples over ``dt``: specific force (FRD, bias-corrected).
 
-        The specific force is averaged over ``FIT_EVERY`` samples (20 ms, in
-        which v and R change little: the aided v2 is smooth); each mean, with
-        v and R of its last sample, gives two rows of weight ``FIT_EVERY`` (the
-        scale of a fit sample by sample), at a quarter of the cost.
+        ``v_ned`` (ground velocity) and ``r`` are those of the last sample (over
+        20 ms they change little: the aided v2 is smooth). The mean gives two
+        rows of weight ``n``, the scale of a fit sample by sample.
         """
         p = self.p
-        a_z = accel_frd[2]
-        if not p.drag_adapt or -a_z < p.thrust_accel_min:
-            self.pause()
+        a_x, a_y, a_z = accel_frd
+        if not p.drag_adapt or -a_z < p.thrust_accel_min or n < 1:
+            self.adapting = False
             return
-        m = self._mean
-        m[0] += accel_frd[0]
-        m[1] += accel_frd[1]
-        m[2] += a_z
-        m[3] += dt
-        self.samples += 1
         self.adapting = True
-        self._mean_n += 1
-        if self._mean_n == self.FIT_EVERY:
-            self._add_rows(v_ned, r)
-
-    def pause(self) -> None:
-        """No sample this step (no aiding, low thrust): drop the partial mean."""
-        self.adapting = False
-        if self._mean_n:
-            self._mean, self._mean_n = [0.0] * 4, 0
-
-    def _add_rows(self, v_ned: Vec, r: tuple[float, ...]) -> None:
-        """Two rows from the mean specific force, into the forgotten normal equations."""
-        p = self.p
-        n = self.FIT_EVERY
-        m = self._mean
-        a_x, a_y, a_z, dt = m[0] / n, m[1] / n, m[2] / n, m[3]
-        self._mean, self._mean_n = [0.0] * 4, 0
+        solve = (self.samples + n) // self.SOLVE_SAMPLES > self.samples // self.SOLVE_SAMPLES
+        self.samples += n
         # body-frame ground velocity, and the rows
         # a_x = c a_z vb_x - a_z r00 (c W_n) - a_z r10 (c W_e), the same for y
         vb_x = r[0] * v_ned[0] + r[3] * v_ned[1] + r[6] * v_ned[2]
@@ -188,14 +164,14 @@ class DragEstimator:
         bm[7] += n * z0
         bm[8] += n * z1
         bm[9] += n * z2
-        self._fits += 1
         self._blk_n += n
-        if self.samples >= p.drag_adapt_min_samples and self._fits % self.SOLVE_EVERY == 0:
+        self._blk_t += dt
+        if self.samples >= p.drag_adapt_min_samples and solve:
             self._solve()
         if self._blk_n >= self.BLOCK:
             self._blocks.append((self._blk_a, self._blk_b, self._blk_m))
-            self._lam_block = lam ** (self.BLOCK // n)
-            self._blk_a, self._blk_b, self._blk_n = [0.0] * 9, [0.0] * 3, 0
+            self._lam_block = math.exp(-self._blk_t / p.drag_adapt_time)
+            self._blk_a, self._blk_b, self._blk_n, self._blk_t = [0.0] * 9, [0.0] * 3, 0, 0.0
             self._blk_m = [0.0] * 10
             if self.samples >= p.drag_adapt_min_samples:
                 self._update_std()

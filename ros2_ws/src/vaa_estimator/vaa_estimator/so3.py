@@ -56,8 +56,9 @@ def exp_rotation(w: Vec) -> Mat:
     """exp([w]x) by Rodrigues' formula (w = axis * angle, rad)."""
     x, y, z = w
     theta2 = x * x + y * y + z * z
-    if theta2 < 1e-12:
-        a, b = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0
+    if theta2 < 1e-4:   # below 0.01 rad the series to theta^4 is exact in double precision
+        a = 1.0 - theta2 / 6.0 * (1.0 - theta2 / 20.0)
+        b = 0.5 - theta2 / 24.0 * (1.0 - theta2 / 30.0)
     else:
         theta = math.sqrt(theta2)
         a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta2
@@ -98,8 +99,9 @@ def step(r: Mat, omega_body: Vec, dt: float) -> Mat:
     """
     x, y, z = omega_body[0] * dt, omega_body[1] * dt, omega_body[2] * dt
     theta2 = x * x + y * y + z * z
-    if theta2 < 1e-12:
-        a, b = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0
+    if theta2 < 1e-4:   # below 0.01 rad the series to theta^4 is exact in double precision
+        a = 1.0 - theta2 / 6.0 * (1.0 - theta2 / 20.0)
+        b = 0.5 - theta2 / 24.0 * (1.0 - theta2 / 30.0)
     else:
         theta = math.sqrt(theta2)
         a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta2
