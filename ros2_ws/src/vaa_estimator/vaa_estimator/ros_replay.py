@@ -124,17 +124,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
     if out_bag.exists():
         raise ReplayError(f'{out_bag} already exists; choose a new output bag')
     params, mocap_params = load_params(params_file)
-    types = _topic_types(in_bag)
-    wanted: dict[str, str] = {}
-    for kind, topic in topics.items():
-        if topic not in types:
-            if kind in REQUIRED:
-                raise ReplayError(f'topic {topic} ({kind}) is not in {in_bag}; '
-                                  f'it has: {", ".join(sorted(types))}')
-            continue
-        if types[topic] != EXPECTED[kind]:
-            raise ReplayError(f'topic {topic} has type {types[topic]}, expected {EXPECTED[kind]}')
-        wanted[topic] = kind
+    wanted = _wanted(in_bag, topics)
     wall0 = time.perf_counter()
     events = _read_events(in_bag, wanted)
     if not any(kind == 'imu' for _, _, kind, _ in events):
@@ -185,11 +175,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
                     bag.write('/uav/velocity/measured', vel_enc.mocap(res), ns)
                     counts['/uav/velocity/measured'] += 1
                     c0 = perf()
-                    core.velocity(VelocityInput(
-                        t=t - res.delay,
-                        velocity_ned=tuple(res.velocity_ned) if res.valid else None,
-                        q_ned_frd=tuple(res.q_ned_frd), position_ned=tuple(res.position_ned),
-                        t_pose=t))
+                    core.velocity(_velocity_input(t, res))
                     filter_time += perf() - c0
             if progress is not None and n % 2000 == 0:
                 progress((t - first_t) / span)
@@ -202,6 +188,74 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
              'write': wall - read_time - filters - mocap_time}
     return ReplayResult(counts, wall, span, initialized_at, core.rejected_imu,
                         core.rejected_velocity, core_time / steps * 1e6, split)
+
+
+def time_core(in_bag: str | Path, topics: dict[str, str],
+              params_file: str | Path | None = None) -> float:
+    """Mean time of one ``AvEstimator.imu`` call [us] over a bag, timed as the baselines are.
+
+    The inputs are decoded and the mocap velocities computed first; then the
+    core runs over them with ``time.perf_counter`` around each IMU step only
+    and nothing else in the loop (as ``vaa_tools.baseline`` times the ahrs
+    filters). Inside a replay the same step takes about 10 % longer: the bag
+    writing between the steps evicts the core's data from the CPU caches.
+    """
+    in_bag = Path(in_bag)
+    if not in_bag.is_dir():
+        raise ReplayError(f'{in_bag}: no such bag directory')
+    params, mocap_params = load_params(params_file)
+    events = _read_events(in_bag, _wanted(in_bag, topics))
+    mocap = MocapVelocity(mocap_params)
+    inputs: list[tuple[str, Any]] = []
+    for t, _ns, kind, sample in events:
+        if kind != 'mocap':
+            inputs.append((kind, sample))
+            continue
+        res = mocap.update(t, *sample)
+        if res.accepted:
+            inputs.append(('velocity', _velocity_input(t, res)))
+    core = AvEstimator(params)
+    perf = time.perf_counter
+    spent, steps = 0.0, 0
+    for kind, sample in inputs:
+        if kind == 'imu':
+            c0 = perf()
+            core.imu(*sample)
+            spent += perf() - c0
+            steps += 1
+        elif kind == 'mag':
+            core.mag(*sample)
+        elif kind == 'esc':
+            core.esc(*sample)
+        else:
+            core.velocity(sample)
+    if not steps:
+        raise ReplayError(f'{in_bag}: no IMU messages on {topics["imu"]}')
+    return spent / steps * 1e6
+
+
+def _velocity_input(t: float, res: Any) -> VelocityInput:
+    """The core's input from an accepted MocapVelocity result of the pose stamped t."""
+    return VelocityInput(t=t - res.delay,
+                         velocity_ned=tuple(res.velocity_ned) if res.valid else None,
+                         q_ned_frd=tuple(res.q_ned_frd), position_ned=tuple(res.position_ned),
+                         t_pose=t)
+
+
+def _wanted(in_bag: Path, topics: dict[str, str]) -> dict[str, str]:
+    """Topic -> kind of the inputs present, after checking the required ones and the types."""
+    types = _topic_types(in_bag)
+    wanted: dict[str, str] = {}
+    for kind, topic in topics.items():
+        if topic not in types:
+            if kind in REQUIRED:
+                raise ReplayError(f'topic {topic} ({kind}) is not in {in_bag}; '
+                                  f'it has: {", ".join(sorted(types))}')
+            continue
+        if types[topic] != EXPECTED[kind]:
+            raise ReplayError(f'topic {topic} has type {types[topic]}, expected {EXPECTED[kind]}')
+        wanted[topic] = kind
+    return wanted
 
 
 def _read_events(in_bag: Path, wanted: dict[str, str]) -> list[tuple[float, int, str, Any]]:

@@ -475,3 +475,13 @@ def test_mahony_on_the_hover_bag_has_sub_degree_tilt_and_the_hard_iron_heading_e
     initial_bias = np.linalg.norm(truth.gyro_bias_frd[0])      # about 0.025 rad/s
     assert m['gyro_bias_rms'] < 0.25 * initial_bias
     assert 0.0 < us < 10_000.0
+
+
+def test_the_core_timing_runs_every_imu_step_and_names_a_missing_topic(sim_bag):
+    from vaa_estimator.ros_replay import ReplayError, time_core
+
+    topics = {'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose'}
+    us = time_core(sim_bag, topics)
+    assert 1.0 < us < 10_000.0                    # a time per step, not a total or zero
+    with pytest.raises(ReplayError, match='/uav/nothing'):
+        time_core(sim_bag, {**topics, 'mocap': '/uav/nothing'})

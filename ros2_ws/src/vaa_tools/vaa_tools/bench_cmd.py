@@ -37,7 +37,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         'estimator', help='estimator microseconds per 200 Hz step vs Mahony; replay time',
         description='Simulate a scenario, then on the same IMU/mag/mocap data time the '
                     'av_estimator core (both coupled filters, mag and mocap handling) per IMU '
-                    'step and the ahrs Mahony MARG filter per sample, and time `vaa replay` of '
+                    'step and the ahrs Mahony MARG filter per sample, each in a loop that only '
+                    'feeds it the decoded inputs, and time `vaa replay` of '
                     'the whole bag, with where its time goes (read, filters, mocap velocity, '
                     'write). Targets: ours at most half of Mahony; a 60 s replay < 2 s.',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -94,7 +95,7 @@ def bench_estimator(args: argparse.Namespace) -> int:
     """Print estimator timing next to the Mahony baseline on the same data."""
     import time
 
-    from vaa_estimator.ros_replay import replay
+    from vaa_estimator.ros_replay import replay, time_core
     from vaa_sim import ros_batch, scenario
     from vaa_tools.baseline import run_mahony
 
@@ -104,17 +105,19 @@ def bench_estimator(args: argparse.Namespace) -> int:
         ros_batch.run_batch(sc, args.duration, args.seed, bag)
         topics = {'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose',
                   'esc': '/uav/esc'}
-        replays, ours, splits = [], [], []
+        replays, in_replay, splits = [], [], []
         for i in range(args.repeat):
             t0 = time.perf_counter()
             result = replay(bag, Path(tmp) / f'est{i}', topics)
             replays.append(time.perf_counter() - t0)
-            ours.append(result.core_us_per_step)
+            in_replay.append(result.core_us_per_step)
             splits.append(result.split)
+        ours = [time_core(bag, topics) for _ in range(args.repeat)]
         mahony = [run_mahony(bag)[1] for _ in range(args.repeat)]
     print(f'vaa bench estimator: scenario {sc.name}, {args.duration:.0f} s, '
           f'{result.counts["/uav/estimator/state"]} IMU steps, best of {args.repeat}')
-    print(f'  av_estimator core (2 coupled filters): {min(ours):6.1f} us per step')
+    print(f'  av_estimator core (2 coupled filters): {min(ours):6.1f} us per step '
+          f'({min(in_replay):.1f} inside the replay, between bag writes)')
     print(f'  ahrs Mahony MARG (attitude only)     : {min(mahony):6.1f} us per sample')
     print(f'  ratio ours / Mahony                  : {min(ours) / min(mahony):6.2f} '
           '(target <= 0.5)')
