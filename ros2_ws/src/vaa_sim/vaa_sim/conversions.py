@@ -59,6 +59,7 @@ class SimEncoder:
                                {'header.frame_id': WORLD_FRAME, 'child_frame_id': BODY_FRAME})
         self._link = CdrPacker('vaa_msgs/msg/LinkStatus', none)
         self._twist = CdrPacker('geometry_msgs/msg/TwistStamped', world)
+        self._fsm: dict[str, CdrPacker] = {}          # one per state name (a string field)
         self._imu_cov = (_diag(imu.gyro_noise_density ** 2 * imu.rate),
                          _diag(imu.accel_noise_density ** 2 * imu.rate))
         self._mag_cov = _diag(mag.noise_std ** 2)
@@ -132,3 +133,12 @@ class SimEncoder:
                                 int(dropped_rate_cap), int(dropped_link_down),
                                 float(mean_latency), float(mocap_rate)))
 
+    def fsm_state(self, phase: tuple[int, str], previous: int, since: float, now: float,
+                  t: float) -> bytes:
+        """vaa_msgs/FsmState of a mission phase ((code, name) of the equivalent FSM state)."""
+        code, name = phase
+        packer = self._fsm.get(name)
+        if packer is None:
+            packer = self._fsm[name] = CdrPacker('vaa_msgs/msg/FsmState', {
+                'header.frame_id': '', 'name': name, 'accepted_from': 'mission', 'message': ''})
+        return packer.pack((*stamp(t), int(code), int(previous), max(0.0, now - since)))

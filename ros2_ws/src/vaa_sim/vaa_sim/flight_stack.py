@@ -2,14 +2,14 @@
 
 ``FlightStack`` is what ``vaa sim`` calls at every physics step with the
 sensor outputs and the mission's setpoint; it returns per-motor thrusts
-[N] and the arming state. The av_estimator and mc_att_vel_controller cores
-plug in here once they exist (issues 4 and 5).
+[N] and the arming state.
 
 ``TruthAutopilot`` is the stand-in until then: a PD position / velocity
 controller with a geometric attitude loop that reads **ground truth**
 (``StepOutput.truth``), not the sensors. It exists so the simulator can be
 tested and benchmarked closed loop; it is not the paper's controller and
-it estimates nothing.
+it estimates nothing. (``vaa sim --stack paper`` flies the project's cores
+instead: ``vaa_tools.paper_stack``.)
 """
 
 from __future__ import annotations
@@ -32,6 +32,10 @@ class FlightStack(Protocol):
     A stack may also define ``on_mocap(sample: MocapSample)``: the batch runner
     then calls it with each Vicon pose as it reaches the vehicle (after the
     radio link: 40 Hz, delayed), as mc_quat_pos_control receives it live.
+    And ``recorded_topics() -> {topic: (type, qos)}`` with ``take_messages(epoch)
+    -> [(topic, cdr bytes, t [s])]``: what it published since the last call,
+    stamped ``epoch + t``, which the runner records (its estimator's and
+    controller's outputs, as a live recording has them).
     """
 
     def update(self, out: StepOutput, setpoint: Setpoint) -> tuple[list[float], bool]:

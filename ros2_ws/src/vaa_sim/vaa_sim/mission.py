@@ -40,6 +40,14 @@ MODE_VELOCITY = 2
 MODE_POSITION_VELOCITY = 3
 ACTIONS = ('takeoff', 'hover', 'goto', 'figure8', 'velocity', 'yaw', 'shuttle', 'land', 'disarm',
            'motor_test')
+#: The ground-station FSM state (code, name) that flies like each action, recorded as
+#: /gs/fsm/state by batch runs (ground_station_fsm's tests check it against its table).
+FSM_STATES: dict[str, tuple[int, str]] = {
+    'idle': (0, 'idle'), 'takeoff': (1, 'takeoff'), 'hover': (2, 'hover'), 'yaw': (2, 'hover'),
+    'land': (3, 'land'), 'goto': (5, 'waypoints'), 'figure8': (7, 'figure8'),
+    'shuttle_x': (10, 'shuttle_x'), 'shuttle_y': (11, 'shuttle_y'), 'velocity': (20, 'external'),
+    'disarm': (0, 'idle'), 'motor_test': (0, 'idle'),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,11 +94,17 @@ class Mission:
         self._armed = bool(airborne)
         self._t0 = 0.0
         self._from = self._target.copy()
+        self.phase: tuple[int, str] = FSM_STATES['hover' if airborne else 'idle']
+        self.previous_phase = self.phase[0]
+        self.phase_since = 0.0          # [s] when the current phase began
 
     def _begin(self, item: Mapping[str, Any], t: float, vehicle_position: Array) -> None:
         self._t0 = t
         self._from = self._target.copy()
         do = item['do']
+        phase = FSM_STATES[f'shuttle_{item.get("axis", "x")}' if do == 'shuttle' else do]
+        if phase != self.phase:
+            self.previous_phase, self.phase, self.phase_since = self.phase[0], phase, t
         if do == 'takeoff':
             self._armed = True
             self._from = np.array([vehicle_position[0], vehicle_position[1], 0.0])

@@ -2,11 +2,13 @@
 
 Runs a scenario closed loop faster than real time and writes a rosbag2 MCAP
 bag with the same topics and types as a live recording of the graph. The
-flight stack is a :class:`vaa_sim.flight_stack.FlightStack`; until the
-estimator and controller cores exist (issues 4, 5) it is the truth-fed
-``TruthAutopilot``. Log times: when each message would have been received
-(mocap after its latency; the vehicle's mocap and setpoints after the
-radio); header stamps: when each was measured. Stamps are simulation time
+flight stack is a :class:`vaa_sim.flight_stack.FlightStack`: by default the
+truth-fed ``TruthAutopilot``, or the project's estimator and controller cores
+(``vaa_tools.paper_stack``), whose outputs are recorded too. The mission's
+phases are recorded as ``/gs/fsm/state`` (the ground-station FSM's codes of
+the equivalent states, on change and at 1 Hz). Log times: when each message
+would have been received (mocap after its latency; the vehicle's mocap and
+setpoints after the radio); header stamps: when each was measured. Stamps are simulation time
 plus ``start_time`` (seconds since the Unix epoch; default 2026-01-01).
 """
 
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vaa_common.bag import BagWriter
-from vaa_common.qos import CONTROL, SENSOR, bag_profile
+from vaa_common.qos import CONTROL, LATCHED, SENSOR, bag_profile
 from vaa_sim.conversions import SimEncoder
 from vaa_sim.flight_stack import FlightStack, TruthAutopilot
 from vaa_sim.link import RadioLink
@@ -43,6 +45,7 @@ TOPICS: dict[str, tuple[str, object]] = {
     '/uav/setpoint': ('vaa_msgs/msg/TrajectorySetpoint', CONTROL),
     '/uav/actuators': ('vaa_msgs/msg/ActuatorCommand', CONTROL),
     '/gs/link/status': ('vaa_msgs/msg/LinkStatus', CONTROL),
+    '/gs/fsm/state': ('vaa_msgs/msg/FsmState', LATCHED),
     '/sim/truth': ('vaa_msgs/msg/SimTruth', CONTROL),
     '/sim/truth/odom': ('nav_msgs/msg/Odometry', CONTROL),
 }
@@ -69,12 +72,14 @@ class BatchResult:
 class _Recorder:
     """Serialises messages into the bag (or only counts them when there is no bag)."""
 
-    def __init__(self, bag: BagWriter | None, start_time: float, gps: bool):
+    def __init__(self, bag: BagWriter | None, start_time: float, gps: bool,
+                 stack_topics: dict[str, tuple[str, object]] | None = None):
         self.bag = bag
         self.start_ns = int(round(start_time * 1e9))
         topics = dict(TOPICS)
         if gps:
             topics[GPS_TOPIC[0]] = GPS_TOPIC[1:]
+        topics.update(stack_topics or {})
         self.counts = dict.fromkeys(topics, 0)
         if bag is not None:
             for topic, (type_name, qos) in topics.items():
@@ -102,7 +107,11 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
     bag = BagWriter(out_dir) if out_dir is not None else None
     wall0 = time.perf_counter()
     try:
-        rec = _Recorder(bag, start_time, scenario.sim.mocap.gps_enabled)
+        recorded = getattr(stack, 'recorded_topics', None)
+        take = getattr(stack, 'take_messages', None)
+        rec = _Recorder(bag, start_time, scenario.sim.mocap.gps_enabled,
+                        recorded() if recorded is not None else None)
+        phase, next_phase = None, 0.0
         enc = SimEncoder(scenario.sim.imu, scenario.sim.mag)
         steps = int(round(duration * scenario.sim.physics_rate))
         setpoint_period = 1.0 / SETPOINT_RATE
@@ -141,6 +150,13 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
                         rec.write('/uav/setpoint', msg, t)
                 next_delivery = link.next_delivery()
             thrust, armed = stack.update(out, vehicle_sp)
+            if take is not None:
+                for topic, data, t_msg in take(epoch):
+                    rec.write(topic, data, t_msg)
+            if mission.phase != phase or t + 1e-9 >= next_phase:
+                phase, next_phase = mission.phase, t + 1.0
+                rec.write('/gs/fsm/state', enc.fsm_state(phase, mission.previous_phase,
+                                                         mission.phase_since, t, epoch + t), t)
             if out.imu is not None:
                 rec.write('/uav/imu', enc.imu(out.imu, epoch + t), t)
                 rec.write('/uav/actuators', enc.actuators(thrust, armed, epoch + t), t)

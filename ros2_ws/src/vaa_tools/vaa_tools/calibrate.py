@@ -66,6 +66,7 @@ class DragFit:
     samples: int                  # 0.1 s means used
     v_body: np.ndarray            # (N, 2) [m/s] the regressors, for plots
     ratio: np.ndarray             # (N, 2) [-] a_xy / a_z
+    t: np.ndarray | None = None   # (N,) [s since the Unix epoch] the means' times
 
 
 @dataclasses.dataclass(frozen=True)
@@ -179,7 +180,8 @@ def calibrate_drag(bag: str | Path) -> DragFit:
     for k in range(2):
         sums = np.bincount(pbin[inside], v_body[inside, k], minlength=len(counts))
         vb[:, k] = np.where(pcount > 0, sums / np.maximum(pcount, 1), vb[:, k])
-    return fit_drag(vb[keep], ratio[keep], int(round(DRAG_NW_LAG / BIN)))
+    fit = fit_drag(vb[keep], ratio[keep], int(round(DRAG_NW_LAG / BIN)))
+    return dataclasses.replace(fit, t=mean_t[keep])
 
 
 def fit_mag(m: np.ndarray, currents: np.ndarray, r: np.ndarray | None, lags: int) -> MagFit:

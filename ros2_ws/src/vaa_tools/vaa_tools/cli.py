@@ -23,6 +23,7 @@ from vaa_tools import (
     calibrate_cmd,
     cli_bag,
     evaluate_cmd,
+    plot_cmd,
     replay_cmd,
     ros_doctor,
     sim_cmd,
@@ -46,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench_cmd.add_parser(sub)
     cli_bag.add_vaa_parser(sub)
     calibrate_cmd.add_parser(sub)
+    plot_cmd.add_parser(sub)
     return parser
 
 

@@ -93,6 +93,18 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     ], axis=-2)
 
 
+def quat_to_euler_zyx(q: np.ndarray) -> np.ndarray:
+    """(yaw, pitch, roll) [rad] of unit quaternions ``(..., 4)``: R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Pitch in [-pi/2, pi/2]; for plots only (the metrics never use Euler angles).
+    """
+    r = quat_to_matrix(q)
+    yaw = np.arctan2(r[..., 1, 0], r[..., 0, 0])
+    pitch = -np.arcsin(np.clip(r[..., 2, 0], -1.0, 1.0))
+    roll = np.arctan2(r[..., 2, 1], r[..., 2, 2])
+    return np.stack([yaw, pitch, roll], axis=-1)
+
+
 def quat_angle(q: np.ndarray) -> np.ndarray:
     """Rotation angle [rad] in [0, pi] of unit quaternions ``(..., 4)`` (sign-invariant)."""
     q = np.asarray(q, dtype=float)
