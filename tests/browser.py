@@ -63,3 +63,33 @@ def screenshot(page, name: str) -> Path:
     path = ARTIFACTS / f'{name}.png'
     page.screenshot(path=str(path))
     return path
+
+
+def check_report(path: Path, name: str) -> dict:
+    """Open a ``vaa report`` page in headless Chromium; what loaded, and the requests made.
+
+    Returns ``images`` (``[complete, naturalWidth, alt]`` per image), ``requests``
+    (URLs other than the page's own file and data: URLs), ``headings`` (h2 texts);
+    saves a screenshot as a test artefact.
+    """
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium(), headless=True,
+                                    args=['--no-sandbox', '--disable-gpu'])
+        try:
+            page = browser.new_page(viewport={'width': 1200, 'height': 1400})
+            requests: list[str] = []
+            page.on('request', lambda r: requests.append(r.url))
+            page.goto(path.resolve().as_uri())
+            page.wait_for_load_state('load')
+            images = page.evaluate(
+                'Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.alt])')
+            headings = page.evaluate(
+                'Array.from(document.querySelectorAll("h2")).map(h => h.textContent)')
+            screenshot(page, name)
+        finally:
+            browser.close()
+    own = path.resolve().as_uri()
+    return {'images': images, 'headings': headings,
+            'requests': [u for u in requests if u != own and not u.startswith('data:')]}

@@ -247,3 +247,26 @@ def test_a_free_running_headless_figure8_flies_safely_with_the_simulator_in_the_
     assert 0.9 < figures['real_time_factor'] < 1.1          # paced by the wall clock
     assert '[launch]             vehicle: started' in text
     assert 'sim: started' not in text                        # not in a process of its own
+
+
+def test_vaa_plot_and_vaa_report_of_the_live_recording(flight, tmp_path):
+    """The live bag has every topic the figures need; the page renders in Chromium."""
+    import sys
+
+    from browser import check_report
+
+    bag = flight[1]
+    plots = subprocess.run([sys.executable, '-m', 'vaa_tools.cli', 'plot', str(bag), '-o',
+                            str(tmp_path / 'plots')], capture_output=True, text=True,
+                           timeout=300, check=False)
+    assert plots.returncode == 0, plots.stderr
+    assert 'skipped' not in plots.stdout, plots.stdout
+    assert len(list((tmp_path / 'plots').glob('*.png'))) == 10
+    report = subprocess.run([sys.executable, '-m', 'vaa_tools.cli', 'report', str(bag), '-o',
+                             str(tmp_path / 'rep')], capture_output=True, text=True,
+                            timeout=300, check=False)
+    assert report.returncode == 0, report.stderr
+    seen = check_report(tmp_path / 'rep' / 'index.html', 'report_live_figure8')
+    assert seen['requests'] == []
+    assert len(seen['images']) == 10
+    assert all(complete and width > 0 for complete, width, _ in seen['images'])

@@ -25,6 +25,7 @@ from vaa_tools import (
     evaluate_cmd,
     plot_cmd,
     replay_cmd,
+    report_cmd,
     ros_doctor,
     sim_cmd,
 )
@@ -48,6 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_bag.add_vaa_parser(sub)
     calibrate_cmd.add_parser(sub)
     plot_cmd.add_parser(sub)
+    report_cmd.add_parser(sub)
     return parser
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 #: Unit and format of each printed value.
-_ROWS: dict[str, tuple[str, str]] = {
+ROWS: dict[str, tuple[str, str]] = {
     'samples': ('', '{:.0f}'),
     'tilt_rms_deg': ('deg', '{:.3f}'),
     'max_tilt_deg': ('deg', '{:.3f}'),
@@ -94,8 +94,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'truth:    {values["truth"]}')
     end = 'end' if args.end is None else f'{args.end:g}'
     print(f'interval: [{args.start:g}, {end}) s since the first truth stamp, initialised only')
-    width = max(len(k) for k in _ROWS)
-    for key, (unit, fmt) in _ROWS.items():
+    width = max(len(k) for k in ROWS)
+    for key, (unit, fmt) in ROWS.items():
         if key not in values:
             continue
         value = values[key]

@@ -376,7 +376,8 @@ def fig_wind(flight: Flight) -> Figure:
     if truth is not None:
         err = _on(truth['t'], est['t'], truth['wind'][:, :2]) - est['wind'][:, :2]
         obs = est['wind_observable'].astype(bool)
-        title = (f'; horizontal RMS error {_rms(np.linalg.norm(err, axis=1)):.3f} m/s, '
+        title = (f'; horizontal RMS error over the bag '
+                 f'{_rms(np.linalg.norm(err, axis=1)):.3f} m/s, '
                  f'{_rms(np.linalg.norm(err[obs], axis=1)):.3f} while observable')
     axes[2].step(est['t'], est['wind_observable'].astype(float), where='post', lw=1,
                  label='wind observable')

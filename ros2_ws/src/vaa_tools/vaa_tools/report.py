@@ -1,0 +1,158 @@
+"""``vaa report``: one self-contained HTML page about a flight (figures embedded, no network).
+
+The page holds: the flight's summary (start, duration, messages, the FSM
+states flown with their times), the error table of ``vaa evaluate`` when the
+bag (or ``--truth``) has ``/sim/truth`` and an estimate, the largest true
+tilt, the message rates and losses per topic (as ``ros2 bag info`` lists the
+topics, plus the largest gap between log times and the messages a periodic
+topic is estimated to have lost), every figure of ``vaa plot`` as an inline
+PNG, and the command line that made it.
+
+Losses: for a topic with at least 10 messages, a gap between consecutive log
+times longer than 1.5 median periods counts ``round(gap / median) - 1``
+messages lost (a topic that is published on change, such as ``/gs/fsm/state``,
+reads as lossy; the table says it is an estimate).
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import datetime
+import html
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vaa_common.bag import iter_messages
+from vaa_tools import plot
+from vaa_tools.evaluate import quat_to_matrix
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicStats:
+    """One row of the message table."""
+
+    topic: str
+    type: str
+    count: int
+    rate_hz: float
+    max_gap_ms: float
+    lost: int
+
+
+def topic_stats(bag: Path) -> list[TopicStats]:
+    """Count, mean rate, largest log-time gap and estimated losses of every topic."""
+    times: dict[str, list[int]] = {}
+    types: dict[str, str] = {}
+    for m in iter_messages(bag, in_order=False):
+        times.setdefault(m.topic, []).append(m.log_time_ns)
+        types[m.topic] = m.type
+    rows = []
+    for topic in sorted(times):
+        t = np.sort(np.array(times[topic], dtype=np.int64)) * 1e-9
+        n = len(t)
+        span = float(t[-1] - t[0]) if n > 1 else 0.0
+        rate = (n - 1) / span if span > 0 else math.nan
+        gaps = np.diff(t)
+        max_gap = float(gaps.max()) * 1e3 if gaps.size else math.nan
+        lost = 0
+        if n >= 10:
+            median = float(np.median(gaps))
+            if median > 0:
+                long = gaps[gaps > 1.5 * median]
+                lost = int(np.sum(np.maximum(np.round(long / median) - 1, 0)))
+        rows.append(TopicStats(topic, types[topic], n, rate, max_gap, lost))
+    return rows
+
+
+def _png(fig: Any, dpi: int) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format='png', dpi=dpi)
+    return base64.b64encode(buf.getvalue()).decode('ascii')
+
+
+def _table(header: list[str], rows: list[list[str]], numeric_from: int = 1) -> str:
+    head = ''.join(f'<th>{html.escape(h)}</th>' for h in header)
+    body = ''.join(
+        '<tr>' + ''.join(f'<td class="{"num" if k >= numeric_from else ""}">{html.escape(c)}'
+                         '</td>' for k, c in enumerate(row)) + '</tr>' for row in rows)
+    return f'<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _fmt(value: float, spec: str = '{:.3f}') -> str:
+    return spec.format(value) if isinstance(value, int | float) and math.isfinite(value) else '-'
+
+
+_CSS = '''
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; }
+table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.9em; }
+th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: left; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+figure { margin: 1.2em 0; } img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; color: #555; } code { background: #f4f4f4; padding: 1px 4px; }
+.note { color: #555; font-size: 0.9em; }
+'''
+
+
+def build_report(bag: str | Path, truth_bag: str | Path | None = None, command: str = '',
+                 dpi: int = 90) -> tuple[str, dict[str, str]]:
+    """The HTML of the report and the figures skipped (name -> reason)."""
+    from vaa_tools.evaluate_cmd import ROWS, evaluate_bags
+
+    bag = Path(bag)
+    flight = plot.load_flight(bag, truth_bag)
+    figures, skipped = plot.draw_all(flight)
+    stats = topic_stats(bag)
+    end = max(float(np.max(cols['t'])) for cols in flight.topics.values())
+    start_utc = datetime.datetime.fromtimestamp(flight.t0, datetime.UTC)
+    parts = [f'<h1>Flight report: {html.escape(bag.name)}</h1>',
+             f'<p>Bag <code>{html.escape(str(bag.resolve()))}</code>, started '
+             f'{start_utc:%Y-%m-%d %H:%M:%S} UTC, {end:.1f} s, '
+             f'{sum(s.count for s in stats)} messages on {len(stats)} topics.</p>']
+    bands = plot.fsm_bands(flight)
+    if bands:
+        parts.append('<h2>States flown</h2>' + _table(
+            ['state', 'from [s]', 'to [s]', 'duration [s]'],
+            [[name, f'{a:.2f}', f'{b:.2f}', f'{b - a:.2f}'] for a, b, name in bands]))
+    truth_source = Path(truth_bag) if truth_bag is not None else bag
+    if flight.has(plot.TRUTH) and flight.has(plot.EST):
+        values = evaluate_bags(bag, truth_source, 10.0, None, plot.EST, None)
+        if isinstance(values, dict):
+            rows = [[key.replace('_', ' '), _fmt(values[key], spec), unit]
+                    for key, (unit, spec) in ROWS.items() if key in values]
+            parts.append('<h2>Estimate against truth (<code>vaa evaluate</code>, after 10 s)'
+                         '</h2>' + _table(['metric', 'value', 'unit'], rows))
+        else:
+            parts.append(f'<p class="note">vaa evaluate: {html.escape(values)}</p>')
+    if flight.has(plot.TRUTH):
+        truth = flight.topics[plot.TRUTH]
+        down = quat_to_matrix(truth['q'])[:, 2, 2]
+        worst = math.degrees(math.acos(max(-1.0, min(1.0, float(np.min(down))))))
+        parts.append(f'<p>Largest true tilt: <b>{worst:.1f} deg</b> (simulator truth).</p>')
+    parts.append('<h2>Messages</h2>' + _table(
+        ['topic', 'type', 'count', 'rate [Hz]', 'largest gap [ms]', 'lost (estimate)'],
+        [[s.topic, s.type, str(s.count), _fmt(s.rate_hz, '{:.1f}'), _fmt(s.max_gap_ms, '{:.1f}'),
+          str(s.lost)] for s in stats], numeric_from=2))
+    parts.append('<h2>Figures</h2>')
+    for name, fig in figures.items():
+        title = fig._suptitle.get_text() if fig._suptitle is not None else name
+        parts.append(f'<figure id="{name}"><img alt="{html.escape(title)}" '
+                     f'src="data:image/png;base64,{_png(fig, dpi)}">'
+                     f'<figcaption>{html.escape(name)}: {html.escape(title)}</figcaption>'
+                     '</figure>')
+    if skipped:
+        parts.append('<p class="note">Not drawn: ' + '; '.join(
+            f'{html.escape(k)} ({html.escape(v)})' for k, v in skipped.items()) + '</p>')
+    made = datetime.datetime.now(datetime.UTC)
+    parts.append(f'<p class="note">Made {made:%Y-%m-%d %H:%M:%S} UTC by '
+                 f'<code>{html.escape(command or "vaa report")}</code>.</p>')
+    page = ('<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+            f'<title>Flight report: {html.escape(bag.name)}</title><style>{_CSS}</style>'
+            '</head><body>' + '\n'.join(parts) + '</body></html>\n')
+    return page, skipped
+
