@@ -121,6 +121,17 @@ nodes:
     group: gs
     nice: 10              # a display: it yields the CPU to the flight stack
 
+  # The live view in the Foxglove app (docs/BAGS.md, "Foxglove"): optional, started
+  # by `launch.py --with foxglove_bridge` (start.sh --foxglove). It subscribes a topic
+  # only while a Foxglove client shows it.
+  - name: foxglove_bridge
+    package: vaa_tools
+    executable: foxglove_bridge
+    namespace: /gs
+    group: gs
+    optional: true
+    nice: 10              # a display: it yields the CPU to the flight stack
+
   # The phone web page and its websocket (docs/PHONE.md): tilt the phone to fly in
   # state 17. start.sh gives it a port, the host and a pairing token file per start.
   - name: phone_bridge

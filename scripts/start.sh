@@ -18,7 +18,8 @@ usage() {
 usage: scripts/start.sh [--headless] [--scenario NAME] [--duration S] [--record DIR]
                         [--script FILE] [--params FILE] [--realtime] [--no-status]
                         [--phone-host HOST] [--phone-port PORT] [--phone-cert FILE
-                        --phone-key FILE] [--no-phone] [--list-scenarios]
+                        --phone-key FILE] [--no-phone] [--foxglove] [--foxglove-port PORT]
+                        [--list-scenarios]
 
 Starts the simulated vehicle and the flight stack (sim, radio_link,
 mc_quat_pos_control, av_estimator, mc_att_vel_controller, ground_station_fsm,
@@ -47,6 +48,9 @@ anything needs building.
   --phone-cert FILE, --phone-key FILE
                     PEM certificate and key: serve the page over https/wss
   --no-phone        without the phone page (phone_bridge)
+  --foxglove        live view in the Foxglove app: a WebSocket on 127.0.0.1
+                    (ws://127.0.0.1:8790; import docs/foxglove/vaa.json)
+  --foxglove-port PORT  its TCP port (default 8790)
   -h, --help        this text
 
 The phone page's URL carries a pairing token drawn at every start (printed
@@ -71,6 +75,8 @@ phone_host=127.0.0.1
 phone_port=""
 phone_cert=""
 phone_key=""
+foxglove=0
+foxglove_port=8790
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --headless) headless=1; shift ;;
@@ -82,6 +88,8 @@ while [[ $# -gt 0 ]]; do
     --no-status) status=0; shift ;;
     --realtime) realtime=1; shift ;;
     --no-phone) phone=0; shift ;;
+    --foxglove) foxglove=1; shift ;;
+    --foxglove-port) foxglove_port="${2:?--foxglove-port needs a port}"; shift 2 ;;
     --phone-host) phone_host="${2:?--phone-host needs an address}"; shift 2 ;;
     --phone-port) phone_port="${2:?--phone-port needs a port}"; shift 2 ;;
     --phone-cert) phone_cert="${2:?--phone-cert needs a file}"; shift 2 ;;
@@ -146,13 +154,19 @@ if [[ $phone == 1 ]]; then
   # the pairing token: new at every start, readable by this user only, never a parameter value
   (umask 077; python -c 'import secrets; print(secrets.token_urlsafe(12))' >"$tmp/phone_token")
 fi
+if [[ $foxglove == 1 ]] && ! [[ "$foxglove_port" =~ ^[0-9]+$ && "$foxglove_port" -ge 1 \
+                               && "$foxglove_port" -le 65535 ]]; then
+  echo "start.sh: --foxglove-port must be a TCP port 1-65535, not '$foxglove_port'" >&2
+  exit 2
+fi
 # the scenario reaches the sim node as a parameter; a user's --params file is merged over it
 python - "$scenario" "$params" "$tmp/start.yaml" "$realtime" "$phone" "$phone_host" \
-    "$phone_port" "$tmp/phone_token" "$phone_cert" "$phone_key" <<'PY'
+    "$phone_port" "$tmp/phone_token" "$phone_cert" "$phone_key" "$foxglove_port" <<'PY'
 import os, sys, yaml
 scenario, user, out, realtime = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4] == '1'
 phone, host, port, token_file, cert, key = sys.argv[5:11]
-merged = {'sim': {'ros__parameters': {'scenario': scenario}}}
+merged = {'sim': {'ros__parameters': {'scenario': scenario}},
+          'foxglove_bridge': {'ros__parameters': {'port': int(sys.argv[11])}}}
 if phone == '1':
     merged['phone_bridge'] = {'ros__parameters': {
         'host': host, 'port': int(port), 'token_file': token_file,
@@ -176,6 +190,7 @@ PY
 args=("$ROOT/graphs/sim.yaml" --params "$tmp/start.yaml")
 [[ $status == 0 ]] && args+=(--skip status_line)
 [[ $phone == 0 ]] && args+=(--skip phone_bridge)
+[[ $foxglove == 1 ]] && args+=(--with foxglove_bridge)
 [[ -n "$duration" ]] && args+=(--duration "$duration")
 [[ -n "$record" ]] && args+=(--record "$record")
 [[ -n "$script" ]] && args+=(--script "$script")

@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'vaa = vaa_tools.cli:main',
             'status_line = vaa_tools.status_line_node:main',
+            'foxglove_bridge = vaa_tools.foxglove_bridge_node:main',
         ],
     },
 )

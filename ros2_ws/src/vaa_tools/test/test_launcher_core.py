@@ -182,6 +182,17 @@ def test_only_keeps_the_group_and_namespace_prefixes_every_node(tmp_path):
         select_nodes(graph, None, '2x')
 
 
+def test_an_optional_node_starts_only_when_named_by_with(tmp_path):
+    graph = graph_of(tmp_path, talker(name='a'), talker(name='view', optional=True))
+    assert [n.name for n in select_nodes(graph)] == ['a']
+    assert [n.name for n in select_nodes(graph, include=['view'])] == ['a', 'view']
+    with pytest.raises(GraphError, match='--with: a is not an optional node'):
+        select_nodes(graph, include=['a'])
+    assert 'optional: must be true or false' in error_of(tmp_path, talker(optional='yes'))
+    assert 'optional' in error_of(tmp_path, talker(name='a'),
+                                  defaults={'optional': True})
+
+
 # -- substitutions and the ament index ----------------------------------------------------
 
 

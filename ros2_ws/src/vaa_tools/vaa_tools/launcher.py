@@ -43,7 +43,7 @@ import tempfile
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import IO, Any
@@ -67,9 +67,10 @@ EXIT_USAGE = 2
 
 NODE_KEYS = ('name', 'package', 'executable', 'command', 'args', 'namespace', 'group',
              'param_files', 'parameters', 'remap', 'env', 'restart', 'console', 'ros_args',
-             'log_level', 'stop_timeout', 'kill_timeout', 'process', 'nice')
+             'log_level', 'stop_timeout', 'kill_timeout', 'process', 'nice', 'optional')
 ROS_ARGS_KEYS = ('namespace', 'param_files', 'parameters', 'remap', 'log_level')
-DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS if k not in ('name', 'console', 'process'))
+DEFAULTABLE_KEYS = tuple(k for k in NODE_KEYS
+                         if k not in ('name', 'console', 'process', 'optional'))
 #: Keys that every node of one process group must give the same value (the process has one).
 PROCESS_SHARED_KEYS = ('env', 'restart', 'log_level')
 #: The program that runs a process group (docs/LAUNCH.md, "Process groups").
@@ -192,6 +193,7 @@ class NodeSpec:
     kill_timeout: float = 3.0
     process: str | None = None
     nice: int = 0
+    optional: bool = False          # started only when named by ``--with``
 
     @property
     def fqn(self) -> str:
@@ -432,7 +434,7 @@ def parse_node(data: Any, defaults: Mapping, where: _Where, index: int) -> NodeS
         kwargs['env'] = env
     if 'restart' in merged:
         kwargs['restart'] = _restart(merged['restart'], where)
-    for key in ('console', 'ros_args'):
+    for key in ('console', 'ros_args', 'optional'):
         if key in merged:
             kwargs[key] = _bool(merged[key], where, key)
     if merged.get('log_level') is not None:
@@ -582,16 +584,25 @@ def load_graph(path: str | Path) -> Graph:
     return parse_graph(data, path)
 
 
-def select_nodes(graph: Graph, only: str | None = None, namespace: str | None = None
-                 ) -> list[NodeSpec]:
+def select_nodes(graph: Graph, only: str | None = None, namespace: str | None = None,
+                 include: Collection[str] = ()) -> list[NodeSpec]:
     """The nodes ``--only GROUP`` keeps, their namespaces prefixed by ``--namespace``.
 
+    An ``optional: true`` node is kept only when ``include`` (``--with``) names it.
+
     Raises:
-        GraphError: no node of the graph is in ``only``.
+        GraphError: no node of the graph is in ``only``; ``include`` names a node
+            that is not an optional node of the graph.
     """
     if only is not None and only not in GROUPS:
         raise GraphError(f"--only: {only!r} is not one of {', '.join(GROUPS)}")
-    nodes = [n for n in graph.nodes if only is None or n.group == only]
+    optional = {n.name for n in graph.nodes if n.optional}
+    unknown = sorted(set(include) - optional)
+    if unknown:
+        raise GraphError(f"--with: {', '.join(unknown)} is not an optional node of "
+                         f"{graph.path} (optional: {', '.join(sorted(optional)) or 'none'})")
+    nodes = [n for n in graph.nodes if (only is None or n.group == only)
+             and (not n.optional or n.name in include)]
     if not nodes:
         raise GraphError(f"{graph.path}: no node is in group '{only}'")
     if namespace:
@@ -1068,7 +1079,7 @@ def build_plan(graph: Graph, env: Mapping[str, str], params_dir: Path, *,
                only: str | None = None, namespace: str | None = None,
                params: str | Path | None = None, record: str | Path | None = None,
                skip: Sequence[str] = (), own_process: Sequence[str] = (),
-               process_groups: bool = True) -> list[Process]:
+               process_groups: bool = True, include: Collection[str] = ()) -> list[Process]:
     """Every process to start, in order: the recorder (with ``record``), then the nodes.
 
     A process group starts where its first (selected, not skipped) node stands
@@ -1082,7 +1093,8 @@ def build_plan(graph: Graph, env: Mapping[str, str], params_dir: Path, *,
         raise GraphError(f"--own-process: no node named {', '.join(unknown)} in {graph.path}")
     overrides = load_overrides(params, graph, namespace) if params else []
     originals = {n.name: n.namespace for n in graph.nodes}
-    selected = [s for s in select_nodes(graph, only, namespace) if s.name not in skip]
+    selected = [s for s in select_nodes(graph, only, namespace, include)
+                if s.name not in skip]
     groups = process_names(selected, own_process, process_groups)
     plan: list[Process] = []
     done: set[str] = set()
@@ -1608,6 +1620,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="feed the console node's stdin from FILE instead of the terminal")
     parser.add_argument('--skip', metavar='NODE', action='append', default=[],
                         help='do not start this node (repeatable)')
+    parser.add_argument('--with', dest='include', metavar='NODE', action='append', default=[],
+                        help='also start this optional node (optional: true in the graph; '
+                             'repeatable)')
     parser.add_argument('--own-process', metavar='NODE', action='append', default=[],
                         help='run this node in a process of its own even if the graph puts it '
                              'in a process group (repeatable)')
@@ -1660,7 +1675,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     params_dir: Path | None = None
     try:
         graph = load_graph(args.graph)
-        nodes = select_nodes(graph, args.only, args.namespace)
+        nodes = select_nodes(graph, args.only, args.namespace, args.include)
         unknown = sorted(set(args.skip) - {n.name for n in graph.nodes})
         if unknown:
             raise GraphError(f"--skip: no node named {', '.join(unknown)} in {graph.path}")
@@ -1680,7 +1695,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         plan = build_plan(graph, os.environ, params_dir, only=args.only,
                           namespace=args.namespace, params=args.params, record=args.record,
                           skip=args.skip, own_process=args.own_process,
-                          process_groups=not args.no_process_groups)
+                          process_groups=not args.no_process_groups, include=args.include)
     except GraphError as error:
         if params_dir is not None:
             shutil.rmtree(params_dir, ignore_errors=True)
