@@ -13,6 +13,10 @@ parameter, the FSM reads flights/figure8.txt and quits after landing, about
   realtime   as start.sh --realtime: the simulator free-running (lockstep:
              false, use_sim_time: false), process groups as in default: the
              free-running latency targets
+  foxglove   default plus start.sh --foxglove's foxglove_bridge, with a headless
+             Foxglove client (vaa_tools.foxglove_viewer) subscribed to every
+             channel for the whole flight, as the app showing the layout
+             (not flown unless named in --configs)
 
 Each configuration is flown idle and again with one CPU hog (a
 ``python3 -c 'while True: pass'`` the bench starts before the flight and kills
@@ -72,13 +76,21 @@ from typing import Any
 
 import yaml
 
+from vaa_tools.foxglove_viewer import viewing
+
 #: The configurations, in their default order.
-CONFIGS = ('default', 'today', 'realtime')
+CONFIGS = ('default', 'today', 'realtime', 'foxglove')
+#: flown when --configs is not given
+DEFAULT_CONFIGS = ('default', 'today', 'realtime')
+#: the Foxglove bridge's port in the foxglove configuration (not the default 8790: a
+#: start.sh --foxglove may be running)
+FOXGLOVE_PORT = 8797
 #: Launcher options, environment and parameter overrides of each configuration.
 CONFIG_OPTIONS: dict[str, tuple[str, ...]] = {
-    'default': (), 'today': ('--no-process-groups',), 'realtime': ()}
+    'default': (), 'today': ('--no-process-groups',), 'realtime': (),
+    'foxglove': ('--with', 'foxglove_bridge')}
 CONFIG_ENV: dict[str, dict[str, str]] = {
-    'default': {}, 'today': {'VAA_EXECUTOR': 'classic'}, 'realtime': {}}
+    'default': {}, 'today': {'VAA_EXECUTOR': 'classic'}, 'realtime': {}, 'foxglove': {}}
 #: free-running on the wall clock, as ``scripts/start.sh --realtime``
 _FREE_RUNNING = {'sim': {'ros__parameters': {'lockstep': False, 'publish_clock': False}},
                  '/**': {'ros__parameters': {'use_sim_time': False}}}
@@ -87,9 +99,11 @@ _FREE_RUNNING = {'sim': {'ros__parameters': {'lockstep': False, 'publish_clock':
 _TODAY = {**_FREE_RUNNING,
           'ground_station_fsm': {'ros__parameters': {'require_sim_at_speed': False}}}
 CONFIG_PARAMS: dict[str, dict[str, Any]] = {
-    'default': {}, 'today': _TODAY, 'realtime': _FREE_RUNNING}
+    'default': {}, 'today': _TODAY, 'realtime': _FREE_RUNNING,
+    'foxglove': {'foxglove_bridge': {'ros__parameters': {'port': FOXGLOVE_PORT}}}}
 #: The simulator mode each configuration should report in its stats file.
-CONFIG_MODE = {'default': 'lockstep', 'today': 'realtime', 'realtime': 'realtime'}
+CONFIG_MODE = {'default': 'lockstep', 'today': 'realtime', 'realtime': 'realtime',
+               'foxglove': 'lockstep'}
 
 SCENARIO = 'figure8'
 SAMPLE_PERIOD = 0.5          # [s] between /proc samples
@@ -725,7 +739,9 @@ def fly(flight: Flight, directory: Path, domain: int, duration: float, warmup: f
 
     log_path = directory / 'launch.log'
     lines: queue.Queue = queue.Queue()
-    with cpu_hog(flight.load == 'hog'), open(log_path, 'w', encoding='utf-8') as log:
+    port = FOXGLOVE_PORT if flight.config == 'foxglove' else None
+    with cpu_hog(flight.load == 'hog'), open(log_path, 'w', encoding='utf-8') as log, \
+            viewing(port) as viewer:
         proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT,
                                 preexec_fn=_prctl_preexec(signal.SIGINT, True))
@@ -744,6 +760,10 @@ def fly(flight: Flight, directory: Path, domain: int, duration: float, warmup: f
             raise
         finally:
             reader.join(timeout=5.0)
+        if viewer is not None:
+            flight.notes.append(f'Foxglove viewer: {sum(viewer.counts.values())} messages on '
+                                f'{len(viewer.counts)} topics' + (f' ({viewer.error})'
+                                                                  if viewer.error else ''))
     if flight.launcher_rc:
         with contextlib.suppress(OSError):
             for line in log_path.read_text(encoding='utf-8', errors='replace').splitlines():
@@ -935,8 +955,9 @@ def add_parser(targets: argparse._SubParsersAction) -> None:
                       'latency, real-time factor per configuration',
         description=__doc__, epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('--configs', default=','.join(CONFIGS), metavar='LIST',
-                   help=f"comma-separated configurations (default {','.join(CONFIGS)})")
+    p.add_argument('--configs', default=','.join(DEFAULT_CONFIGS), metavar='LIST',
+                   help=f"comma-separated configurations of {', '.join(CONFIGS)} (default "
+                        f"{','.join(DEFAULT_CONFIGS)})")
     load = p.add_mutually_exclusive_group()
     load.add_argument('--hog', dest='hog', action='store_const', const='hog', default='both',
                       help='fly only with one CPU hog (default: idle and with a hog)')
