@@ -59,7 +59,9 @@ class Viewer:
                 elif frame[:1] == b'\x01':
                     topic = topics.get(int.from_bytes(frame[1:5], 'little'), '?')
                     self.counts[topic] = self.counts.get(topic, 0) + 1
-        except Exception as exc:   # the server went away with the graph
+        except websockets.ConnectionClosedOK:
+            pass                       # the server stopped with the graph
+        except Exception as exc:   # noqa: BLE001 - the server went away some other way
             self.error = f'{type(exc).__name__}: {exc}'
         finally:
             with contextlib.suppress(Exception):
