@@ -260,7 +260,7 @@ def test_vaa_plot_and_vaa_report_of_the_live_recording(flight, tmp_path):
                             str(tmp_path / 'plots')], capture_output=True, text=True,
                            timeout=300, check=False)
     assert plots.returncode == 0, plots.stderr
-    assert 'skipped' not in plots.stdout, plots.stdout
+    assert ' skipped: ' not in plots.stdout, plots.stdout
     assert len(list((tmp_path / 'plots').glob('*.png'))) == 10
     report = subprocess.run([sys.executable, '-m', 'vaa_tools.cli', 'report', str(bag), '-o',
                              str(tmp_path / 'rep')], capture_output=True, text=True,

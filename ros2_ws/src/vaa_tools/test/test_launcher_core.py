@@ -414,7 +414,7 @@ def test_an_exit_is_described_by_code_or_signal():
 # -- the project's graph and the command line ---------------------------------------------
 
 
-def test_the_simulation_graph_holds_the_eight_nodes_in_their_groups():
+def test_the_simulation_graph_holds_the_eight_nodes_and_the_optional_viewer():
     graph = load_graph(REPO / 'graphs' / 'sim.yaml')
     assert [(n.name, n.package, n.executable, n.group, n.namespace) for n in graph.nodes] == [
         ('sim', 'vaa_sim', 'sim', 'uav', '/uav'),
@@ -424,9 +424,12 @@ def test_the_simulation_graph_holds_the_eight_nodes_in_their_groups():
         ('mc_att_vel_controller', 'vaa_controller', 'mc_att_vel_controller', 'uav', '/uav'),
         ('ground_station_fsm', 'ground_station_fsm', 'ground_station_fsm', 'gs', '/gs'),
         ('status_line', 'vaa_tools', 'status_line', 'gs', '/gs'),
+        ('foxglove_bridge', 'vaa_tools', 'foxglove_bridge', 'gs', '/gs'),
         ('phone_bridge', 'ground_station_fsm', 'phone_bridge', 'gs', '/gs')]
     assert all(n.restart.policy == 'never' for n in graph.nodes)
     assert [n.name for n in graph.nodes if n.console] == ['ground_station_fsm']
+    assert [n.name for n in graph.nodes if n.optional] == ['foxglove_bridge']
+    assert 'foxglove_bridge' not in [n.name for n in select_nodes(graph)]
 
 
 @pytest.mark.skipif('vaa_sim' not in os.environ.get('AMENT_PREFIX_PATH', ''),
@@ -622,4 +625,5 @@ def test_the_simulation_graph_runs_the_vehicle_nodes_in_one_process(tmp_path):
     assert {n.name: n.process for n in graph.nodes} == {
         'sim': 'vehicle', 'radio_link': None, 'mc_quat_pos_control': 'vehicle',
         'av_estimator': 'vehicle', 'mc_att_vel_controller': 'vehicle',
-        'ground_station_fsm': None, 'status_line': None, 'phone_bridge': None}
+        'ground_station_fsm': None, 'status_line': None, 'phone_bridge': None,
+        'foxglove_bridge': None}

@@ -28,11 +28,11 @@ from vaa_controller.flight_controller import (
     FlightControlParams,
     Setpoint,
 )
+from vaa_controller.supervisor import MODE_AUTO_POSITION, MODE_AUTO_VELOCITY, MODE_LAND
 from vaa_estimator import ros_state
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
 from vaa_estimator.params import EstimatorParams
-from vaa_msgs.msg import ControllerStatus
 from vaa_sim.mission import MODE_VELOCITY
 from vaa_sim.mission import Setpoint as MissionSetpoint
 from vaa_sim.sensors import MocapSample
@@ -152,9 +152,8 @@ class EstimatorControllerStack:
 
     def _status(self, setpoint: MissionSetpoint, on_ground: bool) -> tuple:
         """The values of a ControllerStatus after its stamp (the node's fields)."""
-        mode = (ControllerStatus.MODE_LAND if setpoint.land else
-                ControllerStatus.MODE_AUTO_VELOCITY if setpoint.mode == MODE_VELOCITY
-                else ControllerStatus.MODE_AUTO_POSITION)
+        mode = (MODE_LAND if setpoint.land else
+                MODE_AUTO_VELOCITY if setpoint.mode == MODE_VELOCITY else MODE_AUTO_POSITION)
         cmd = self._last_cmd
         if cmd is None or not self._armed:
             zero = (0.0, 0.0, 0.0)

@@ -4,14 +4,15 @@ The page holds: the flight's summary (start, duration, messages, the FSM
 states flown with their times), the error table of ``vaa evaluate`` when the
 bag (or ``--truth``) has ``/sim/truth`` and an estimate, the largest true
 tilt, the message rates and losses per topic (as ``ros2 bag info`` lists the
-topics, plus the largest gap between log times and the messages a periodic
-topic is estimated to have lost), every figure of ``vaa plot`` as an inline
-PNG, and the command line that made it.
+topics, plus the largest gap and the messages a periodic topic lost), every
+figure of ``vaa plot`` as an inline PNG, and the command line that made it.
 
-Losses: for a topic with at least 10 messages, a gap between consecutive log
-times longer than 1.5 median periods counts ``round(gap / median) - 1``
-messages lost (a topic that is published on change, such as ``/gs/fsm/state``,
-reads as lossy; the table says it is an estimate).
+Times are header stamps where a message starts with one (simulated time in a
+lockstep run, whose receive times pause with the simulator), else receive
+times. Losses: in a periodic stream (at least 10 messages, 90 % of the gaps
+within 25 % of the median), a gap longer than 1.5 median periods counts
+``round(gap / median) - 1`` messages lost; a topic published on change has
+none ("-").
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import datetime
 import html
 import io
 import math
+import struct
 from pathlib import Path
 from typing import Any
 
@@ -41,31 +43,62 @@ class TopicStats:
     count: int
     rate_hz: float
     max_gap_ms: float
-    lost: int
+    lost: int | None                 # None: not a periodic topic
+    clock: str                       # 'stamp' (header stamps) or 'log' (receive times)
+
+
+def _stamped(type_name: str) -> bool:
+    """Whether the type's CDR starts with a stamp (a std_msgs/Header or a Time first)."""
+    import importlib
+
+    try:
+        package, _, name = type_name.split('/')
+        fields = getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ValueError, ImportError, AttributeError):
+        return False
+    first = next(iter(fields.get_fields_and_field_types().values()), '')
+    return first in ('std_msgs/Header', 'builtin_interfaces/Time')
+
+
+def _periodic_losses(gaps: np.ndarray) -> int | None:
+    """Messages missing from a periodic stream, or None if the stream is not periodic."""
+    if gaps.size < 9:
+        return None
+    median = float(np.median(gaps))
+    if median <= 0.0 or np.mean(np.abs(gaps - median) <= 0.25 * median) < 0.9:
+        return None
+    long = gaps[gaps > 1.5 * median]
+    return int(np.sum(np.maximum(np.round(long / median) - 1, 0)))
 
 
 def topic_stats(bag: Path) -> list[TopicStats]:
-    """Count, mean rate, largest log-time gap and estimated losses of every topic."""
+    """Count, mean rate, largest gap and the losses of every topic.
+
+    Times are the header stamps where the message starts with one (simulated
+    time in a lockstep run, where the receive times pause with the simulator),
+    else the receive (log) times.
+    """
     times: dict[str, list[int]] = {}
     types: dict[str, str] = {}
+    stamped: dict[str, bool] = {}
     for m in iter_messages(bag, in_order=False):
-        times.setdefault(m.topic, []).append(m.log_time_ns)
-        types[m.topic] = m.type
+        if m.topic not in types:
+            types[m.topic] = m.type
+            stamped[m.topic] = _stamped(m.type) and len(m.data) >= 12
+        if stamped[m.topic] and len(m.data) >= 12:
+            sec, nsec = struct.unpack_from('<iI' if m.data[1] == 1 else '>iI', m.data, 4)
+            times.setdefault(m.topic, []).append(sec * 1_000_000_000 + nsec)
+        else:
+            times.setdefault(m.topic, []).append(m.log_time_ns)
     rows = []
     for topic in sorted(times):
         t = np.sort(np.array(times[topic], dtype=np.int64)) * 1e-9
         n = len(t)
         span = float(t[-1] - t[0]) if n > 1 else 0.0
-        rate = (n - 1) / span if span > 0 else math.nan
         gaps = np.diff(t)
-        max_gap = float(gaps.max()) * 1e3 if gaps.size else math.nan
-        lost = 0
-        if n >= 10:
-            median = float(np.median(gaps))
-            if median > 0:
-                long = gaps[gaps > 1.5 * median]
-                lost = int(np.sum(np.maximum(np.round(long / median) - 1, 0)))
-        rows.append(TopicStats(topic, types[topic], n, rate, max_gap, lost))
+        rows.append(TopicStats(topic, types[topic], n, (n - 1) / span if span > 0 else math.nan,
+                               float(gaps.max()) * 1e3 if gaps.size else math.nan,
+                               _periodic_losses(gaps), 'stamp' if stamped[topic] else 'log'))
     return rows
 
 
@@ -134,10 +167,13 @@ def build_report(bag: str | Path, truth_bag: str | Path | None = None, command: 
         down = quat_to_matrix(truth['q'])[:, 2, 2]
         worst = math.degrees(math.acos(max(-1.0, min(1.0, float(np.min(down))))))
         parts.append(f'<p>Largest true tilt: <b>{worst:.1f} deg</b> (simulator truth).</p>')
-    parts.append('<h2>Messages</h2>' + _table(
-        ['topic', 'type', 'count', 'rate [Hz]', 'largest gap [ms]', 'lost (estimate)'],
+    parts.append('<h2>Messages</h2><p class="note">Times: header stamps (simulated time '
+                 'in a lockstep run) where a message has one, else receive times. Lost: gaps '
+                 'of more than 1.5 periods in a periodic stream, counted in periods; - for a '
+                 'topic published on change.</p>' + _table(
+        ['topic', 'type', 'count', 'rate [Hz]', 'largest gap [ms]', 'lost', 'times'],
         [[s.topic, s.type, str(s.count), _fmt(s.rate_hz, '{:.1f}'), _fmt(s.max_gap_ms, '{:.1f}'),
-          str(s.lost)] for s in stats], numeric_from=2))
+          '-' if s.lost is None else str(s.lost), s.clock] for s in stats], numeric_from=2))
     parts.append('<h2>Figures</h2>')
     for name, fig in figures.items():
         title = fig._suptitle.get_text() if fig._suptitle is not None else name
