@@ -86,12 +86,17 @@ from ground_station_fsm.trajectories import (
     vec3,
     wrap_angle,
 )
+from vaa_common import codes
 
-PHONE_NONE, PHONE_VELOCITY, PHONE_POSITION, PHONE_HOVER, PHONE_LAND = 0, 1, 2, 3, 4
+_PHONE = codes.PhoneCommand
+PHONE_NONE, PHONE_VELOCITY = _PHONE.MODE_NONE, _PHONE.MODE_VELOCITY
+PHONE_POSITION = _PHONE.MODE_POSITION
+PHONE_HOVER, PHONE_LAND = _PHONE.MODE_HOVER, _PHONE.MODE_LAND
 COMMANDS = ('arm', 'disarm', 'kill')
 KILL_REPEAT_PERIOD = 0.2   # [s]
 #: vaa_msgs/EstimatorState status values (the message is not imported by this pure module)
-ESTIMATOR_STATUS_OK, ESTIMATOR_STATUS_DEGRADED = 2, 3
+ESTIMATOR_STATUS_OK = codes.EstimatorState.STATUS_OK
+ESTIMATOR_STATUS_DEGRADED = codes.EstimatorState.STATUS_DEGRADED
 
 
 def estimator_ready_for_takeoff(initialized: bool, status: int) -> bool:

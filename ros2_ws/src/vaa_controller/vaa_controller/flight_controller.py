@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from vaa_common import codes
 from vaa_common.frames import cross
 from vaa_controller.attitude_controller import AttitudeController, AttitudeControlParams
 from vaa_controller.fallback import AttitudeOnlyLanding
@@ -34,9 +35,11 @@ from vaa_controller.velocity_controller import (
     rotation,
 )
 
-MODE_POSITION, MODE_VELOCITY, MODE_POSITION_VELOCITY = 1, 2, 3
-YAW_HOLD, YAW_ANGLE, YAW_RATE = 0, 1, 2
-FRAME_WORLD, FRAME_HEADING, FRAME_BODY = 0, 1, 2
+_SP = codes.TrajectorySetpoint
+MODE_POSITION, MODE_VELOCITY = _SP.MODE_POSITION, _SP.MODE_VELOCITY
+MODE_POSITION_VELOCITY = _SP.MODE_POSITION_VELOCITY
+YAW_HOLD, YAW_ANGLE, YAW_RATE = _SP.YAW_HOLD, _SP.YAW_ANGLE, _SP.YAW_RATE
+FRAME_WORLD, FRAME_HEADING, FRAME_BODY = _SP.FRAME_WORLD, _SP.FRAME_HEADING, _SP.FRAME_BODY
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,10 +23,12 @@ import dataclasses
 
 import numpy as np
 
-SATURATION_THRUST = 1
-SATURATION_TILT = 2
-SATURATION_MOTOR = 4
-SATURATION_YAW = 8
+from vaa_common import codes
+
+SATURATION_THRUST = codes.ControllerStatus.SATURATION_THRUST
+SATURATION_TILT = codes.ControllerStatus.SATURATION_TILT
+SATURATION_MOTOR = codes.ControllerStatus.SATURATION_MOTOR
+SATURATION_YAW = codes.ControllerStatus.SATURATION_YAW
 
 
 @dataclasses.dataclass(frozen=True)

@@ -60,17 +60,18 @@ import math
 from collections import deque
 from collections.abc import Sequence
 
+from vaa_common import codes
 from vaa_estimator import so3
 from vaa_estimator.drag import DragEstimator, body_velocity_from_drag
 from vaa_estimator.mag_online import OnlineMagCalibration
 from vaa_estimator.params import GRAVITY, EstimatorParams
 from vaa_estimator.so3 import Mat, Vec
 
-STATUS_UNINITIALIZED = 0
-STATUS_ALIGNING = 1
-STATUS_OK = 2
-STATUS_DEGRADED = 3
-STATUS_FAULT = 4
+STATUS_UNINITIALIZED = codes.EstimatorState.STATUS_UNINITIALIZED
+STATUS_ALIGNING = codes.EstimatorState.STATUS_ALIGNING
+STATUS_OK = codes.EstimatorState.STATUS_OK
+STATUS_DEGRADED = codes.EstimatorState.STATUS_DEGRADED
+STATUS_FAULT = codes.EstimatorState.STATUS_FAULT
 
 _E3: Vec = (0.0, 0.0, 1.0)
 _ZERO: Vec = (0.0, 0.0, 0.0)

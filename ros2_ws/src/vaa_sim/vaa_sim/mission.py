@@ -32,12 +32,13 @@ from typing import Any
 
 import numpy as np
 
+from vaa_common import codes
 from vaa_sim.params import ParameterError
 from vaa_sim.rotation import Array
 
-MODE_POSITION = 1
-MODE_VELOCITY = 2
-MODE_POSITION_VELOCITY = 3
+MODE_POSITION = codes.TrajectorySetpoint.MODE_POSITION
+MODE_VELOCITY = codes.TrajectorySetpoint.MODE_VELOCITY
+MODE_POSITION_VELOCITY = codes.TrajectorySetpoint.MODE_POSITION_VELOCITY
 ACTIONS = ('takeoff', 'hover', 'goto', 'figure8', 'velocity', 'yaw', 'shuttle', 'land', 'disarm',
            'motor_test')
 #: The ground-station FSM state (code, name) that flies like each action, recorded as

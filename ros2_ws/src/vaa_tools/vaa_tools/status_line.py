@@ -27,11 +27,13 @@ import itertools
 import math
 from collections.abc import Sequence
 
+from vaa_common import codes
+
 Quaternion = tuple[float, float, float, float]   # (w, x, y, z)
 #: (stamp [s], attitude) of a truth sample or an estimate.
 Stamped = tuple[float, Quaternion]
 
-SIM_MODE_LOCKSTEP = 1   # vaa_msgs/SimStatus.MODE_LOCKSTEP
+SIM_MODE_LOCKSTEP = codes.SimStatus.MODE_LOCKSTEP
 
 CONTROL_MODES = {0: 'MANUAL', 1: 'AUTO_VELOCITY', 2: 'AUTO_POSITION', 3: 'LAND', 4: 'HOLD',
                  5: 'MANUAL_VELOCITY'}
