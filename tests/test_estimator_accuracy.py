@@ -14,7 +14,7 @@ import transforms3d.euler as te
 import transforms3d.quaternions as tq
 import yaml
 
-from vaa_estimator import so3
+from vaa_common import so3
 from vaa_estimator.ros_replay import replay
 from vaa_sim import ros_batch, scenario
 from vaa_tools import evaluate

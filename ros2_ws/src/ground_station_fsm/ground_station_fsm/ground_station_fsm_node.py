@@ -77,12 +77,12 @@ from ground_station_fsm.trajectories import (
     Setpoint,
     WaypointError,
     parse_waypoints,
-    yaw_from_quaternion,
 )
 from vaa_common.conversions import quaternion_to_np, vector3_to_np
 from vaa_common.frames import enu_to_ned, q_enu_flu_to_q_ned_frd
 from vaa_common.qos import CONTROL, LATCHED, SENSOR
 from vaa_common.ros_node import run_node
+from vaa_common.rotations import yaw_of_quaternion
 from vaa_msgs.msg import (
     ControllerStatus,
     EstimatorState,
@@ -472,7 +472,7 @@ class GroundStationFsmNode(Node):
                       'OK = aided by Vicon/GPS velocity): take-off refused')
         if float(q @ q) > 0.5:
             self.machine.on_vehicle(now, velocity_ned=vector3_to_np(msg.velocity_world),
-                                    yaw=yaw_from_quaternion(q), attitude=tuple(q),
+                                    yaw=yaw_of_quaternion(q), attitude=tuple(q),
                                     estimator_ok=ok)
         else:
             self.machine.on_vehicle(now, estimator_ok=False)
@@ -492,7 +492,7 @@ class GroundStationFsmNode(Node):
         position = enu_to_ned((p.x, p.y, p.z))
         try:
             q = q_enu_flu_to_q_ned_frd(quaternion_to_np(msg.pose.orientation))
-            yaw: float | None = yaw_from_quaternion(q)
+            yaw: float | None = yaw_of_quaternion(q)
         except ValueError:
             yaw = None
         self.machine.on_vehicle(now, position_ned=position, yaw=yaw)

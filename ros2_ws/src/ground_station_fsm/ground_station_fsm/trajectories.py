@@ -114,12 +114,6 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def yaw_from_quaternion(q: Sequence[float]) -> float:
-    """Yaw [rad] about NED down of an FRD->NED quaternion ``(w, x, y, z)``."""
-    w, x, y, z = (float(c) for c in q)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 def rotate_z(yaw: float, v: ArrayLike) -> FloatArray:
     """Rotate a vector from the heading frame {C} (yaw ``yaw``) into NED."""
     x, y, z = vec3(v)

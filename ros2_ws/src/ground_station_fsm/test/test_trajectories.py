@@ -32,8 +32,8 @@ from ground_station_fsm.trajectories import (
     rotate_body,
     rotate_z,
     wrap_angle,
-    yaw_from_quaternion,
 )
+from vaa_common.rotations import yaw_of_quaternion
 
 BOX = GeofenceParams().box
 DT = 0.01
@@ -342,7 +342,7 @@ def test_rotations_and_yaw_follow_ned_conventions():
     assert np.allclose(rotate_z(math.pi / 2, (1.0, 0.0, 0.0)), (0.0, 1.0, 0.0))
     half = math.sqrt(0.5)
     q_east = (half, 0.0, 0.0, half)                      # nose east
-    assert yaw_from_quaternion(q_east) == pytest.approx(math.pi / 2)
+    assert yaw_of_quaternion(q_east) == pytest.approx(math.pi / 2)
     assert np.allclose(rotate_body(q_east, (1.0, 0.0, 0.0)), (0.0, 1.0, 0.0))
     assert wrap_angle(3 * math.pi) == pytest.approx(-math.pi)
 

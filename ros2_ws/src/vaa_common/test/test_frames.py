@@ -14,10 +14,8 @@ from vaa_common.frames import (
     ned_to_enu,
     q_enu_flu_to_q_ned_frd,
     q_ned_frd_to_q_enu_flu,
-    quat_canonical,
-    quat_multiply,
-    quat_to_rotmat,
 )
+from vaa_common.rotations import quat_canonical, quat_multiply, quat_to_rotmat
 
 
 def random_unit_quaternions(n, seed=7):

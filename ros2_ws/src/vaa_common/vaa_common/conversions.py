@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import Quaternion, Vector3
 
-from vaa_common.frames import FloatArray, quat_canonical
+from vaa_common.frames import FloatArray
+from vaa_common.rotations import quat_canonical
 
 
 def vector3_to_np(msg: Vector3) -> FloatArray:

@@ -82,45 +82,6 @@ def flu_to_frd(v_flu: ArrayLike) -> FloatArray:
     return np.array((x, -y, -z))
 
 
-def cross(a: ArrayLike, b: ArrayLike) -> FloatArray:
-    """Cross product ``a x b`` of two 3-vectors (any frame, any unit; both in one frame).
-
-    ``np.cross`` spends about 25 us on argument handling for two 3-vectors;
-    the controller takes several per 200 Hz step. This costs about 2 us.
-    """
-    a0, a1, a2 = _vec3(a)
-    b0, b1, b2 = _vec3(b)
-    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
-
-
-def quat_multiply(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
-    """Hamilton product ``q1 * q2`` of two ``(w, x, y, z)`` quaternions."""
-    w1, x1, y1, z1 = np.asarray(q1, dtype=np.float64)
-    w2, x2, y2, z2 = np.asarray(q2, dtype=np.float64)
-    return np.array([
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ])
-
-
-def quat_canonical(q: ArrayLike) -> FloatArray:
-    """Return the unit quaternion with ``w >= 0`` that represents the same rotation."""
-    u = _quat(q)
-    return -u if u[0] < 0.0 else u
-
-
-def quat_to_rotmat(q: ArrayLike) -> FloatArray:
-    """Rotation matrix ``R_a_b`` of a unit quaternion ``q_a_b`` (normalised first)."""
-    w, x, y, z = _quat(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def _swap_frames(q: ArrayLike) -> FloatArray:
     """``Q_ENU_NED * q * Q_FRD_FLU`` in closed form, canonical (``w >= 0``).
 

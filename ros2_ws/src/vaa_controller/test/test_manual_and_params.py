@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vaa_common.rotations import rotation_matrix as rotation
 from vaa_controller.flight_controller import MODE_VELOCITY, FlightController, Setpoint
 from vaa_controller.manual import (
     ManualCommand,
@@ -25,7 +26,6 @@ from vaa_controller.supervisor import (
     MODE_MANUAL_VELOCITY,
     Supervisor,
 )
-from vaa_controller.velocity_controller import rotation
 
 HERE = (0.0, 0.0, -1.0)
 LEVEL = (1.0, 0.0, 0.0, 0.0)

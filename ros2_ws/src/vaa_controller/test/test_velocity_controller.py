@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from vaa_common.rotations import rotation_matrix as rotation
 from vaa_controller.mixer import SATURATION_THRUST, SATURATION_TILT
 from vaa_controller.velocity_controller import (
     GRAVITY,
     VelocityController,
     VelocityControlParams,
-    rotation,
 )
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)

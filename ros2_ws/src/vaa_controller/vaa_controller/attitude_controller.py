@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from vaa_common.frames import cross
+from vaa_common.rotations import cross
 
 
 @dataclasses.dataclass(frozen=True)

@@ -49,8 +49,8 @@ from collections import deque
 
 import numpy as np
 
-from vaa_common.frames import quat_canonical, quat_multiply
-from vaa_controller.velocity_controller import GRAVITY, rotation
+from vaa_common.rotations import quat_canonical, quat_multiply, rotation_matrix, yaw_of_quaternion
+from vaa_controller.velocity_controller import GRAVITY
 
 #: IMU samples kept to bring a late estimate up to date (2 s at 200 Hz).
 REPLAY_SAMPLES = 400
@@ -171,14 +171,14 @@ class AttitudeOnlyLanding:
             dq = np.array([math.cos(angle / 2), w[0] * s, w[1] * s, w[2] * s])
             self._q = quat_canonical(quat_multiply(self._q, dq))
         f = accel_frd - self.accel_bias
-        self._v_z += dt * (float(rotation(self._q)[2, :] @ f) + GRAVITY)
+        self._v_z += dt * (float(rotation_matrix(self._q)[2, :] @ f) + GRAVITY)
         if self._engaged and math.sqrt(float(f @ f)) > self.impact:
             self._touched_down = True
 
     def command(self, dt: float) -> tuple[tuple[float, float, float, float], float]:
         """(level q_d at the current heading, collective thrust [N]) for this step."""
-        w, x, y, z = self.q
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        _, x, y, _ = self.q
+        yaw = yaw_of_quaternion(self.q)
         q_d = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         if q_d[0] < 0:
             q_d = tuple(-v for v in q_d)

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from vaa_common import codes
-from vaa_common.frames import cross
+from vaa_common.rotations import cross, rotation_matrix, yaw_of_quaternion
 from vaa_controller.attitude_controller import AttitudeController, AttitudeControlParams
 from vaa_controller.fallback import AttitudeOnlyLanding
 from vaa_controller.manual import ManualCommand, quaternion_from_euler
@@ -32,7 +32,6 @@ from vaa_controller.reference_model import VelocityReference
 from vaa_controller.velocity_controller import (
     VelocityController,
     VelocityControlParams,
-    rotation,
 )
 
 _SP = codes.TrajectorySetpoint
@@ -94,11 +93,6 @@ class ControlOutput:
     saturation: int
 
 
-def _yaw(q) -> float:
-    w, x, y, z = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 def _rot_z(yaw: float, v) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
@@ -129,8 +123,8 @@ class FlightController:
 
     def desired_velocity_ned(self, sp: Setpoint, q, position_ned) -> tuple[np.ndarray, float]:
         """(v_d in NED [m/s], feed-forward acceleration along it is handled by the caller)."""
-        yaw = _yaw(q)
-        r = rotation(q)
+        yaw = yaw_of_quaternion(q)
+        r = rotation_matrix(q)
 
         def to_world(v):
             if sp.frame == FRAME_HEADING:
@@ -166,7 +160,7 @@ class FlightController:
             if sp.yaw_mode == YAW_RATE:
                 self._yaw_hold += sp.yaw_rate * dt
             yaw_d = self._yaw_hold
-        r = rotation(q)
+        r = rotation_matrix(q)
         a_ff = np.asarray(sp.acceleration, float) if sp.frame == FRAME_WORLD else np.zeros(3)
         if sp.mode == MODE_VELOCITY:
             # velocity commands are steps: shape them, feed the shaped acceleration forward
@@ -198,7 +192,7 @@ class FlightController:
         (shaped by the reference model) and the stick's thrust replaces T_d;
         the vertical axis has no velocity error (it follows the estimate).
         """
-        yaw = _yaw(q)
+        yaw = yaw_of_quaternion(q)
         if self._yaw_hold is None:
             self._yaw_hold = yaw
         self._yaw_hold = math.remainder(self._yaw_hold + cmd.yaw_rate * dt, 2.0 * math.pi)
@@ -212,7 +206,7 @@ class FlightController:
             v_r, a_r = self.reference.update(dt, v_cmd)
             v_d_ned = np.array([v_r[0], v_r[1], v_ned[2]])
             a_ff = np.array([a_r[0], a_r[1], 0.0])
-            r = rotation(q)
+            r = rotation_matrix(q)
             v_d_body = r.T @ v_d_ned
             dv_d_body = r.T @ a_ff - cross(omega, v_d_body)
             vc = self.velocity.update(dt, q, omega, r.T @ v_ned, v_air_frd, v_d_body,

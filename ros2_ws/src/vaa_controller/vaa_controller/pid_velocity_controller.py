@@ -29,10 +29,10 @@ import math
 
 import numpy as np
 
-from vaa_common.frames import cross
+from vaa_common.rotations import cross, rotation_matrix
 from vaa_controller.desired_attitude import desired_quaternion
 from vaa_controller.mixer import SATURATION_THRUST, SATURATION_TILT
-from vaa_controller.velocity_controller import GRAVITY, VelocityCommand, rotation
+from vaa_controller.velocity_controller import GRAVITY, VelocityCommand
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,7 +79,7 @@ class PidVelocityController:
                dv_d_frd, yaw_d: float) -> VelocityCommand:
         """One step; inputs in the body frame as for ``VelocityController.update``."""
         p = self.p
-        r = rotation(q_ned_frd)
+        r = rotation_matrix(q_ned_frd)
         omega = np.asarray(omega_frd, float)
         v_d_body = np.asarray(v_d_frd, float)
         v = r @ np.asarray(v_frd, float)
@@ -119,6 +119,6 @@ class PidVelocityController:
         self.delta_hat = self.integral
         gamma_unit = gamma / np.linalg.norm(gamma)
         q_d = desired_quaternion(tuple(gamma_unit), yaw_d, self._right)
-        self._right = tuple(rotation(q_d)[:, 1])
+        self._right = tuple(rotation_matrix(q_d)[:, 1])
         return VelocityCommand(q_d, thrust, gamma_unit, r.T @ (v - v_d),
                                r.T @ self.integral, flags)

@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from vaa_common.frames import cross
+from vaa_common.rotations import cross, rotation_matrix
 from vaa_controller.desired_attitude import desired_quaternion
 from vaa_controller.mixer import SATURATION_THRUST, SATURATION_TILT
 
@@ -78,14 +78,6 @@ class VelocityCommand:
     saturation: int                          # SATURATION_* flags
 
 
-def rotation(q) -> np.ndarray:
-    """R (FRD -> NED) of a (w, x, y, z) quaternion."""
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 class VelocityController:
     """Eqs. 13-20 with the anti-windup integrator; one ``update`` per control period."""
 
@@ -105,7 +97,7 @@ class VelocityController:
                dv_d_frd, yaw_d: float) -> VelocityCommand:
         """One control step: estimates and desired body velocity [m/s] and its rate."""
         p = self.p
-        r = rotation(q_ned_frd)
+        r = rotation_matrix(q_ned_frd)
         omega = np.asarray(omega_frd, float)
         v_d = np.asarray(v_d_frd, float)
         err = np.asarray(v_frd, float) - v_d
@@ -135,5 +127,5 @@ class VelocityController:
             -p.delta_max), p.delta_max)
         gamma_unit = gamma / np.linalg.norm(gamma)
         q_d = desired_quaternion(tuple(gamma_unit), yaw_d, self._right)
-        self._right = tuple(rotation(q_d)[:, 1])
+        self._right = tuple(rotation_matrix(q_d)[:, 1])
         return VelocityCommand(q_d, thrust, gamma_unit, err, self.delta_hat.copy(), flags)

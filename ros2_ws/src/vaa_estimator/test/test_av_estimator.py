@@ -8,7 +8,7 @@ import pytest
 import transforms3d.euler as te
 import transforms3d.quaternions as tq
 
-from vaa_estimator import so3
+from vaa_common import so3
 from vaa_estimator.av_estimator import (
     STATUS_ALIGNING,
     STATUS_DEGRADED,

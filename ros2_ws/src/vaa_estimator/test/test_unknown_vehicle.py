@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vaa_estimator import so3
+from vaa_common import so3
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.drag import DragEstimator
 from vaa_estimator.mag_online import OnlineMagCalibration

@@ -60,12 +60,11 @@ import math
 from collections import deque
 from collections.abc import Sequence
 
-from vaa_common import codes
-from vaa_estimator import so3
+from vaa_common import codes, so3
+from vaa_common.so3 import Mat, Vec
 from vaa_estimator.drag import DragEstimator, body_velocity_from_drag
 from vaa_estimator.mag_online import OnlineMagCalibration
 from vaa_estimator.params import GRAVITY, EstimatorParams
-from vaa_estimator.so3 import Mat, Vec
 
 STATUS_UNINITIALIZED = codes.EstimatorState.STATUS_UNINITIALIZED
 STATUS_ALIGNING = codes.EstimatorState.STATUS_ALIGNING

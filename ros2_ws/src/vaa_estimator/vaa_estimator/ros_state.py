@@ -13,9 +13,9 @@ from __future__ import annotations
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Imu, MagneticField
 
+from vaa_common import so3
 from vaa_common.frames import flu_to_frd, frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
 from vaa_common.ros_cdr import CdrPacker, CdrUnpacker, indices, stamp_parts
-from vaa_estimator import so3
 from vaa_estimator.av_estimator import EstimatorOutput, VelocityInput
 from vaa_msgs.msg import EscStatus, VelocityMeasurement
 

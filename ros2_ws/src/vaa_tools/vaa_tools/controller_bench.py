@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from vaa_common.rotations import yaw_of_quaternion
+
 #: (start [s], end [s], axis, setpoint before, setpoint after) of velocity_steps' steps
 VELOCITY_STEPS = (
     (8.0, 11.0, 0, 0.0, 1.0), (11.0, 14.0, 0, 1.0, 0.0),
@@ -69,8 +71,7 @@ class ScoringStack:
         """Forward to the stack; keep the truth sample and the setpoint."""
         if out.truth is not None:
             s = out.truth.state
-            w, x, y, z = s.q_ned_frd
-            yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+            yaw = yaw_of_quaternion(s.q_ned_frd)
             self._rows.append((out.truth.t, tuple(s.position_ned), tuple(s.velocity_ned), yaw,
                                tuple(setpoint.position_ned), tuple(setpoint.velocity_ned)))
         return self.stack.update(out, setpoint)

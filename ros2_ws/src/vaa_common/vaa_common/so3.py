@@ -1,4 +1,4 @@
-"""Rotation helpers of the estimator on plain floats (fast in a 200 Hz Python loop).
+"""Rotations on plain floats (fast in a 200 Hz Python loop): the estimator's SO(3) math.
 
 A rotation matrix is a 9-tuple, row major: ``R = (r00, r01, r02, r10, ...)``;
 ``R`` maps body FRD vectors to world NED (``v = R V``). Vectors are 3-tuples.
@@ -7,8 +7,10 @@ about a microsecond per operation; these functions cost a few hundred
 nanoseconds, which is what lets both coupled filters run in a fraction of
 the time of an attitude-only filter written with numpy.
 
-This is the estimator's own math: the simulator has separate code
-(vaa_sim.rotation) so that a bug here cannot cancel out against it.
+The numpy forms (validated, for the controller and the tools) are in
+``vaa_common.rotations``. Deliberately independent copies, so that a bug here
+cannot cancel out against them: the simulator's ``vaa_sim.rotation`` (the
+truth) and ``vaa_tools.evaluate``'s vectorised helpers (the scoring).
 """
 
 from __future__ import annotations
