@@ -2,7 +2,8 @@
 
 Usage: estimator_probe.py --duration S [--warmup S]
 Reports the estimator's message rate (from header stamps after the warm-up),
-the last status flags, and the attitude error against truth at equal stamps.
+the last status flags, and the attitude error against truth at equal stamps
+(matched after listening: which of the two arrives first varies with the load).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def main() -> None:
     started = time.monotonic()
     stamps: list[float] = []
     truth: dict[int, tuple] = {}
-    errors: list[float] = []
+    estimates: dict[int, tuple] = {}
     last: dict[str, object] = {}
 
     def key(msg):
@@ -54,15 +55,16 @@ def main() -> None:
         if time.monotonic() - started < args.warmup:
             return
         stamps.append(key(msg) * 1e-9)
-        q_true = truth.get(key(msg) // 1_000_000)
-        if q_true is not None and msg.initialized:
-            errors.append(angle_deg(quat(msg.attitude), q_true))
+        if msg.initialized:
+            estimates[key(msg) // 1_000_000] = quat(msg.attitude)
 
     node.create_subscription(SimTruth, '/sim/truth', on_truth, CONTROL)
     node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
     stop_spinning = spin_in_background(node)
     time.sleep(args.warmup + args.duration)
     state = last.get('state')
+    # matched at the end: the truth of a stamp may arrive after its estimate (or before)
+    errors = [angle_deg(q, truth[ms]) for ms, q in estimates.items() if ms in truth]
     span = stamps[-1] - stamps[0] if len(stamps) > 1 else 0.0
     print(json.dumps({
         'count': len(stamps), 'rate': (len(stamps) - 1) / span if span > 0 else 0.0,
