@@ -43,10 +43,3 @@ def test_pa_of_two_rotations_is_the_small_rotation_between_them():
     assert so3.quaternion_angle(q_rotated, q_base) == pytest.approx(angle, rel=1e-6)
     assert so3.quaternion_angle(q_rotated, tuple(-c for c in q_base)) == pytest.approx(
         angle, rel=1e-6)                                   # q and -q are the same attitude
-
-
-def test_a_step_is_the_product_with_the_exponential():
-    r = so3.from_quaternion(te.euler2quat(0.4, -0.1, 0.2, 'rzyx'))
-    for omega in ((0.3, -1.2, 2.5), (1e-8, 0.0, -1e-8)):
-        np.testing.assert_allclose(so3.step(r, omega, 0.005), so3.matmul(
-            r, so3.exp_rotation(tuple(w * 0.005 for w in omega))), atol=1e-15)

@@ -39,7 +39,12 @@ class CdrLayoutError(ValueError):
     """The message type cannot be packed with a fixed layout (e.g. a sequence field)."""
 
 
-def _message_class(type_name: str) -> Any:
+def message_class(type_name: str) -> Any:
+    """The generated class of a message type ``pkg/msg/Type`` (or ``pkg/Type``).
+
+    Raises:
+        ImportError, AttributeError: the package or the type is not installed.
+    """
     pkg, _, name = type_name.replace('/msg/', '/').partition('/')
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
@@ -60,7 +65,7 @@ class CdrPacker:
 
     def __init__(self, msg_type: Any, constants: Mapping[str, str] | None = None):
         """Compile the layout."""
-        cls = _message_class(msg_type) if isinstance(msg_type, str) else msg_type
+        cls = message_class(msg_type) if isinstance(msg_type, str) else msg_type
         self.msg_class = cls
         self._constants = dict(constants or {})
         self._fmt: list[str] = []
@@ -115,7 +120,7 @@ class CdrPacker:
                 self.fields.append((path, -1))          # -1: filled in from the constant
                 self._offset += 4 + len(data)
             elif '/' in base:
-                sub = _message_class(base)
+                sub = message_class(base)
                 for _ in range(count):
                     self._compile(sub, path + '.')
             else:
@@ -165,7 +170,7 @@ class CdrUnpacker:
 
     def __init__(self, msg_type: Any):
         """Compile the layout (per alignment phase, lazily)."""
-        cls = _message_class(msg_type) if isinstance(msg_type, str) else msg_type
+        cls = message_class(msg_type) if isinstance(msg_type, str) else msg_type
         self.msg_class = cls
         #: runs of fixed fields [(code, size, count)], with None between runs for a string
         self._segments: list[list[tuple[str, int, int]] | None] = [[]]
@@ -188,7 +193,7 @@ class CdrUnpacker:
             elif base == 'string' and count == 1:
                 self._segments.extend([None, []])
             elif '/' in base:
-                sub = _message_class(base)
+                sub = message_class(base)
                 for i in range(count):
                     self._walk(sub, path + (f'[{i}].' if count > 1 else '.'))
             else:

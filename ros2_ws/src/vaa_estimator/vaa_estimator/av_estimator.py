@@ -200,10 +200,7 @@ class AvEstimator:
         self._gate_since: float | None = None
         self._yaw_bias_rate = 0.0
         self._steps = 0
-        self._slow_n = 0                     # IMU steps since the last _slow_states
-        self._slow_dt = 0.0                  # [s] their intervals
-        self._slow_sums = [0.0] * 15         # their sums: ~V1, mocap bias rate, ~v2, v2 - R1 V1,
-        #                                      aided steps; specific force of the drag fit, steps
+        self._reset_slow_sums()              # the 50 Hz window of the slow states
         self._yaw_rate_held = 0.0            # [rad/s] world vertical, this slow window's
         self._pa_held: Vec = _ZERO           # vee(Pa(R1 R2^T)) [-], this slow window's
         self._past_cache: tuple[Vec, float, Mat] | None = None
@@ -606,27 +603,31 @@ class AvEstimator:
         self._slow_dt += dt
         self._slow_n += 1
         # the slow states take the means over their window of what changes faster
-        es = self._slow_sums             # ~V1 (noisy: the drag model), the mocap bias rate
-        es[0] += e1[0]
-        es[1] += e1[1]
-        es[2] += e1[2]
-        es[3] += tilt_bias_rate[0]
-        es[4] += tilt_bias_rate[1]
-        if v_err is not None:            # ~v2 and the wind's target v2 - R1 V1 (9d)
-            es[5] += v_err[0]
-            es[6] += v_err[1]
-            es[7] += v_err[2]
-            es[8] += v2[0] - r1v1[0]
-            es[9] += v2[1] - r1v1[1]
-            es[10] += 1.0
+        s = self._sum_e1                 # ~V1 (noisy: the drag model)
+        s[0] += e1[0]
+        s[1] += e1[1]
+        s[2] += e1[2]
+        s = self._sum_bias_rate          # the mocap gyro-bias rate (world x, y)
+        s[0] += tilt_bias_rate[0]
+        s[1] += tilt_bias_rate[1]
+        if v_err is not None:
+            s = self._sum_e2             # ~v2
+            s[0] += v_err[0]
+            s[1] += v_err[1]
+            s[2] += v_err[2]
+            s = self._sum_wind_target    # the wind's target v2 - R1 V1 (9d), horizontal
+            s[0] += v2[0] - r1v1[0]
+            s[1] += v2[1] - r1v1[1]
+            self._n_aided += 1
             if not saturated and v_drag is not None:   # the drag fit's specific force
-                es[11] += a1[0]
-                es[12] += a1[1]
-                es[13] += a1[2]
-                es[14] += 1.0
+                s = self._sum_drag_accel
+                s[0] += a1[0]
+                s[1] += a1[1]
+                s[2] += a1[2]
+                self._n_drag += 1
         if self._slow_n == SLOW_EVERY:
             self._slow_states(self._slow_dt, mocap_fresh, v_err, saturated, down1, r2a)
-            self._slow_n, self._slow_dt, self._slow_sums = 0, 0.0, [0.0] * 15
+            self._reset_slow_sums()
 
         if self._steps % 20 == 0:         # clamp the biases (cheap enough at 10 Hz)
             self.b1w = _clamp(self.b1w, p.gyro_bias_max)
@@ -646,6 +647,17 @@ class AvEstimator:
         self._omega = w1
         self._history.append((t, self.v2, self.r1))
 
+    def _reset_slow_sums(self) -> None:
+        """Start a slow window: no step yet, the sums of its faster inputs at zero."""
+        self._slow_n, self._slow_dt = 0, 0.0         # IMU steps and [s] of the window
+        self._sum_e1 = [0.0, 0.0, 0.0]               # [m/s] ~V1
+        self._sum_bias_rate = [0.0, 0.0]             # [rad/s^2] mocap gyro-bias rate, world
+        self._sum_e2 = [0.0, 0.0, 0.0]               # [m/s] ~v2, aided steps
+        self._sum_wind_target = [0.0, 0.0]           # [m/s] v2 - R1 V1, aided steps
+        self._n_aided = 0
+        self._sum_drag_accel = [0.0, 0.0, 0.0]       # [m/s^2] a - b1a, drag-fit steps
+        self._n_drag = 0
+
     def _slow_states(self, dt: float, mocap_fresh: bool, v_err: Vec | None,
                      saturated: bool, down1: Vec, r2a: Vec) -> None:
         """Biases, scales and wind (6e-f, 6d, 9d, 11a) over ``dt``: ``SLOW_EVERY`` IMU samples.
@@ -653,11 +665,12 @@ class AvEstimator:
         These states move with time constants of seconds, so they are
         integrated at a quarter of the IMU rate, as PX4 EKF2 fuses slower than
         its IMU; attitude and velocity take every sample. What changes faster
-        enters as its mean over the window (``_slow_sums``): the body-velocity
+        enters as its mean over the window: the body-velocity
         innovation (noisy: the drag model), the mocap gyro-bias rate and the
         velocity innovation (both change at the 40 Hz of the mocap, which a
         50 Hz sample would alias), the wind's target v2 - R1 V1, and the
-        specific force of the drag fit (windows aided throughout). Sampled
+        specific force of the drag fit (windows aided throughout); see
+        ``_reset_slow_sums``. Sampled
         instead, the mocap-lost tilt and yaw of the foreign set were up to 0.1
         and 0.3 deg worse.
         """
@@ -665,10 +678,11 @@ class AvEstimator:
         g = GRAVITY
         r1, r2, wind = self.r1, self.r2, self.wind
         aiding = v_err is not None
-        sums = self._slow_sums
         k = 1.0 / SLOW_EVERY
-        e1 = (sums[0] * k, sums[1] * k, sums[2] * k)                  # mean ~V1
-        brw = (sums[3] * k, sums[4] * k, self._yaw_bias_rate)        # mean bias rate, world
+        s = self._sum_e1
+        e1 = (s[0] * k, s[1] * k, s[2] * k)                           # mean ~V1
+        s = self._sum_bias_rate
+        brw = (s[0] * k, s[1] * k, self._yaw_bias_rate)              # mean bias rate, world
         yaw_bias = so3.mul_t_vec(r1, brw)              # gyro-bias rate from mocap/mag, body
         # Accelerometer bias: observable with the tilt pinned by the mocap attitude, or from
         # horizontal acceleration (a tilt error then shows in the vertical velocity);
@@ -707,9 +721,11 @@ class AvEstimator:
         self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * g * (
             e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
         if v_err is not None and not saturated:
-            k = 1.0 / sums[10]           # the aided steps of the window (>= 1: this one)
-            e2 = (sums[5] * k, sums[6] * k, sums[7] * k)              # mean ~v2
-            target = (sums[8] * k, sums[9] * k)                       # mean v2 - R1 V1
+            k = 1.0 / self._n_aided      # the aided steps of the window (>= 1: this one)
+            s = self._sum_e2
+            e2 = (s[0] * k, s[1] * k, s[2] * k)                       # mean ~v2
+            s = self._sum_wind_target
+            target = (s[0] * k, s[1] * k)                             # mean v2 - R1 V1
             gu_2 = g / self.u2
             e2_body = so3.mul_t_vec(r2, e2)
             d2r_body = (gu_2 * (r2[0] * e2[1] - r2[3] * e2[0]),             # R2^T D2r
@@ -730,9 +746,10 @@ class AvEstimator:
                          wind[1] - dt * kw * (wind[1] - target[1]), 0.0)
             # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
             # decides whether Filter 1 uses the result. Only windows aided throughout.
-            if p.drag_adapt and sums[14] == SLOW_EVERY:
+            if p.drag_adapt and self._n_drag == SLOW_EVERY:
                 k = 1.0 / SLOW_EVERY
-                self.drag.update(dt, (sums[11] * k, sums[12] * k, sums[13] * k), self.v2, r1,
+                s = self._sum_drag_accel
+                self.drag.update(dt, (s[0] * k, s[1] * k, s[2] * k), self.v2, r1,
                                  SLOW_EVERY)   # v2: aided and current, unlike the raw mocap
             else:
                 self.drag.adapting = False

@@ -155,7 +155,7 @@ class DragEstimator:
         bb[1] += t1
         bb[2] += t2
         bm[0] += n * (x0 + z0)
-        bm[1] += n * (x0 * x0 + z0 * z0)
+        bm[1] += s00                             # n (x0^2 + z0^2)
         bm[2] += n * y
         bm[3] += n * x0
         bm[4] += n * x1

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import re
@@ -10,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from vaa_common.ros_cdr import message_class
 from vaa_tools.foxglove_bridge import SETPOINT_POSE, TOPICS, RateLimit, setpoint_pose_enu
 
 LAYOUT = Path(__file__).resolve().parents[4] / 'docs' / 'foxglove' / 'vaa.json'
@@ -37,9 +37,7 @@ def test_the_rate_limit_lets_through_one_message_per_period():
 
 
 def _fields(type_name: str) -> dict[str, str]:
-    package, _, name = type_name.split('/')
-    cls = getattr(importlib.import_module(f'{package}.msg'), name)
-    return cls.get_fields_and_field_types()
+    return message_class(type_name).get_fields_and_field_types()
 
 
 def _check_path(topic_type: str, fields: list[str]) -> None:

@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from vaa_common.bag.definitions import message_definition
-from vaa_common.ros_cdr import CdrPacker, CdrUnpacker, indices
+from vaa_common.ros_cdr import CdrPacker, CdrUnpacker, indices, message_class
 from vaa_common.ros_node import run_node
 from vaa_tools.foxglove_bridge import (
     DEFAULT_PORT,
@@ -39,13 +39,6 @@ from vaa_tools.foxglove_bridge import (
 
 #: best effort matches reliable and best-effort publishers; a live view may drop
 VIEW_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-
-
-def _message_class(type_name: str):
-    import importlib
-
-    package, _, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.msg'), name)
 
 
 class FoxgloveBridgeNode(Node):
@@ -107,7 +100,7 @@ class FoxgloveBridgeNode(Node):
         for topic in wanted - set(self._subs):
             self._limits[topic] = RateLimit(self._rate)
             self._subs[topic] = self.create_subscription(
-                _message_class(TOPICS[topic]), topic,
+                message_class(TOPICS[topic]), topic,
                 lambda data, topic=topic: self._forward(topic, data), VIEW_QOS, raw=True)
             self.get_logger().info(f'viewer subscribed {topic}')
         for topic in set(self._subs) - wanted:

@@ -242,6 +242,14 @@ def _finish(fig: Figure, flight: Flight, axes: list[Any], title: str) -> Figure:
     return fig
 
 
+def _flag_rows(ax: Any, t: np.ndarray, flags: dict[str, np.ndarray], ylabel: str) -> None:
+    """Boolean series as steps, one row each (low 0, high 1), named on the y axis."""
+    for k, (name, values) in enumerate(flags.items()):
+        ax.step(t, np.asarray(values, float) * 0.8 + 1.2 * k, where='post', lw=1, label=name)
+    ax.set_yticks([1.2 * k + 0.4 for k in range(len(flags))], list(flags), fontsize='small')
+    ax.set_ylabel(ylabel)
+
+
 def _utc(t: float) -> str:
     import datetime
 
@@ -424,12 +432,8 @@ def fig_health(flight: Flight) -> Figure:
     axes[2].plot(est['t'], np.degrees(est['disagreement']), lw=1, label='angle of R1 R2^T')
     axes[2].set_ylabel('filter disagreement [deg]')
     flags = ('initialized', 'aiding', 'accel_bias_observable', 'drag_known', 'wind_observable')
-    for k, name in enumerate(flags):
-        axes[3].step(est['t'], est[name].astype(float) * 0.8 + 1.2 * k, where='post', lw=1,
-                     label=name.replace('_', ' '))
-    axes[3].set_yticks([1.2 * k + 0.4 for k in range(len(flags))],
-                       [name.replace('_', ' ') for name in flags], fontsize='small')
-    axes[3].set_ylabel('flags (low 0, high 1)')
+    _flag_rows(axes[3], est['t'], {name.replace('_', ' '): est[name] for name in flags},
+               'flags (low 0, high 1)')
     status = axes[3].twinx()
     status.step(est['t'], est['status'], 'k:', where='post', lw=1)
     status.set_ylabel('status (0-4, dotted)')
@@ -473,12 +477,9 @@ def fig_saturation(flight: Flight) -> Figure:
     axes[1].plot(st['t'], np.degrees(st['tilt']), lw=1, label='tilt of q_d')
     axes[1].set_ylabel('tilt [deg]')
     sat = st['saturation'].astype(int)
-    names = ('thrust', 'tilt', 'motor', 'yaw')
-    for k, name in enumerate(names):
-        axes[2].step(st['t'], ((sat >> k) & 1) * 0.8 + 1.2 * k, where='post', lw=1,
-                     label=f'{name} saturated')
-    axes[2].set_yticks([1.2 * k + 0.4 for k in range(len(names))], names, fontsize='small')
-    axes[2].set_ylabel('saturated (low 0, high 1)')
+    _flag_rows(axes[2], st['t'], {f'{name} saturated': (sat >> k) & 1 for k, name in
+                                  enumerate(('thrust', 'tilt', 'motor', 'yaw'))},
+               'saturated (low 0, high 1)')
     armed = st['armed'].astype(bool)
     share = float(np.mean(sat[armed] != 0)) if armed.any() else 0.0
     _finish(fig, flight, axes, f'Controller: saturated {100 * share:.1f} % of the armed time')

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from vaa_common.bag import iter_messages
+from vaa_common.ros_cdr import message_class
 from vaa_tools import plot
 from vaa_tools.evaluate import quat_to_matrix
 
@@ -49,14 +50,11 @@ class TopicStats:
 
 def _stamped(type_name: str) -> bool:
     """Whether the type's CDR starts with a stamp (a std_msgs/Header or a Time first)."""
-    import importlib
-
     try:
-        package, _, name = type_name.split('/')
-        fields = getattr(importlib.import_module(f'{package}.msg'), name)
-    except (ValueError, ImportError, AttributeError):
+        cls = message_class(type_name)
+    except (ImportError, AttributeError):
         return False
-    first = next(iter(fields.get_fields_and_field_types().values()), '')
+    first = next(iter(cls.get_fields_and_field_types().values()), '')
     return first in ('std_msgs/Header', 'builtin_interfaces/Time')
 
 
