@@ -1,11 +1,12 @@
 """A fast sequential scan of the messages in an MCAP file, in stored order.
 
 Why not the ``mcap`` package here: its stream reader builds a record object
-and reads every field through a small stream wrapper, about 25 us per
-message in Python; a 60 s flight bag holds about 20 000 messages, so a
-replay spent most of its reading time there. This reads each top-level
-record's bytes once and takes every message out of a chunk with one
-``struct.unpack_from`` (about 1 us per message). The ``mcap`` package stays
+and reads every field through a small stream wrapper. This reads each
+top-level record's bytes once and takes every message out of a chunk with
+one ``struct.unpack_from``: every message of a 60 s ``vaa sim --stack paper``
+figure-eight bag (98 825) in 0.07 s against 0.53 s for
+``make_reader(f).iter_messages(log_time_order=False)`` (best of 3, 2026-12-18;
+0.7 against 5.4 us per message). The ``mcap`` package stays
 the reader of everything else (log-time order, summaries, the tests'
 independent checks of what the writer writes).
 

@@ -85,7 +85,7 @@ def _file_messages(path: Path, types: dict[str, str], topics: Collection[str] | 
     """Yield the messages of one MCAP file (in log-time order); raise BagError if damaged.
 
     In stored order (``in_order`` False) the file is read by :mod:`mcap_scan`
-    (about 20x faster than the ``mcap`` package's stream reader), except from
+    (about 7x faster than the ``mcap`` package's stream reader), except from
     a chunk compression it does not read (lz4), where the ``mcap`` package
     takes over.
     """
