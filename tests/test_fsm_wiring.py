@@ -34,20 +34,24 @@ SIM_TIME = 'use_sim_time:=true'      # graphs/sim.yaml: every node but the sim o
 
 
 class Proc:
-    """A process whose stdout lines are collected by a thread."""
+    """A process whose stdout and stderr lines are collected by two threads."""
 
     def __init__(self, args: list[str], env: dict[str, str]):
         self.popen = subprocess.Popen(args, env=env, stdin=subprocess.PIPE,
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                       text=True)
         self.lines: list[str] = []
-        self.thread = threading.Thread(target=self._read, daemon=True)
-        self.thread.start()
+        self.err_lines: list[str] = []
+        self.threads = [threading.Thread(target=self._read, args=(stream, into), daemon=True)
+                        for stream, into in ((self.popen.stdout, self.lines),
+                                             (self.popen.stderr, self.err_lines))]
+        for thread in self.threads:
+            thread.start()
 
-    def _read(self) -> None:
-        assert self.popen.stdout is not None
-        for line in self.popen.stdout:
-            self.lines.append(line.rstrip('\n'))
+    @staticmethod
+    def _read(stream, into: list[str]) -> None:
+        for line in stream:
+            into.append(line.rstrip('\n'))
 
     def write(self, text: str) -> None:
         assert self.popen.stdin is not None
@@ -58,10 +62,23 @@ class Proc:
         assert self.popen.stdin is not None
         self.popen.stdin.close()
 
+    def wait_for_log(self, text: str, timeout: float) -> bool:
+        """True once a stderr line (where the ROS logger writes) contains ``text``."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(text in line for line in list(self.err_lines)):
+                return True
+            if self.popen.poll() is not None:
+                break
+            time.sleep(0.05)
+        return any(text in line for line in list(self.err_lines))
+
     def stop(self) -> str:
+        """Ctrl-C (then SIGKILL); returns stderr."""
         stop(self.popen)
-        self.thread.join(timeout=5)
-        return self.popen.stderr.read() if self.popen.stderr else ''
+        for thread in self.threads:
+            thread.join(timeout=5)
+        return '\n'.join(self.err_lines)
 
 
 class Graph:

@@ -385,8 +385,8 @@ def test_with_a_certificate_the_page_and_the_websocket_are_served_over_tls(ros_e
                      origin=f'https://127.0.0.1:{port}') as ws:
             ws.send(hello(token='tls-test-token'))
             assert recv_until(ws, lambda m: m['type'] in ('ack', 'error'))['of'] == 'hello'
-        assert any(f'phone page at https://127.0.0.1:{port}/' in line
-                   for line in bridge.lines + bridge.stop().splitlines())
+        # the log line follows the server's start: under load it can come after the page
+        assert bridge.wait_for_log(f'phone page at https://127.0.0.1:{port}/', 30), bridge.stop()
     finally:
         bridge.stop()
 
