@@ -1,6 +1,7 @@
 """The one ParameterDescriptor helper: text, ranges, read-only and declaration."""
 
 import pytest
+
 from vaa_common.ros_params import declare, descriptor, is_integer
 
 
