@@ -115,7 +115,7 @@ nodes:
 
   # One throttled line of FSM state, position, speed and attitude error.
   - name: status_line
-    package: vaa_tools
+    package: ground_station_fsm
     executable: status_line
     namespace: /gs
     group: gs

@@ -31,7 +31,7 @@ from processes import stop
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from vaa_common.bag import type_hash
+from vaa_bag import type_hash
 
 NODES = Path(__file__).parent / 'nodes'
 TOPICS = {'/uav/imu': 'sensor_msgs/msg/Imu', '/gs/mocap/pose': 'geometry_msgs/msg/PoseStamped',
@@ -108,7 +108,7 @@ class Proc:
 
 
 def bag_cli(*args: str) -> list[str]:
-    return [sys.executable, '-m', 'vaa_tools.cli_bag', *args]
+    return [sys.executable, '-m', 'vaa_ros2cli.bag', *args]
 
 
 def talker(env: dict[str, str], count: int) -> Proc:
@@ -386,7 +386,7 @@ def test_a_second_publisher_joining_a_recorded_topic_is_not_taken_for_lost_messa
     # recorded /rosout of a graph showed 41 "publisher sequence gaps" that were no loss).
     bag = tmp_path / 'two'
     recorder = Proc(bag_cli('record', '-o', str(bag), '--topics', '/two_talkers'), bag_env)
-    pub = [sys.executable, '-m', 'vaa_tools.cli_ros2', 'topic', 'pub', '-r', '100',
+    pub = [sys.executable, '-m', 'vaa_ros2cli', 'topic', 'pub', '-r', '100',
            '/two_talkers', 'std_msgs/msg/String']
     first = second = None
     try:

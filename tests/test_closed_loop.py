@@ -1,6 +1,6 @@
 """Closed loop in the batch simulator on the project's own estimator and controller cores.
 
-No ground truth is read by the flight code (vaa_tools.paper_stack); truth is
+No ground truth is read by the flight code (vaa_sim.paper_stack); truth is
 only used here to score the flight.
 """
 
@@ -11,8 +11,8 @@ import math
 import numpy as np
 
 from vaa_sim import ros_batch, scenario
+from vaa_sim.paper_stack import EstimatorControllerStack
 from vaa_tools import evaluate
-from vaa_tools.paper_stack import EstimatorControllerStack
 
 
 def test_figure8_in_gusts_is_flown_on_the_estimator_within_15_cm_and_lands(tmp_path):

@@ -429,15 +429,15 @@ def test_namespace_moves_every_graph_topic_so_a_second_graph_runs_apart(ros_env,
 
 
 def project_recorder_exists() -> bool:
-    """Whether ``python -m vaa_tools.cli_bag`` can run (it is being written in parallel)."""
-    spec = importlib.util.find_spec('vaa_tools.cli_bag')
+    """Whether ``python -m vaa_ros2cli.bag`` can run (it is being written in parallel)."""
+    spec = importlib.util.find_spec('vaa_ros2cli.bag')
     if spec is None or spec.submodule_search_locations is None:
         return spec is not None
-    return importlib.util.find_spec('vaa_tools.cli_bag.__main__') is not None
+    return importlib.util.find_spec('vaa_ros2cli.bag.__main__') is not None
 
 
 @pytest.mark.skipif(not project_recorder_exists(),
-                    reason='python -m vaa_tools.cli_bag (ros2 bag record) is not runnable yet')
+                    reason='python -m vaa_ros2cli.bag (ros2 bag record) is not runnable yet')
 def test_record_with_the_project_recorder_writes_a_bag_of_the_graph(ros_env, tmp_path):
     graph = write_graph(
         tmp_path, {'name': 'talker', 'command': [sys.executable, str(NODES / 'wiring_talker.py')],
@@ -448,7 +448,7 @@ def test_record_with_the_project_recorder_writes_a_bag_of_the_graph(ros_env, tmp
     assert (bag / 'metadata.yaml').is_file()
 
 
-# -- process groups (vaa_common.ros_container) --------------------------------------------------
+# -- process groups (vaa_launch.ros_container) --------------------------------------------------
 
 
 @pytest.fixture
@@ -612,7 +612,7 @@ def test_a_listener_moved_out_of_the_group_hears_the_topic_over_dds(probe_env, t
 
 def test_the_container_exits_0_on_sigint_and_2_on_a_parameter_error(probe_env):
     def container(*nodes: list[str]) -> subprocess.Popen:
-        argv = [sys.executable, '-m', 'vaa_common.ros_container', '--process', 'pair']
+        argv = [sys.executable, '-m', 'vaa_launch.ros_container', '--process', 'pair']
         for words in nodes:
             argv += ['--node', *words]
         return subprocess.Popen(argv, env=probe_env, stdout=subprocess.PIPE,
@@ -628,7 +628,8 @@ def test_the_container_exits_0_on_sigint_and_2_on_a_parameter_error(probe_env):
     assert sum(' ready in pid ' in line for line in seen) == 2, seen
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=20) == 0
-    assert 'Traceback' not in proc.stderr.read()
+    rest = proc.stderr.read()
+    assert 'Traceback' not in rest, rest
     bad = container(['alpha', 'group_probe', 'group_probe'],
                     ['beta', 'group_probe', 'group_probe', '--ros-args', '-r', '__node:=beta',
                      '-p', 'value:=not_an_int'])

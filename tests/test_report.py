@@ -48,7 +48,7 @@ def test_the_report_of_a_simulated_flight_loads_every_figure_without_network(sim
 
 def test_the_report_of_a_bag_with_only_the_imu_says_what_it_could_not_draw(sim_flight,
                                                                           tmp_path):
-    from vaa_common.bag import BagWriter, iter_messages
+    from vaa_bag import BagWriter, iter_messages
 
     imu_only = tmp_path / 'imu_only'
     with BagWriter(imu_only) as bag:

@@ -97,13 +97,13 @@ def one_message(yaml_output: str) -> dict:
 
 
 def test_help_of_every_command_and_verb_exits_0(ros_env):
-    from vaa_tools.cli_ros2.parsers import build_parser
+    from vaa_ros2cli.parsers import build_parser
 
     parser = build_parser()
     commands = [['--help']]
     top = next(a for a in parser._actions if a.dest == 'command')
     for name, command in top.choices.items():
-        if name == 'bag':  # handed to vaa_tools.cli_bag, tested with it
+        if name == 'bag':  # handed to vaa_ros2cli.bag, tested with it
             continue
         commands.append([name, '--help'])
         verbs = next(a for a in command._actions if a.dest == 'verb')

@@ -176,7 +176,7 @@ def test_ros2_bag_play_of_the_flight_feeds_a_running_estimator(flight, ros_env):
                                  '/uav/mag', '/uav/mocap/pose'], env=ros_env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         echo = subprocess.run(
-            [sys.executable, '-m', 'vaa_tools.cli_ros2', 'topic', 'echo',
+            [sys.executable, '-m', 'vaa_ros2cli', 'topic', 'echo',
              '/uav/estimator/state', '--field', 'status', '--timeout', '30', '--once',
              '--qos-reliability', 'reliable'],
             env=ros_env, capture_output=True, text=True, timeout=60, check=False)

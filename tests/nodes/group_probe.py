@@ -1,4 +1,4 @@
-"""Test node for process groups (vaa_common.ros_container): one small node class, many instances.
+"""Test node for process groups (vaa_launch.ros_container): one small node class, many instances.
 
 ``tests/test_launcher.py`` installs it as the package ``group_probe`` (a
 dist-info with the console script ``group_probe = group_probe:main`` and an

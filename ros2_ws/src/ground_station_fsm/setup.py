@@ -30,6 +30,7 @@ setup(
         'console_scripts': [
             'ground_station_fsm = ground_station_fsm.ground_station_fsm_node:main',
             'phone_bridge = ground_station_fsm.phone_bridge_node:main',
+            'status_line = ground_station_fsm.status_line_node:main',
         ],
     },
 )

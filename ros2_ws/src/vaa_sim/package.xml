@@ -10,6 +10,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>vaa_msgs</exec_depend>
   <exec_depend>vaa_common</exec_depend>
+  <exec_depend>vaa_bag</exec_depend>
+  <exec_depend>vaa_estimator</exec_depend>
+  <exec_depend>vaa_controller</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

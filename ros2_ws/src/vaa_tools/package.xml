@@ -10,6 +10,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>vaa_msgs</exec_depend>
   <exec_depend>vaa_common</exec_depend>
+  <exec_depend>vaa_bag</exec_depend>
+  <exec_depend>vaa_ros2cli</exec_depend>
+  <exec_depend>vaa_launch</exec_depend>
   <exec_depend>vaa_sim</exec_depend>
   <exec_depend>vaa_estimator</exec_depend>
   <exec_depend>vaa_controller</exec_depend>

@@ -25,7 +25,6 @@ setup(
     entry_points={
         'console_scripts': [
             'vaa = vaa_tools.cli:main',
-            'status_line = vaa_tools.status_line_node:main',
             'foxglove_bridge = vaa_tools.foxglove_bridge_node:main',
         ],
     },

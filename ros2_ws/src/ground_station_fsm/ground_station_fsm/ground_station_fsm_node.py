@@ -598,7 +598,7 @@ def _usage() -> str:
     return '\n'.join(lines)
 
 
-NODE_CLASS = GroundStationFsmNode  # the class a process group (vaa_common.ros_container) builds
+NODE_CLASS = GroundStationFsmNode  # the class a process group (vaa_launch.ros_container) builds
 
 
 def main(args=None) -> None:

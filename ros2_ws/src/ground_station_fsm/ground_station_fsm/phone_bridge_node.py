@@ -568,7 +568,7 @@ def _age(node: Node, stamp: Any) -> float:
     return (now - (stamp.sec * 1_000_000_000 + stamp.nanosec)) * 1e-9
 
 
-NODE_CLASS = PhoneBridgeNode  # the class a process group (vaa_common.ros_container) builds
+NODE_CLASS = PhoneBridgeNode  # the class a process group (vaa_launch.ros_container) builds
 
 
 def main(args: list[str] | None = None) -> None:

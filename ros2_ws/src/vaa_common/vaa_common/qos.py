@@ -23,16 +23,3 @@ LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-
-def bag_profile(qos: QoSProfile):
-    """The rosbag2 metadata form (``vaa_common.bag.QosProfile``) of an rclpy profile."""
-    from vaa_common.bag import QosProfile as BagQos
-
-    history = {HistoryPolicy.KEEP_LAST: 'keep_last', HistoryPolicy.KEEP_ALL: 'keep_all'}
-    reliability = {ReliabilityPolicy.RELIABLE: 'reliable',
-                   ReliabilityPolicy.BEST_EFFORT: 'best_effort'}
-    durability = {DurabilityPolicy.VOLATILE: 'volatile',
-                  DurabilityPolicy.TRANSIENT_LOCAL: 'transient_local'}
-    return BagQos(history=history.get(qos.history, 'system_default'), depth=qos.depth,
-                  reliability=reliability.get(qos.reliability, 'reliable'),
-                  durability=durability.get(qos.durability, 'volatile'))

@@ -5,7 +5,7 @@ process (publisher write, reader history, listener, executor dispatch; measured
 with a 500 Hz raw ``std_msgs/Int32`` between two nodes on one EventsExecutor),
 and the flight loop makes two such hops per 200 Hz control period after the
 IMU: estimator -> controller (``/uav/estimator/state``) and controller ->
-simulator (``/uav/actuators``). In a process group (:mod:`vaa_common.ros_container`)
+simulator (``/uav/actuators``). In a process group (:mod:`vaa_launch.ros_container`)
 a topic that one node of the group publishes with a :class:`LocalPublisher`
 and another subscribes with :func:`create_local_subscription` is delivered by
 calling the subscriber's callback with the serialized message, in the

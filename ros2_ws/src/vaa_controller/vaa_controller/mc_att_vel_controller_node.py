@@ -301,7 +301,7 @@ class McAttVelControllerNode(Node):
         self.status_pub.publish(msg)
 
 
-NODE_CLASS = McAttVelControllerNode  # the class a process group (vaa_common.ros_container) builds
+NODE_CLASS = McAttVelControllerNode  # the class a process group (vaa_launch.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -138,7 +138,7 @@ class AvEstimatorNode(Node):
                 'magnetometer start-up heading')
 
 
-NODE_CLASS = AvEstimatorNode  # the class a process group (vaa_common.ros_container) builds
+NODE_CLASS = AvEstimatorNode  # the class a process group (vaa_launch.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -133,7 +133,7 @@ def _float_descriptor(description: str, low: float, high: float) -> ParameterDes
         floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
 
 
-NODE_CLASS = McQuatPosControlNode  # the class a process group (vaa_common.ros_container) builds
+NODE_CLASS = McQuatPosControlNode  # the class a process group (vaa_launch.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vaa_common.bag import BagError, BagWriter, iter_messages
+from vaa_bag import BagError, BagWriter, iter_messages
+from vaa_bag.ros_qos import bag_profile
 from vaa_common.frames import FrameError, enu_to_ned, flu_to_frd, q_enu_flu_to_q_ned_frd
-from vaa_common.qos import CONTROL, bag_profile
+from vaa_common.qos import CONTROL
 from vaa_common.ros_cdr import CdrUnpacker, indices
 from vaa_common.ros_raw import ImuDecoder, MagDecoder
 from vaa_estimator import ros_state

@@ -9,7 +9,7 @@ controller with a geometric attitude loop that reads **ground truth**
 (``StepOutput.truth``), not the sensors. It exists so the simulator can be
 tested and benchmarked closed loop; it is not the paper's controller and
 it estimates nothing. (``vaa sim --stack paper`` flies the project's cores
-instead: ``vaa_tools.paper_stack``.)
+instead: ``vaa_sim.paper_stack``.)
 """
 
 from __future__ import annotations

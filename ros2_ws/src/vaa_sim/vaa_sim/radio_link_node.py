@@ -225,7 +225,7 @@ class RadioLinkNode(Node):
         self.status_pub.publish(msg)
 
 
-NODE_CLASS = RadioLinkNode  # the class a process group (vaa_common.ros_container) builds
+NODE_CLASS = RadioLinkNode  # the class a process group (vaa_launch.ros_container) builds
 
 
 def main(args=None) -> None:

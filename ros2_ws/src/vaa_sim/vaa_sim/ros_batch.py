@@ -4,7 +4,7 @@ Runs a scenario closed loop faster than real time and writes a rosbag2 MCAP
 bag with the same topics and types as a live recording of the graph. The
 flight stack is a :class:`vaa_sim.flight_stack.FlightStack`: by default the
 truth-fed ``TruthAutopilot``, or the project's estimator and controller cores
-(``vaa_tools.paper_stack``), whose outputs are recorded too. The mission's
+(``vaa_sim.paper_stack``), whose outputs are recorded too. The mission's
 phases are recorded as ``/gs/fsm/state`` (the ground-station FSM's codes of
 the equivalent states, on change and at 1 Hz). Log times: when each message
 would have been received (mocap after its latency; the vehicle's mocap and
@@ -21,8 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vaa_common.bag import BagWriter
-from vaa_common.qos import CONTROL, LATCHED, SENSOR, bag_profile
+from vaa_bag import BagWriter
+from vaa_bag.ros_qos import bag_profile
+from vaa_common.qos import CONTROL, LATCHED, SENSOR
 from vaa_sim.conversions import SimEncoder
 from vaa_sim.flight_stack import FlightStack, TruthAutopilot
 from vaa_sim.link import RadioLink

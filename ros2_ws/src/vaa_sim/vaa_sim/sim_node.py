@@ -424,7 +424,7 @@ class SimNode(Node):
         super().destroy_node()
 
 
-NODE_CLASS = SimNode  # the class a process group (vaa_common.ros_container) builds
+NODE_CLASS = SimNode  # the class a process group (vaa_launch.ros_container) builds
 
 
 def main(args=None) -> None:

@@ -2,7 +2,7 @@
 
 The simulator bag is real (vaa_sim batch, hover, 12 s). Estimate bags are
 synthetic: built from the truth messages, read here independently of
-vaa_tools.evaluate (vaa_common.bag + rclpy deserialisation), with known
+vaa_tools.evaluate (vaa_bag + rclpy deserialisation), with known
 errors added, then written as real vaa_msgs/EstimatorState bags.
 """
 
@@ -15,7 +15,7 @@ import transforms3d.quaternions as t3q
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import MagneticField
 
-from vaa_common.bag import BagWriter, iter_messages
+from vaa_bag import BagWriter, iter_messages
 from vaa_msgs.msg import EstimatorState, SimTruth
 from vaa_tools import baseline, cli, evaluate
 
@@ -56,7 +56,7 @@ def sim_bag(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def truth_msgs(sim_bag):
-    """(stamp ns, SimTruth) read with vaa_common.bag and rclpy, not with vaa_tools."""
+    """(stamp ns, SimTruth) read with vaa_bag and rclpy, not with vaa_tools."""
     msgs = [deserialize_message(m.data, SimTruth) for m in iter_messages(sim_bag)
             if m.topic == '/sim/truth']
     return [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m) for m in msgs]

@@ -15,7 +15,7 @@ import transforms3d.euler as te  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 
-from vaa_common.bag import BagWriter, iter_messages  # noqa: E402
+from vaa_bag import BagWriter, iter_messages  # noqa: E402
 from vaa_tools import cli, plot  # noqa: E402
 from vaa_tools.calibrate import calibrate_drag  # noqa: E402
 from vaa_tools.evaluate import quat_to_euler_zyx  # noqa: E402
@@ -26,7 +26,7 @@ def flight_bag(tmp_path_factory) -> Path:
     """20 s of the figure-eight flown by the estimator and controller cores (vaa sim --stack
     paper): takeoff, waypoints, figure8 in the FSM states."""
     from vaa_sim import ros_batch, scenario
-    from vaa_tools.paper_stack import EstimatorControllerStack
+    from vaa_sim.paper_stack import EstimatorControllerStack
 
     out = tmp_path_factory.mktemp('plot') / 'f8'
     ros_batch.run_batch(scenario.load('figure8'), 20.0, 3, out,

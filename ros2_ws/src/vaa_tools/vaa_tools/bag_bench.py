@@ -2,7 +2,7 @@
 
 Three runs, each with real processes on a private ROS_DOMAIN_ID:
 
-1. graph rates: ``vaa_tools.cli_bag.ros_load --profile graph`` (every stream
+1. graph rates: ``vaa_ros2cli.bag.ros_load --profile graph`` (every stream
    of the simulated graph at its rate and QoS, real message types: about
    2000 messages/s) is recorded by ``ros2 bag record`` (another process);
 2. 5 kHz: one best-effort sensor_msgs/Imu stream at 5 kHz, recorded alike;
@@ -13,7 +13,7 @@ Three runs, each with real processes on a private ROS_DOMAIN_ID:
    median offset: the error is the scheduling jitter, not the fixed latency.
 
 Loss = published (counted by the publisher process) minus found in the bag
-(read back with :func:`vaa_common.bag.iter_messages`); the recorder's own
+(read back with :func:`vaa_bag.iter_messages`); the recorder's own
 count of received/written/lost is printed next to it. Targets: zero loss at
 the graph rate and at 5 kHz, median play timing error under 1 ms.
 """
@@ -34,8 +34,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from vaa_common.bag import iter_messages
-from vaa_tools.cli_bag.load_profiles import PROFILES, total_rate
+from vaa_bag import iter_messages
+from vaa_ros2cli.bag.load_profiles import PROFILES, total_rate
 
 _TOTAL = re.compile(r'Total: received (\d+), written (\d+), lost (\d+)')
 _PLAYED = re.compile(r'timing error median ([\d.]+) us, p99 ([\d.]+) us')
@@ -81,7 +81,7 @@ def _stop(proc: subprocess.Popen, timeout: float = 60.0) -> tuple[str, str]:
 
 
 def _recorder(bag: Path, topics: list[str], env: dict[str, str]) -> subprocess.Popen:
-    return _start([sys.executable, '-m', 'vaa_tools.cli_bag', 'record', '-o', str(bag),
+    return _start([sys.executable, '-m', 'vaa_ros2cli.bag', 'record', '-o', str(bag),
                    '--topics', *topics], env)
 
 
@@ -89,7 +89,7 @@ def _record_run(profile: str, bag: Path, duration: float, env: dict[str, str]) -
     """Record one load profile; return counts, throughput and the recorder's CPU use."""
     topics = [s.topic for s in PROFILES[profile]]
     recorder = _recorder(bag, topics, env)
-    load = _start([sys.executable, '-m', 'vaa_tools.cli_bag.ros_load', '--profile', profile,
+    load = _start([sys.executable, '-m', 'vaa_ros2cli.bag.ros_load', '--profile', profile,
                    '--duration', str(duration)], env)
     cpu_start = None
     deadline = time.monotonic() + duration + 60
@@ -130,7 +130,7 @@ def _play_run(source: Path, bag: Path, env: dict[str, str]) -> dict[str, Any]:
     for message in iter_messages(source):
         original.setdefault(message.topic, []).append(message.log_time_ns)
     recorder = _recorder(bag, list(original), env)
-    player = _start([sys.executable, '-m', 'vaa_tools.cli_bag', 'play', str(source), '-d', '3'],
+    player = _start([sys.executable, '-m', 'vaa_ros2cli.bag', 'play', str(source), '-d', '3'],
                     env)
     try:
         play_out, play_err = player.communicate(timeout=600)

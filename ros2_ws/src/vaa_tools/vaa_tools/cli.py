@@ -18,10 +18,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from vaa_ros2cli import bag as cli_bag
 from vaa_tools import (
     bench_cmd,
     calibrate_cmd,
-    cli_bag,
     evaluate_cmd,
     plot_cmd,
     replay_cmd,

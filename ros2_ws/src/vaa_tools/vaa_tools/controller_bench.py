@@ -1,7 +1,7 @@
 """``vaa bench controller``: tracking figures of the velocity controller vs a PID baseline.
 
 Both controllers fly in the batch simulator on the real estimator
-(vaa_tools.paper_stack: av_estimator + mc_quat_pos_control + flight
+(vaa_sim.paper_stack: av_estimator + mc_quat_pos_control + flight
 controller cores; only the velocity law differs, the attitude loop and the
 mixer are shared). Ground truth is read only to score the flight, through a
 wrapper that records it beside the mission's setpoint.
@@ -132,7 +132,7 @@ def fly(scenario_name: str, velocity_law: str, mass_factor: float, seed: int,
     """Fly a scenario on the real estimator with the given velocity law; return the trace."""
     from vaa_controller.flight_controller import FlightControlParams
     from vaa_sim import ros_batch, scenario
-    from vaa_tools.paper_stack import EstimatorControllerStack
+    from vaa_sim.paper_stack import EstimatorControllerStack
 
     sc = scenario.load(scenario_name)
     vehicle = dataclasses.replace(sc.sim.vehicle, mass=sc.sim.vehicle.mass * mass_factor)

@@ -24,7 +24,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from vaa_common.bag.definitions import message_definition
+from vaa_bag.definitions import message_definition
 from vaa_common.ros_cdr import CdrPacker, CdrUnpacker, indices, message_class
 from vaa_common.ros_node import run_node
 from vaa_tools.foxglove_bridge import (

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from vaa_common.bag import iter_messages
+from vaa_bag import iter_messages
 from vaa_common.ros_cdr import message_class
 from vaa_tools import plot
 from vaa_tools.evaluate import quat_to_matrix

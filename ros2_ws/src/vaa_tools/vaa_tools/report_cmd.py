@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use('Agg')
-    from vaa_common.bag import BagError
+    from vaa_bag import BagError
     from vaa_tools.plot import PlotError
     from vaa_tools.report import build_report
 

@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         stack = None
         if args.stack == 'paper':
-            from vaa_tools.paper_stack import EstimatorControllerStack
+            from vaa_sim.paper_stack import EstimatorControllerStack
             stack = EstimatorControllerStack()
         result = ros_batch.run_batch(sc, duration, args.seed, args.output, flight_stack=stack,
                                      start_time=start, progress=bar.update)

@@ -1,0 +1,15 @@
+"""Architecture rules hold for the vaa_ros2cli package."""
+
+from pathlib import Path
+
+from vaa_common.architecture import impure_cores, package_metadata_problems
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_core_modules_import_no_ros():
+    assert impure_cores(PACKAGE_ROOT / 'vaa_ros2cli') == {}
+
+
+def test_package_metadata_is_consistent():
+    assert package_metadata_problems(PACKAGE_ROOT) == []
