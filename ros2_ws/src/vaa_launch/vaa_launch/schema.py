@@ -286,6 +286,23 @@ def parse_node(data: Any, defaults: Mapping, where: Where, index: int) -> NodeSp
     if name in RESERVED_NAMES:
         raise where.error('name', f"'{name}' is reserved for the launcher's own output")
     merged = {**defaults, **data}
+    kwargs = _program(merged, where)
+    kwargs.update(_ros_keys(merged, where))
+    kwargs.update(_process_keys(merged, where))
+    if data.get('process') is not None:
+        kwargs['process'] = _process_group(data['process'], 'package' in kwargs, kwargs, where)
+    if not kwargs.get('ros_args', True):
+        # A plain command takes no --ros-args: refuse what would need them; defaults of
+        # those keys do not apply to it.
+        for key in ROS_ARGS_KEYS:
+            if key in data:
+                raise where.error(key, 'needs --ros-args, but ros_args is false')
+            kwargs.pop(key, None)
+    return NodeSpec(name=name, **kwargs)
+
+
+def _program(merged: Mapping, where: Where) -> dict[str, Any]:
+    """What to run: ``package`` + ``executable`` (like ``ros2 run``) or a ``command``; its args."""
     has_package = 'package' in merged or 'executable' in merged
     if has_package and 'command' in merged:
         raise where.error('command', 'give either package + executable or command, not both')
@@ -301,13 +318,18 @@ def parse_node(data: Any, defaults: Mapping, where: Where, index: int) -> NodeSp
         kwargs['command'] = _strings(merged['command'], where, 'command')
         if not kwargs['command']:
             raise where.error('command', 'must not be empty')
+    if 'args' in merged:
+        kwargs['args'] = _strings(merged['args'], where, 'args')
+    return kwargs
+
+
+def _ros_keys(merged: Mapping, where: Where) -> dict[str, Any]:
+    """What goes into ``--ros-args``: group, namespace, parameters, remaps, log level."""
     if 'group' not in merged:
         raise where.error('group', f"missing: one of {', '.join(GROUPS)}")
     if merged['group'] not in GROUPS:
         raise where.error('group', f"{merged['group']!r} is not one of {', '.join(GROUPS)}")
-    kwargs['group'] = merged['group']
-    if 'args' in merged:
-        kwargs['args'] = _strings(merged['args'], where, 'args')
+    kwargs: dict[str, Any] = {'group': merged['group']}
     if 'namespace' in merged:
         kwargs['namespace'] = normalize_namespace(
             _string(merged['namespace'], where, 'namespace'), where)
@@ -320,58 +342,61 @@ def parse_node(data: Any, defaults: Mapping, where: Where, index: int) -> NodeSp
         remap = _mapping(merged['remap'], where, 'remap')
         kwargs['remap'] = {_string(k, where, 'remap'): _string(v, where, f'remap.{k}')
                            for k, v in remap.items()}
-    if 'env' in merged:
-        env = {}
-        for key, value in _mapping(merged['env'], where, 'env').items():
-            if not isinstance(key, str) or not re.fullmatch(r'[A-Za-z_][A-Za-z0-9_]*', key):
-                raise where.error('env', f'{key!r} is not a valid environment variable name')
-            if isinstance(value, bool) or not (value is None or isinstance(value, str | int
-                                                                            | float)):
-                raise where.error(f'env.{key}', f'must be a string (or null: unset), not '
-                                                f'{value!r}')
-            env[key] = None if value is None else str(value)
-        kwargs['env'] = env
-    if 'restart' in merged:
-        kwargs['restart'] = _restart(merged['restart'], where)
-    for key in ('console', 'ros_args', 'optional'):
-        if key in merged:
-            kwargs[key] = _bool(merged[key], where, key)
     if merged.get('log_level') is not None:
         if merged['log_level'] not in LOG_LEVELS:
             raise where.error('log_level', f"{merged['log_level']!r} is not one of "
                                            f"{', '.join(LOG_LEVELS)}")
         kwargs['log_level'] = merged['log_level']
+    return kwargs
+
+
+def _process_keys(merged: Mapping, where: Where) -> dict[str, Any]:
+    """How the process runs: environment, restart, flags, stop timeouts, niceness."""
+    kwargs: dict[str, Any] = {}
+    if 'env' in merged:
+        kwargs['env'] = _environment(merged['env'], where)
+    if 'restart' in merged:
+        kwargs['restart'] = _restart(merged['restart'], where)
+    for key in ('console', 'ros_args', 'optional'):
+        if key in merged:
+            kwargs[key] = _bool(merged[key], where, key)
     for key in ('stop_timeout', 'kill_timeout'):
         if key in merged:
             kwargs[key] = _seconds(merged[key], where, key, minimum=0.1)
     if 'nice' in merged:
         kwargs['nice'] = _nice(merged['nice'], where, 'nice')
-    if data.get('process') is not None:
-        process = data['process']
-        if not isinstance(process, str) or not _NAME.fullmatch(process):
-            raise where.error('process', f'{process!r} is not a valid process name (letters, '
-                                         f'digits and _, not starting with a digit)')
-        if process in RESERVED_NAMES:
-            raise where.error('process', f"'{process}' is reserved for the launcher's own "
-                                         f'output')
-        if not has_package:
-            raise where.error('process', 'only a package + executable node can run in a '
-                                         'process group, not a command')
-        if not kwargs.get('ros_args', True):
-            raise where.error('process', 'a node with ros_args: false cannot run in a process '
-                                         'group')
-        if kwargs.get('args'):
-            raise where.error('process', 'a node with args cannot run in a process group (the '
-                                         'group builds the node class; args reach only main)')
-        kwargs['process'] = process
+    return kwargs
+
+
+def _environment(value: Any, where: Where) -> dict[str, str | None]:
+    """The ``env`` mapping: variable name -> string, or None to unset it."""
+    env: dict[str, str | None] = {}
+    for key, item in _mapping(value, where, 'env').items():
+        if not isinstance(key, str) or not re.fullmatch(r'[A-Za-z_][A-Za-z0-9_]*', key):
+            raise where.error('env', f'{key!r} is not a valid environment variable name')
+        if isinstance(item, bool) or not (item is None or isinstance(item, str | int | float)):
+            raise where.error(f'env.{key}', f'must be a string (or null: unset), not {item!r}')
+        env[key] = None if item is None else str(item)
+    return env
+
+
+def _process_group(process: Any, has_package: bool, kwargs: Mapping, where: Where) -> str:
+    """The ``process`` key: a valid name, and a node that a process group can build."""
+    if not isinstance(process, str) or not _NAME.fullmatch(process):
+        raise where.error('process', f'{process!r} is not a valid process name (letters, '
+                                     f'digits and _, not starting with a digit)')
+    if process in RESERVED_NAMES:
+        raise where.error('process', f"'{process}' is reserved for the launcher's own output")
+    if not has_package:
+        raise where.error('process', 'only a package + executable node can run in a '
+                                     'process group, not a command')
     if not kwargs.get('ros_args', True):
-        # A plain command takes no --ros-args: refuse what would need them; defaults of
-        # those keys do not apply to it.
-        for key in ROS_ARGS_KEYS:
-            if key in data:
-                raise where.error(key, 'needs --ros-args, but ros_args is false')
-            kwargs.pop(key, None)
-    return NodeSpec(name=name, **kwargs)
+        raise where.error('process', 'a node with ros_args: false cannot run in a process '
+                                     'group')
+    if kwargs.get('args'):
+        raise where.error('process', 'a node with args cannot run in a process group (the '
+                                     'group builds the node class; args reach only main)')
+    return process
 
 
 def parse_graph(data: Any, path: Path) -> Graph:

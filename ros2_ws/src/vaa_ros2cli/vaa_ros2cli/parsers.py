@@ -151,7 +151,17 @@ def _command(sub: argparse._SubParsersAction, name: str) -> argparse._SubParsers
 
 def _add_topic(sub: argparse._SubParsersAction) -> None:
     verbs = _command(sub, 'topic')
+    _topic_list(verbs)
+    _topic_info(verbs)
+    _topic_type(verbs)
+    _topic_find(verbs)
+    _topic_echo(verbs)
+    _topic_pub(verbs)
+    _topic_hz(verbs)
 
+
+def _topic_list(verbs: argparse._SubParsersAction) -> None:
+    """``ros2 topic list``: its options, as in Jazzy's ros2cli."""
     p = _verb(verbs, 'list', 'Output a list of available topics', 'ros_topic:list_topics')
     p.add_argument('-t', '--show-types', action='store_true',
                    help='Additionally show the topic type')
@@ -163,6 +173,9 @@ def _add_topic(sub: argparse._SubParsersAction) -> None:
                    help='List full details about each topic')
     add_node_arguments(p, LIST_SPIN_TIME)
 
+
+def _topic_info(verbs: argparse._SubParsersAction) -> None:
+    """``ros2 topic info TOPIC``: its options, as in Jazzy's ros2cli."""
     p = _verb(verbs, 'info', 'Print information about a topic', 'ros_topic:info')
     p.add_argument('topic_name', help="Name of the ROS topic to get info (e.g. '/chatter')")
     p.add_argument('-v', '--verbose', action='store_true',
@@ -171,10 +184,16 @@ def _add_topic(sub: argparse._SubParsersAction) -> None:
                         'and subscribers to this topic')
     add_node_arguments(p, LOOKUP_TIMEOUT)
 
+
+def _topic_type(verbs: argparse._SubParsersAction) -> None:
+    """``ros2 topic type TOPIC``: its options, as in Jazzy's ros2cli."""
     p = _verb(verbs, 'type', "Print a topic's type", 'ros_topic:topic_type')
     p.add_argument('topic_name', help="Name of the ROS topic to get type (e.g. '/chatter')")
     add_node_arguments(p, LOOKUP_TIMEOUT)
 
+
+def _topic_find(verbs: argparse._SubParsersAction) -> None:
+    """``ros2 topic find TYPE``: its options, as in Jazzy's ros2cli."""
     p = _verb(verbs, 'find', 'Output a list of available topics of a given type',
               'ros_topic:find')
     p.add_argument('topic_type', help="Name of the ROS topic type to filter for "
@@ -185,6 +204,9 @@ def _add_topic(sub: argparse._SubParsersAction) -> None:
                    help='Consider hidden topics as well')
     add_node_arguments(p, LIST_SPIN_TIME)
 
+
+def _topic_echo(verbs: argparse._SubParsersAction) -> None:
+    """``ros2 topic echo TOPIC [TYPE]``: its options, as in Jazzy's ros2cli."""
     p = _verb(verbs, 'echo', 'Output messages from a topic', 'ros_topic:echo')
     p.add_argument('topic_name', help="Name of the ROS topic to listen to (e.g. '/chatter')")
     p.add_argument('message_type', nargs='?',
@@ -223,6 +245,9 @@ def _add_topic(sub: argparse._SubParsersAction) -> None:
                    help='Shows the associated message info.')
     add_node_arguments(p, LOOKUP_TIMEOUT)
 
+
+def _topic_pub(verbs: argparse._SubParsersAction) -> None:
+    """``ros2 topic pub TOPIC TYPE [VALUES]``: its options, as in Jazzy's ros2cli."""
     p = _verb(verbs, 'pub', 'Publish a message to a topic', 'ros_topic:pub')
     p.add_argument('topic_name', help="Name of the ROS topic to publish to (e.g. '/chatter')")
     p.add_argument('message_type', help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
@@ -254,6 +279,9 @@ def _add_topic(sub: argparse._SubParsersAction) -> None:
     add_qos_arguments(p, 'publish', 'default')
     add_node_arguments(p, LOOKUP_TIMEOUT)
 
+
+def _topic_hz(verbs: argparse._SubParsersAction) -> None:
+    """``ros2 topic hz TOPIC``: its options, as in Jazzy's ros2cli."""
     p = _verb(verbs, 'hz', 'Print the average receiving rate to screen', 'ros_topic:hz',
               description='Print the average receiving rate to screen.\n\nnote:\n  This rate '
                           'reflects the receiving rate on subscription, which might be\n  '
