@@ -57,6 +57,7 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from vaa_common import codes
+from vaa_common.rotations import quat_to_rotmat
 
 FloatArray = NDArray[np.float64]
 Vec3 = tuple[float, float, float]
@@ -123,16 +124,7 @@ def rotate_z(yaw: float, v: ArrayLike) -> FloatArray:
 
 def rotate_body(q: Sequence[float], v: ArrayLike) -> FloatArray:
     """Rotate a body FRD vector into NED with the FRD->NED quaternion ``(w, x, y, z)``."""
-    w, x, y, z = (float(c) for c in q)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    r = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-    return r @ np.asarray(vec3(v))
-
+    return quat_to_rotmat(q) @ np.asarray(vec3(v))
 
 def _smooth(tau: float) -> tuple[float, float, float]:
     """Cubic smoothstep s, its integral and its derivative at ``tau`` in [0, 1]."""

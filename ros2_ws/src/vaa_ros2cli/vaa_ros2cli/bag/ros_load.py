@@ -22,9 +22,9 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from vaa_common.qos import CONTROL, LATCHED, SENSOR
+from vaa_common.ros_cdr import message_class
 from vaa_common.ros_node import teardown_watchdog
 from vaa_ros2cli.bag.load_profiles import PROFILES
-from vaa_ros2cli.bag.ros_record import message_class
 
 _QOS = {'sensor': SENSOR, 'control': CONTROL, 'latched': LATCHED}
 

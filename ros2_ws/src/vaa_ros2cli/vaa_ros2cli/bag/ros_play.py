@@ -35,8 +35,8 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from vaa_bag import BagMessage, iter_messages, summarize
+from vaa_common.ros_cdr import message_class
 from vaa_common.ros_node import teardown_watchdog
-from vaa_ros2cli.bag.ros_record import message_class
 from vaa_ros2cli.bag.selection import (
     TopicSelector,
     parse_remaps,

@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import importlib
 import queue
 import re
 import signal
@@ -74,6 +73,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from vaa_bag import INFINITE_NS, BagError, BagWriter, QosProfile, message_definition
 from vaa_bag.writer import DEFAULT_CHUNK_SIZE
+from vaa_common.ros_cdr import message_class
 from vaa_common.ros_node import teardown_watchdog
 from vaa_ros2cli.bag.selection import (
     SequenceTracker,
@@ -134,12 +134,6 @@ def offered_profile(qos: QoSProfile) -> QosProfile:
 
 def _never_called(data: bytes) -> None:
     """The callback of a recorded topic's subscription: nothing spins its node."""
-
-
-def message_class(type_name: str) -> type:
-    """Import the class of ``pkg/msg/Type`` (``ImportError``/``AttributeError`` if absent)."""
-    package, kind, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 class _EventPoll:
