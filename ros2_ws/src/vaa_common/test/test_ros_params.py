@@ -18,6 +18,12 @@ def test_an_integer_range_is_an_integer_range():
     assert list(d.floating_point_range) == []
 
 
+def test_a_range_has_no_step_unless_one_is_given():
+    assert descriptor('seed', 0, 9, integer=True).integer_range[0].step == 0
+    assert descriptor('seed', 0, 9, integer=True, step=1).integer_range[0].step == 1
+    assert descriptor('gain', 0.0, 1.0, step=0.25).floating_point_range[0].step == 0.25
+
+
 def test_no_bounds_give_no_range_and_one_bound_or_an_empty_range_is_an_error():
     assert list(descriptor('name').floating_point_range) == []
     with pytest.raises(ValueError, match='both bounds'):

@@ -9,7 +9,8 @@ see :mod:`vaa_common.ros_node`)::
 
 A parameter is read-only unless ``read_only=False`` (the few that ``ros2 param set``
 may change while flying). A range is integer when both bounds and the default are
-``int`` (not ``bool``), floating point otherwise.
+``int`` (not ``bool``), floating point otherwise; ``step`` is the range's step
+(0, the message default, for none).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 def descriptor(description: str, low: float | None = None, high: float | None = None, *,
                integer: bool = False, read_only: bool = True,
-               dynamic_typing: bool = False) -> ParameterDescriptor:
+               dynamic_typing: bool = False, step: float = 0) -> ParameterDescriptor:
     """A descriptor with ``description`` and, when both bounds are given, their range."""
     if (low is None) != (high is None):
         raise ValueError(f'{description!r}: give both bounds of a range or neither')
@@ -31,10 +32,11 @@ def descriptor(description: str, low: float | None = None, high: float | None = 
         if low > high:
             raise ValueError(f'{description!r}: range [{low}, {high}] is empty')
         if integer:
-            d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high))]
+            d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
+                                            step=int(step))]
         else:
             d.floating_point_range = [FloatingPointRange(from_value=float(low),
-                                                         to_value=float(high))]
+                                                         to_value=float(high), step=float(step))]
     return d
 
 
@@ -45,9 +47,9 @@ def is_integer(value: Any) -> bool:
 
 def declare(node: Any, name: str, default: Any, description: str,
             low: float | None = None, high: float | None = None, *,
-            read_only: bool = True) -> Any:
+            read_only: bool = True, step: float = 0) -> Any:
     """Declare one parameter on ``node`` with :func:`descriptor`; return its value."""
     declared = list(default) if isinstance(default, tuple) else default
     return node.declare_parameter(
         name, declared, descriptor(description, low, high, integer=is_integer(default),
-                                   read_only=read_only)).value
+                                   read_only=read_only, step=step)).value

@@ -16,17 +16,13 @@ from __future__ import annotations
 import threading
 import time
 
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from vaa_common.bag.definitions import message_definition
 from vaa_common.ros_cdr import CdrPacker, CdrUnpacker, indices, message_class
 from vaa_common.ros_node import run_node
+from vaa_common.ros_params import declare
 from vaa_tools.foxglove_bridge import (
     DEFAULT_PORT,
     MAX_RATE_HZ,
@@ -49,14 +45,10 @@ class FoxgloveBridgeNode(Node):
         super().__init__('foxglove_bridge', **node_options)
         import foxglove
 
-        host = self.declare_parameter('host', '127.0.0.1', ParameterDescriptor(
-            description='address the WebSocket server listens on', read_only=True)).value
-        port = self.declare_parameter('port', DEFAULT_PORT, ParameterDescriptor(
-            description='TCP port of the WebSocket server', read_only=True,
-            integer_range=[IntegerRange(from_value=1, to_value=65535)])).value
-        rate = self.declare_parameter('max_rate', MAX_RATE_HZ, ParameterDescriptor(
-            description='[Hz] messages per second per topic at most (0: all)', read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1000.0)])).value
+        host = declare(self, 'host', '127.0.0.1', 'address the WebSocket server listens on')
+        port = declare(self, 'port', DEFAULT_PORT, 'TCP port of the WebSocket server', 1, 65535)
+        rate = declare(self, 'max_rate', MAX_RATE_HZ,
+                       '[Hz] messages per second per topic at most (0: all)', 0.0, 1000.0)
         self._rate = float(rate)
         self._lock = threading.Lock()
         self._wanted: dict[str, int] = {}          # topic -> subscribed clients
