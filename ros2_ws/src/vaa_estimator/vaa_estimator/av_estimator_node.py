@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, MagneticField
 
@@ -28,22 +28,20 @@ from vaa_common.frames import flu_to_frd
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_local import CachedCount, LocalPublisher
 from vaa_common.ros_node import run_node
+from vaa_common.ros_params import declare
 from vaa_common.ros_raw import ImuDecoder, MagDecoder
-from vaa_estimator import ros_state
 from vaa_estimator.av_estimator import AvEstimator
+from vaa_estimator.conversions import EscDecoder, EstimatorEncoder, velocity_input
 from vaa_estimator.params import RANGES, EstimatorParameterError, EstimatorParams
 from vaa_msgs.msg import EscStatus, EstimatorState, VelocityMeasurement
 
 
-def _descriptor(name: str, default) -> ParameterDescriptor:
+def _declare(node: Node, name: str, default: Any) -> Any:
+    """Declare one EstimatorParams field: its text and range from RANGES, else its name."""
     if name in RANGES:
         low, high, text = RANGES[name]
-        if isinstance(default, int) and not isinstance(default, bool):
-            return ParameterDescriptor(description=text, read_only=True, integer_range=[
-                IntegerRange(from_value=int(low), to_value=int(high))])
-        return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
-            FloatingPointRange(from_value=float(low), to_value=float(high))])
-    return ParameterDescriptor(description=name.replace('_', ' '), read_only=True)
+        return declare(node, name, default, text, low, high)
+    return declare(node, name, default, name.replace('_', ' '))
 
 
 class AvEstimatorNode(Node):
@@ -54,21 +52,16 @@ class AvEstimatorNode(Node):
         super().__init__('av_estimator', **node_options)
         values = {}
         for f in dataclasses.fields(EstimatorParams):
-            default = f.default
-            declared = list(default) if isinstance(default, tuple) else default
-            values[f.name] = self.declare_parameter(
-                f.name, declared, _descriptor(f.name, default)).value
-            if isinstance(default, tuple):
+            values[f.name] = _declare(self, f.name, f.default)
+            if isinstance(f.default, tuple):
                 values[f.name] = tuple(float(v) for v in values[f.name])
         params = EstimatorParams(**values).validate()    # EstimatorParameterError: exit 2
-        rate = self.declare_parameter('telemetry_rate', 20.0, ParameterDescriptor(
-            description='[Hz] of /uav/estimator/telemetry, the state the radio carries '
-                        '(0 = none)', read_only=True, floating_point_range=[
-                FloatingPointRange(from_value=0.0, to_value=200.0)])).value
+        rate = declare(self, 'telemetry_rate', 20.0, '[Hz] of /uav/estimator/telemetry, the '
+                       'state the radio carries (0 = none)', 0.0, 200.0)
         self._telemetry_period = 1.0 / rate if rate > 0.0 else math.inf
         self._telemetry_next = -math.inf
         self.core = AvEstimator(params)
-        self.encoder = ros_state.EstimatorEncoder()
+        self.encoder = EstimatorEncoder()
         # in a process group the controller gets the state by a direct call (ros_local)
         self.state_pub = LocalPublisher(self, EstimatorState, '/uav/estimator/state', CONTROL)
         self.odom_pub = self.create_publisher(Odometry, '/uav/estimator/odom', CONTROL)
@@ -78,7 +71,7 @@ class AvEstimatorNode(Node):
         # The sensors come raw and are decoded without rclpy message objects (ros_raw).
         self._decode_imu = ImuDecoder()
         self._decode_mag = MagDecoder()
-        self._decode_esc = ros_state.EscDecoder()
+        self._decode_esc = EscDecoder()
         self.create_subscription(Imu, '/uav/imu', self.imu_callback, SENSOR, raw=True)
         self.create_subscription(MagneticField, '/uav/mag', self.mag_callback, SENSOR, raw=True)
         self.create_subscription(EscStatus, '/uav/esc', self.esc_callback, SENSOR, raw=True)
@@ -128,7 +121,7 @@ class AvEstimatorNode(Node):
     def velocity_callback(self, msg: VelocityMeasurement) -> None:
         """Store the inertial velocity measurement."""
         realigned = self.core.yaw_realignments
-        if not self.core.velocity(ros_state.velocity_input(msg)):
+        if not self.core.velocity(velocity_input(msg)):
             self.get_logger().warning('rejected an implausible velocity measurement',
                                       throttle_duration_sec=2.0)
         elif self.core.yaw_realignments != realigned:

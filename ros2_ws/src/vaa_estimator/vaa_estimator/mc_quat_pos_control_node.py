@@ -20,11 +20,11 @@ from __future__ import annotations
 import math
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_node import run_node
+from vaa_common.ros_params import declare
 from vaa_estimator.conversions import (
     gps_measurement,
     mocap_measurement,
@@ -86,13 +86,11 @@ class McQuatPosControlNode(Node):
         """Declare the parameters (read-only, units, ranges); return the core's and the GPS's."""
         values = {}
         for name, default, description, low, high in FLOAT_PARAMETERS:
-            values[name] = self.declare_parameter(
-                name, default, _float_descriptor(description, low, high)).value
-        use_gps = self.declare_parameter('use_gps', False, ParameterDescriptor(
-            description='Also publish /uav/gps/velocity (TwistStamped, map ENU) as SOURCE_GPS.',
-            read_only=True)).value
-        gps_std = self.declare_parameter('gps_velocity_std', 0.05, _float_descriptor(
-            'GPS velocity noise per axis [m/s], published as velocity_std.', 0.0, 10.0)).value
+            values[name] = declare(self, name, default, description, low, high)
+        use_gps = declare(self, 'use_gps', False, 'Also publish /uav/gps/velocity (TwistStamped, '
+                          'map ENU) as SOURCE_GPS.')
+        gps_std = declare(self, 'gps_velocity_std', 0.05, 'GPS velocity noise per axis [m/s], '
+                          'published as velocity_std.', 0.0, 10.0)
         return MocapVelocityParams(**values), bool(use_gps), float(gps_std)
 
     def pose_callback(self, msg: PoseStamped) -> None:
@@ -125,12 +123,6 @@ class McQuatPosControlNode(Node):
             return
         self.pub.publish(gps_measurement(v_ned, msg.header.stamp, self.gps_std,
                                          self.gps_rejected))
-
-
-def _float_descriptor(description: str, low: float, high: float) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        description=description, read_only=True,
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
 
 
 NODE_CLASS = McQuatPosControlNode  # the class a process group (vaa_common.ros_container) builds

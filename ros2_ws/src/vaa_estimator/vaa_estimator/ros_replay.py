@@ -26,7 +26,7 @@ from vaa_common.frames import FrameError, enu_to_ned, flu_to_frd, q_enu_flu_to_q
 from vaa_common.qos import CONTROL, bag_profile
 from vaa_common.ros_cdr import CdrUnpacker, indices
 from vaa_common.ros_raw import ImuDecoder, MagDecoder
-from vaa_estimator import ros_state
+from vaa_estimator import conversions as ros_state
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
 from vaa_estimator.params import EstimatorParameterError, EstimatorParams

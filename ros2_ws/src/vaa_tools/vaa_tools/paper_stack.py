@@ -29,7 +29,7 @@ from vaa_controller.flight_controller import (
     Setpoint,
 )
 from vaa_controller.supervisor import MODE_AUTO_POSITION, MODE_AUTO_VELOCITY, MODE_LAND
-from vaa_estimator import ros_state
+from vaa_estimator import conversions as ros_state
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
 from vaa_estimator.params import EstimatorParams
