@@ -6,18 +6,23 @@ so what a batch bag holds is exactly what the live node sends.
 Standard messages follow REP 103 (``map`` ENU, ``base_link`` FLU) through
 ``vaa_common.frames``; ``vaa_msgs`` keep NED/FRD. Stamps are the caller's
 time base in seconds (simulation time plus an epoch offset).
+
+The live nodes' status messages (``LinkStatus`` of radio_link) are built here
+as message objects from their cores' figures.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from builtin_interfaces.msg import Time
 
 from vaa_common.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
 from vaa_common.ros_cdr import CdrPacker
 from vaa_common.ros_cdr import stamp_parts as stamp
-from vaa_msgs.msg import TrajectorySetpoint
+from vaa_msgs.msg import LinkStatus, TrajectorySetpoint
 from vaa_sim.mission import Setpoint
 from vaa_sim.params import ImuParams, MagParams
+from vaa_sim.relay import LinkFigures
 from vaa_sim.rotation import rotation_matrix
 from vaa_sim.sensors import ImuSample, MocapSample
 from vaa_sim.simulation import EscSample, RcSample, TruthSample
@@ -142,3 +147,17 @@ class SimEncoder:
             packer = self._fsm[name] = CdrPacker('vaa_msgs/msg/FsmState', {
                 'header.frame_id': '', 'name': name, 'accepted_from': 'mission', 'message': ''})
         return packer.pack((*stamp(t), int(code), int(previous), max(0.0, now - since)))
+
+
+def link_status_message(figures: LinkFigures, stamp: Time) -> LinkStatus:
+    """vaa_msgs/LinkStatus of the radio link's figures, stamped ``stamp`` (builtin Time)."""
+    msg = LinkStatus()
+    msg.header.stamp = stamp
+    msg.link_up = figures.link_up
+    msg.forwarded = figures.forwarded
+    msg.dropped_loss = figures.dropped_loss
+    msg.dropped_rate_cap = figures.dropped_rate_cap
+    msg.dropped_link_down = figures.dropped_link_down
+    msg.mean_latency = figures.mean_latency
+    msg.mocap_rate = figures.mocap_rate
+    return msg

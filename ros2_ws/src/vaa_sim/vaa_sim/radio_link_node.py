@@ -26,32 +26,26 @@ a second; ``mean_latency`` is NaN while nothing was delivered in the last second
 
 Messages are relayed as serialized CDR (raw subscriptions), so what arrives is
 byte for byte what was sent: header stamps stay the measurement times. The
-link itself (cap, loss, latency, jitter, outages) is :mod:`vaa_sim.link`.
-Time is the node clock (``use_sim_time`` honoured) in seconds since the
-node's first clock reading, the base of ``link_down_windows``; if that clock
-jumps back (a simulation restarted) the link starts over.
-
-Delivery is event driven: one timer on the node clock is re-armed for the
-earliest in-flight message (and cancelled when none is in flight), so each
-message goes out at its delivery time, not on the next tick of a fixed
-poll. An rclpy timer polling at 1 kHz costs about a quarter of a CPU core
-on its own (measured: 26-30 % with an empty callback); this costs one
-callback per delivered message.
+link itself (cap, loss, latency, jitter, outages) is :mod:`vaa_sim.link`;
+its time base (the node clock, ``use_sim_time`` honoured, in seconds since
+the node's first clock reading, the base of ``link_down_windows``; a clock
+that jumps back starts the link over), its event-driven delivery (one timer
+re-armed for the earliest in-flight message) and the parameters' texts and
+ranges are :mod:`vaa_sim.relay`.
 """
 
 from __future__ import annotations
 
-import math
 from functools import partial
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_node import run_node
+from vaa_common.ros_params import declare, descriptor
 from vaa_msgs.msg import (
     ControllerStatus,
     EstimatorState,
@@ -59,6 +53,7 @@ from vaa_msgs.msg import (
     TrajectorySetpoint,
     VehicleCommand,
 )
+from vaa_sim.conversions import link_status_message
 from vaa_sim.link import (
     MOCAP_CHANNEL,
     STATUS_CHANNEL,
@@ -67,8 +62,8 @@ from vaa_sim.link import (
     LinkParams,
     PeriodicSchedule,
     RadioLink,
-    windows_from_flat,
 )
+from vaa_sim.relay import LINK_PARAMETERS, LinkRelay, describe, link_params
 
 #: channel, message type, subscribed topic, published topic, QoS.
 ROUTES = (
@@ -82,24 +77,6 @@ ROUTES = (
 STATUS_PERIOD_S = 1.0
 STATUS_TICK_S = 0.1   # the status timer polls a PeriodicSchedule (see there for why)
 
-_DEFAULTS = LinkParams()
-#: parameter, default, description, range.
-FLOAT_PARAMETERS = (
-    ('latency', _DEFAULTS.latency_s, 'Mean one-way delay [s].', 0.0, 1.0),
-    ('jitter', _DEFAULTS.jitter_s,
-     'Half-width of the uniform delay spread [s]; per-topic order is kept.', 0.0, 0.5),
-    ('loss_probability', _DEFAULTS.loss_probability,
-     'Probability that a message passing the rate cap is lost [-].', 0.0, 1.0),
-    ('mocap_rate_cap', _DEFAULTS.mocap_rate_cap_hz,
-     'Highest forwarded mocap rate [Hz] (40 Hz: the 3DR radio of the paper).', 0.1, 1000.0),
-    ('telemetry_rate_cap', _DEFAULTS.telemetry_rate_cap_hz,
-     'Highest forwarded /uav/estimator/state rate to the ground [Hz].', 0.1, 1000.0),
-    ('status_rate_cap', _DEFAULTS.status_rate_cap_hz,
-     'Highest forwarded /uav/control/status rate to the ground [Hz] (it is sent at 20 Hz).',
-     0.1, 1000.0),
-)
-
-
 class RadioLinkNode(Node):
     """Relays the ground-station and vehicle topics through an emulated radio link."""
 
@@ -107,11 +84,7 @@ class RadioLinkNode(Node):
         """Declare the parameters, build the link, create the routes and timers."""
         super().__init__('radio_link', **node_options)
         params, seed = self.declare_link_parameters()
-        self.link = RadioLink(params, np.random.default_rng(seed))
-        self.caps = params.rate_caps()
-        self.start_ns: int | None = None
-        self.last_ns = 0
-        self.was_up = True
+        self.relay = LinkRelay(RadioLink(params, np.random.default_rng(seed)), params.rate_caps())
         self.elapsed()
         self.pubs = {}
         for channel, msg_type, source, target, qos in ROUTES:
@@ -122,53 +95,27 @@ class RadioLinkNode(Node):
         self.status_schedule = PeriodicSchedule(STATUS_PERIOD_S, STATUS_TICK_S)
         self.delivery_timer = self.create_timer(1.0, self.deliver_callback, autostart=False)
         self.create_timer(STATUS_TICK_S, self.status_callback)
-        self.get_logger().info(
-            f'radio link: latency {params.latency_s * 1e3:.1f} +- {params.jitter_s * 1e3:.1f} ms, '
-            f'loss {params.loss_probability:.2f}, mocap cap {params.mocap_rate_cap_hz:g} Hz, '
-            f'telemetry cap {params.telemetry_rate_cap_hz:g} Hz, '
-            f'status cap {params.status_rate_cap_hz:g} Hz, '
-            f'{len(params.link_down_windows)} link-down window(s), seed {seed}')
+        self.get_logger().info(describe(params, seed))
 
     def declare_link_parameters(self) -> tuple[LinkParams, int]:
         """Declare the parameters (read-only, with units and ranges); build LinkParams."""
-        values = {}
-        for name, default, description, low, high in FLOAT_PARAMETERS:
-            descriptor = ParameterDescriptor(
-                description=description, read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
-            values[name] = self.declare_parameter(name, default, descriptor).value
-        windows_descriptor = ParameterDescriptor(
-            description='Outages [s since node start], flat: [start0, end0, start1, end1, ...].',
-            read_only=True)
+        values = {name: declare(self, name, default, description, low, high)
+                  for name, default, description, low, high in LINK_PARAMETERS}
         # An empty array has no type in YAML or on the command line: declare the type only.
-        self.declare_parameter('link_down_windows', Parameter.Type.DOUBLE_ARRAY,
-                               windows_descriptor)
+        self.declare_parameter('link_down_windows', Parameter.Type.DOUBLE_ARRAY, descriptor(
+            'Outages [s since node start], flat: [start0, end0, start1, end1, ...].'))
         windows = self.get_parameter_or(
             'link_down_windows', Parameter('link_down_windows', value=[])).value
-        seed = self.declare_parameter('seed', 0, ParameterDescriptor(
-            description='Seed of the loss and jitter draws.', read_only=True,
-            integer_range=[IntegerRange(from_value=0, to_value=2**31 - 1, step=1)])).value
-        params = LinkParams(
-            latency_s=values['latency'], jitter_s=values['jitter'],
-            loss_probability=values['loss_probability'],
-            mocap_rate_cap_hz=values['mocap_rate_cap'],
-            telemetry_rate_cap_hz=values['telemetry_rate_cap'],
-            status_rate_cap_hz=values['status_rate_cap'],
-            link_down_windows=windows_from_flat(windows or []))
-        return params, seed
+        seed = declare(self, 'seed', 0, 'Seed of the loss and jitter draws.', 0, 2**31 - 1,
+                       step=1)
+        return link_params(values, windows or []), seed
 
     def elapsed(self) -> float | None:
         """Seconds since the first clock reading; None before sim time starts."""
-        now_ns = self.get_clock().now().nanoseconds
-        if now_ns == 0:
-            return None  # use_sim_time and no /clock yet
-        if self.start_ns is None or now_ns < self.last_ns:
-            if self.start_ns is not None:
-                self.get_logger().warning('clock jumped back: the radio link starts over')
-                self.link.reset()
-            self.start_ns = now_ns
-        self.last_ns = now_ns
-        return (now_ns - self.start_ns) * 1e-9
+        t = self.relay.elapsed(self.get_clock().now().nanoseconds)
+        if self.relay.jumped_back:
+            self.get_logger().warning('clock jumped back: the radio link starts over')
+        return t
 
     def receive_callback(self, channel: str, data: bytes) -> None:
         """Hand one serialized message to the link; wake up for its delivery."""
@@ -176,7 +123,7 @@ class RadioLinkNode(Node):
         if t is None:
             return
         self.log_link_change(t)
-        if self.link.offer(channel, t, data, self.caps.get(channel)):
+        if self.relay.offer(channel, t, data):
             self.deliver(t)
 
     def deliver_callback(self) -> None:
@@ -187,24 +134,22 @@ class RadioLinkNode(Node):
 
     def deliver(self, t: float) -> None:
         """Publish what is due at ``t`` (s); re-arm the timer for the next delivery."""
-        for channel, data in self.link.due(t):
+        for channel, data in self.relay.due(t):
             self.pubs[channel].publish(data)
-        next_t = self.link.next_delivery()
-        if next_t is None:
+        wake_ns = self.relay.wake_after_ns(t)
+        if wake_ns is None:
             self.delivery_timer.cancel()
             return
-        self.delivery_timer.timer_period_ns = max(1, math.ceil((next_t - t) * 1e9))
+        self.delivery_timer.timer_period_ns = wake_ns
         self.delivery_timer.reset()
 
     def log_link_change(self, t: float) -> None:
         """Log when the link goes down or comes back."""
-        up = self.link.link_up(t)
-        if up != self.was_up:
-            self.was_up = up
-            if up:  # rclpy refuses two severities from one call site
-                self.get_logger().info(f'link up again at {t:.3f} s')
-            else:
-                self.get_logger().warning(f'link down at {t:.3f} s')
+        up = self.relay.link_change(t)
+        if up:  # rclpy refuses two severities from one call site
+            self.get_logger().info(f'link up again at {t:.3f} s')
+        elif up is not None:
+            self.get_logger().warning(f'link down at {t:.3f} s')
 
     def status_callback(self) -> None:
         """Timer tick: publish the link statistics when a status is due (once a second)."""
@@ -212,17 +157,8 @@ class RadioLinkNode(Node):
         if t is None or not self.status_schedule.due(t):
             return
         self.log_link_change(t)
-        counters = self.link.counters()
-        msg = LinkStatus()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.link_up = self.link.link_up(t)
-        msg.forwarded = counters.forwarded
-        msg.dropped_loss = counters.dropped_loss
-        msg.dropped_rate_cap = counters.dropped_rate_cap
-        msg.dropped_link_down = counters.dropped_link_down
-        msg.mean_latency = self.link.mean_latency(t)
-        msg.mocap_rate = self.link.mocap_rate(t)
-        self.status_pub.publish(msg)
+        stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(link_status_message(self.relay.status(t), stamp))
 
 
 NODE_CLASS = RadioLinkNode  # the class a process group (vaa_common.ros_container) builds
