@@ -7,19 +7,22 @@ Standard messages follow REP 103 (``map`` ENU, ``base_link`` FLU) through
 ``vaa_common.frames``; ``vaa_msgs`` keep NED/FRD. Stamps are the caller's
 time base in seconds (simulation time plus an epoch offset).
 
-The live nodes' status messages (``LinkStatus`` of radio_link) are built here
-as message objects from their cores' figures.
+The live nodes' status messages (``SimStatus`` of sim, ``LinkStatus`` of
+radio_link) and ``/clock`` are built here as message objects from their
+cores' figures; their stamps are integer nanoseconds or ``builtin_interfaces/Time``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock
 
 from vaa_common.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
 from vaa_common.ros_cdr import CdrPacker
 from vaa_common.ros_cdr import stamp_parts as stamp
-from vaa_msgs.msg import LinkStatus, TrajectorySetpoint
+from vaa_msgs.msg import LinkStatus, SimStatus, TrajectorySetpoint
+from vaa_sim.live import StatusFigures
 from vaa_sim.mission import Setpoint
 from vaa_sim.params import ImuParams, MagParams
 from vaa_sim.relay import LinkFigures
@@ -160,4 +163,32 @@ def link_status_message(figures: LinkFigures, stamp: Time) -> LinkStatus:
     msg.dropped_link_down = figures.dropped_link_down
     msg.mean_latency = figures.mean_latency
     msg.mocap_rate = figures.mocap_rate
+    return msg
+
+
+def clock_message(stamp_ns: int) -> Clock:
+    """rosgraph_msgs/Clock of a wall-clock stamp [ns] (simulation time plus the epoch)."""
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
+    return clock
+
+
+def sim_status_message(figures: StatusFigures, stamp_ns: int) -> SimStatus:
+    """vaa_msgs/SimStatus of the live simulator's figures, stamped ``stamp_ns`` [ns]."""
+    msg = SimStatus()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.mode = SimStatus.MODE_LOCKSTEP if figures.lockstep else SimStatus.MODE_REALTIME
+    msg.sim_time = figures.sim_time
+    msg.real_time_factor = figures.real_time_factor
+    msg.lockstep_engaged = figures.lockstep_engaged
+    msg.control_periods = figures.control_periods
+    msg.periods_missed = figures.periods_missed
+    msg.periods_missed_recent = figures.periods_missed_recent
+    msg.at_speed = figures.at_speed
+    msg.worst_tilt = figures.worst_tilt
+    msg.unsafe = figures.unsafe
+    msg.message = figures.message
+    msg.latency_p50 = figures.latency_p50
+    msg.latency_p99 = figures.latency_p99
+    msg.latency_max = figures.latency_max
     return msg
