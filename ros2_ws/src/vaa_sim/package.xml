@@ -11,6 +11,7 @@
   <exec_depend>vaa_msgs</exec_depend>
   <exec_depend>vaa_common</exec_depend>
   <exec_depend>vaa_bag</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>vaa_estimator</exec_depend>
   <exec_depend>vaa_controller</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -6,18 +6,26 @@ so what a batch bag holds is exactly what the live node sends.
 Standard messages follow REP 103 (``map`` ENU, ``base_link`` FLU) through
 ``vaa_common.frames``; ``vaa_msgs`` keep NED/FRD. Stamps are the caller's
 time base in seconds (simulation time plus an epoch offset).
+
+The live nodes' status messages (``SimStatus`` of sim, ``LinkStatus`` of
+radio_link) and ``/clock`` are built here as message objects from their
+cores' figures; their stamps are integer nanoseconds or ``builtin_interfaces/Time``.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock
 
 from vaa_common.frames import frd_to_flu, ned_to_enu, q_ned_frd_to_q_enu_flu
 from vaa_common.ros_cdr import CdrPacker
 from vaa_common.ros_cdr import stamp_parts as stamp
-from vaa_msgs.msg import TrajectorySetpoint
+from vaa_msgs.msg import LinkStatus, SimStatus, TrajectorySetpoint
+from vaa_sim.live import StatusFigures
 from vaa_sim.mission import Setpoint
 from vaa_sim.params import ImuParams, MagParams
+from vaa_sim.relay import LinkFigures
 from vaa_sim.rotation import rotation_matrix
 from vaa_sim.sensors import ImuSample, MocapSample
 from vaa_sim.simulation import EscSample, RcSample, TruthSample
@@ -142,3 +150,45 @@ class SimEncoder:
             packer = self._fsm[name] = CdrPacker('vaa_msgs/msg/FsmState', {
                 'header.frame_id': '', 'name': name, 'accepted_from': 'mission', 'message': ''})
         return packer.pack((*stamp(t), int(code), int(previous), max(0.0, now - since)))
+
+
+def link_status_message(figures: LinkFigures, stamp: Time) -> LinkStatus:
+    """vaa_msgs/LinkStatus of the radio link's figures, stamped ``stamp`` (builtin Time)."""
+    msg = LinkStatus()
+    msg.header.stamp = stamp
+    msg.link_up = figures.link_up
+    msg.forwarded = figures.forwarded
+    msg.dropped_loss = figures.dropped_loss
+    msg.dropped_rate_cap = figures.dropped_rate_cap
+    msg.dropped_link_down = figures.dropped_link_down
+    msg.mean_latency = figures.mean_latency
+    msg.mocap_rate = figures.mocap_rate
+    return msg
+
+
+def clock_message(stamp_ns: int) -> Clock:
+    """rosgraph_msgs/Clock of a wall-clock stamp [ns] (simulation time plus the epoch)."""
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
+    return clock
+
+
+def sim_status_message(figures: StatusFigures, stamp_ns: int) -> SimStatus:
+    """vaa_msgs/SimStatus of the live simulator's figures, stamped ``stamp_ns`` [ns]."""
+    msg = SimStatus()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.mode = SimStatus.MODE_LOCKSTEP if figures.lockstep else SimStatus.MODE_REALTIME
+    msg.sim_time = figures.sim_time
+    msg.real_time_factor = figures.real_time_factor
+    msg.lockstep_engaged = figures.lockstep_engaged
+    msg.control_periods = figures.control_periods
+    msg.periods_missed = figures.periods_missed
+    msg.periods_missed_recent = figures.periods_missed_recent
+    msg.at_speed = figures.at_speed
+    msg.worst_tilt = figures.worst_tilt
+    msg.unsafe = figures.unsafe
+    msg.message = figures.message
+    msg.latency_p50 = figures.latency_p50
+    msg.latency_p99 = figures.latency_p99
+    msg.latency_max = figures.latency_max
+    return msg

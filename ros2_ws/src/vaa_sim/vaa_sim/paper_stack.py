@@ -29,7 +29,7 @@ from vaa_controller.flight_controller import (
     Setpoint,
 )
 from vaa_controller.supervisor import MODE_AUTO_POSITION, MODE_AUTO_VELOCITY, MODE_LAND
-from vaa_estimator import ros_state
+from vaa_estimator import conversions
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
 from vaa_estimator.params import EstimatorParams
@@ -62,7 +62,7 @@ class EstimatorControllerStack:
         self._ground_since: float | None = None
         self._t_prev: float | None = None
         self.last_estimate = None
-        self._state_enc, self._vel_enc = ros_state.EstimatorEncoder(), ros_state.VelocityEncoder()
+        self._state_enc, self._vel_enc = conversions.EstimatorEncoder(), conversions.VelocityEncoder()
         self._status_enc = CdrPacker('vaa_msgs/msg/ControllerStatus',
                                      {'header.frame_id': '', 'message': ''})
         self._outbox: list[tuple[str, object, float]] = []   # (topic, what, t) until taken
