@@ -62,7 +62,8 @@ class EstimatorControllerStack:
         self._ground_since: float | None = None
         self._t_prev: float | None = None
         self.last_estimate = None
-        self._state_enc, self._vel_enc = conversions.EstimatorEncoder(), conversions.VelocityEncoder()
+        self._state_enc = conversions.EstimatorEncoder()
+        self._vel_enc = conversions.VelocityEncoder()
         self._status_enc = CdrPacker('vaa_msgs/msg/ControllerStatus',
                                      {'header.frame_id': '', 'message': ''})
         self._outbox: list[tuple[str, object, float]] = []   # (topic, what, t) until taken
