@@ -147,9 +147,12 @@ def test_the_landed_vehicle_measures_about_zero_velocity_with_the_reported_noise
           f'scatter / velocity_std {z.std(axis=0)}, max {np.abs(z).max():.1f}')
     assert np.median(speed) < 0.05
     assert np.linalg.norm(v.mean(axis=0)) < 0.005
-    # 0.5 mm Vicon noise differenced over the radio's 20/30 ms spacing: about 12 mm/s,
-    # and the reported velocity_std says so sample by sample.
-    assert np.all((std > 0.005) & (std < 0.05))
+    # 0.5 mm Vicon noise differenced over the radio's 20/30 ms spacing: 11.5 mm/s
+    # (mocap_velocity's docstring), and the reported velocity_std says so sample by sample
+    # (the z-scores below). A delivery gap on a busy machine (160 ms seen with a CPU hog)
+    # rightly gives a smaller std for that sample, so the nominal figure is the median.
+    assert np.median(std) == pytest.approx(0.0115, rel=0.3)
+    assert np.all((std > 0.0) & (std < 0.05))
     assert z.std(axis=0) == pytest.approx([1.0] * 3, abs=0.2)
     assert np.abs(z).max() < 5.5
 

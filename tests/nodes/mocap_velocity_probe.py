@@ -23,8 +23,14 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from vaa_common.qos import CONTROL, SENSOR
+
+# SENSOR's reliability with a deep queue: a recorder starved of the CPU for a second
+# (a busy 2-core machine) must not drop the poses it is there to compare with
+RECORDING = QoSProfile(depth=500, reliability=SENSOR.reliability,
+                       durability=SENSOR.durability)
 from vaa_msgs.msg import SimTruth, VelocityMeasurement
 
 
@@ -75,7 +81,7 @@ def main() -> None:
                 'attitude_valid': msg.attitude_valid, 'attitude': [q.w, q.x, q.y, q.z],
                 'velocity_std': msg.velocity_std, 'rejected': msg.rejected_samples})
 
-    node.create_subscription(PoseStamped, '/uav/mocap/pose', pose_callback, SENSOR)
+    node.create_subscription(PoseStamped, '/uav/mocap/pose', pose_callback, RECORDING)
     node.create_subscription(VelocityMeasurement, '/uav/velocity/measured',
                              measurement_callback, CONTROL)
     node.create_subscription(SimTruth, '/sim/truth', truth_callback, CONTROL)
