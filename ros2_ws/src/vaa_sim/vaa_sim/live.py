@@ -80,6 +80,31 @@ class StatusFigures:
     latency_max: float
 
 
+#: The sim node's parameters: name, default, description (``ros2 param describe``), range.
+#: All may be set while running (read_only false), as before; they take effect at start.
+SIM_PARAMETERS: tuple[tuple[str, Any, str, float | None, float | None], ...] = (
+    ('scenario', 'hover', 'scenario name or YAML path: vehicle, wind, sensors and faults '
+     '(its mission is ignored live; the ground station flies)', None, None),
+    ('seed', 0, 'random seed', 0, 2**31 - 1),
+    ('real_time_factor', 1.0, 'simulated seconds per wall-clock second (at most, in lockstep)',
+     0.1, 10.0),
+    ('actuator_timeout', 0.5, '[s] of simulated time: motors stop when no /uav/actuators '
+     'arrived for this long', 0.05, 5.0),
+    ('lockstep', True, "wait for the flight stack's command after every IMU sample (false: "
+     'free-running on the wall clock)', None, None),
+    ('lockstep_timeout', 0.5, '[s] of wall time a lockstep period waits for its command '
+     'before it is missed', 0.01, 10.0),
+    ('publish_clock', True, 'publish /clock with the simulation time (for use_sim_time)',
+     None, None),
+    ('clock_rate', 50.0, '[Hz] /clock messages per simulated second (the resolution of '
+     'sim-time timers)', 10.0, 1000.0),
+    ('stats_file', '', "write the flight's timing and referee figures as JSON here at exit "
+     "('' = none)", None, None),
+    ('fail_on_unsafe', True, 'exit with code 1 when the referee judged the flight unsafe',
+     None, None),
+)
+
+
 class LiveSim:
     """A :class:`Simulation` with its referee and control periods, as the live node runs it.
 

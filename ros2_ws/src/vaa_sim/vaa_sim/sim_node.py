@@ -28,40 +28,20 @@ import json
 import sys
 import threading
 import time
-from typing import Any
 
 import rclpy
-from geometry_msgs.msg import PoseStamped, TwistStamped
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, MagneticField
 
-from vaa_common.qos import CONTROL, SENSOR
+from vaa_common.qos import CONTROL
 from vaa_common.ros_cdr import CdrUnpacker
-from vaa_common.ros_local import CachedCount, create_local_subscription
+from vaa_common.ros_local import create_local_subscription
 from vaa_common.ros_node import run_node
 from vaa_common.ros_params import declare
-from vaa_msgs.msg import (
-    ActuatorCommand,
-    EscStatus,
-    RcInput,
-    SimStatus,
-    SimTruth,
-    TrajectorySetpoint,
-)
+from vaa_msgs.msg import ActuatorCommand, RcInput, TrajectorySetpoint
 from vaa_sim import scenario as scenarios
-from vaa_sim.conversions import SimEncoder, clock_message, sim_status_message
-from vaa_sim.live import LiveSim, report_lines
+from vaa_sim.live import SIM_PARAMETERS, LiveSim, report_lines
 from vaa_sim.params import ParameterError
-
-#: topic, type, QoS of the simulator's sensor and truth streams
-OUTPUTS = (
-    ('/uav/imu', Imu, SENSOR), ('/uav/mag', MagneticField, SENSOR),
-    ('/uav/esc', EscStatus, SENSOR), ('/uav/rc', RcInput, SENSOR),
-    ('/gs/mocap/pose', PoseStamped, SENSOR), ('/sim/truth', SimTruth, CONTROL),
-    ('/sim/truth/low_rate', SimTruth, CONTROL), ('/sim/truth/odom', Odometry, CONTROL),
-    ('/uav/gps/velocity', TwistStamped, SENSOR))
+from vaa_sim.ros_outputs import SimOutputs
 
 
 class SimNode(Node):
@@ -71,43 +51,21 @@ class SimNode(Node):
         """Declare parameters, load the scenario, create the topics and start the loop."""
         super().__init__('sim', **node_options)
 
-        def param(name: str, default: Any, text: str, low: float | None = None,
-                  high: float | None = None) -> Any:
-            return declare(self, name, default, text, low, high, read_only=False)
-
-        name = param('scenario', 'hover', 'scenario name or YAML path: vehicle, wind, sensors '
-                     'and faults (its mission is ignored live; the ground station flies)')
-        seed = int(param('seed', 0, 'random seed', 0, 2**31 - 1))
-        rtf = float(param('real_time_factor', 1.0, 'simulated seconds per wall-clock second '
-                          '(at most, in lockstep)', 0.1, 10.0))
-        actuator_timeout = float(param('actuator_timeout', 0.5, '[s] of simulated time: motors '
-                                       'stop when no /uav/actuators arrived for this long',
-                                       0.05, 5.0))
-        lockstep = bool(param('lockstep', True, 'wait for the flight stack\'s command after '
-                              'every IMU sample (false: free-running on the wall clock)'))
-        lockstep_timeout = float(param('lockstep_timeout', 0.5, '[s] of wall time a lockstep '
-                                       'period waits for its command before it is missed',
-                                       0.01, 10.0))
-        publish_clock = param('publish_clock', True, 'publish /clock with the simulation time '
-                              '(for use_sim_time)')
-        clock_rate = float(param('clock_rate', 50.0, '[Hz] /clock messages per simulated '
-                                 'second (the resolution of sim-time timers)', 10.0, 1000.0))
-        self.stats_file = str(param('stats_file', '', 'write the flight\'s timing and referee '
-                                    "figures as JSON here at exit ('' = none)"))
-        self.fail_on_unsafe = bool(param('fail_on_unsafe', True, 'exit with code 1 when the '
-                                         'referee judged the flight unsafe'))
-        self.scenario = scenarios.load(name)        # ParameterError: exit 2 (run_node)
+        p = {name: declare(self, name, default, text, low, high, read_only=False)
+             for name, default, text, low, high in SIM_PARAMETERS}
+        self.stats_file = str(p['stats_file'])
+        self.fail_on_unsafe = bool(p['fail_on_unsafe'])
+        lockstep, lockstep_timeout = bool(p['lockstep']), float(p['lockstep_timeout'])
+        seed, rtf = int(p['seed']), float(p['real_time_factor'])
+        self.scenario = scenarios.load(p['scenario'])   # ParameterError: exit 2 (run_node)
         self.exit_code = 0
         self.core = LiveSim(self.scenario, seed, real_time_factor=rtf,
-                            actuator_timeout=actuator_timeout, lockstep=lockstep,
-                            lockstep_timeout=lockstep_timeout, clock_rate=clock_rate,
+                            actuator_timeout=float(p['actuator_timeout']), lockstep=lockstep,
+                            lockstep_timeout=lockstep_timeout,
+                            clock_rate=float(p['clock_rate']),
                             wall=time.monotonic())
         self.sim = self.core.sim
-        self.encoder = SimEncoder(self.scenario.sim.imu, self.scenario.sim.mag)
-        self.pubs = {topic: self.create_publisher(msg_type, topic, qos)
-                     for topic, msg_type, qos in OUTPUTS}
-        self.clock_pub = self.create_publisher(Clock, '/clock', 10) if publish_clock else None
-        self.status_pub = self.create_publisher(SimStatus, '/sim/status', CONTROL)
+        self.outputs = SimOutputs(self, self.core, bool(p['publish_clock']))
         self._actuators = CdrUnpacker(ActuatorCommand)   # /uav/actuators comes raw
         # in a process group the controller calls actuator_callback directly (ros_local)
         create_local_subscription(self, ActuatorCommand, '/uav/actuators',
@@ -116,10 +74,6 @@ class SimNode(Node):
         self.create_subscription(TrajectorySetpoint, '/uav/setpoint', self.setpoint_callback,
                                  CONTROL)
         self._answer = threading.Event()
-        # who listens to the evaluation streams, asked every 0.5 s (asking rcl per
-        # truth sample was 1.5 % of the vehicle process)
-        self._heard = {topic: CachedCount(self.pubs[topic])
-                       for topic in ('/sim/truth', '/sim/truth/low_rate', '/sim/truth/odom')}
         self._running = True
         self._thread = threading.Thread(target=self.loop, name='sim-physics', daemon=True)
         self._thread.start()
@@ -194,7 +148,7 @@ class SimNode(Node):
                 'the controller running?); free-running until a command comes again')
 
     def _loop(self) -> None:
-        core, sim, enc, pubs, heard = self.core, self.sim, self.encoder, self.pubs, self._heard
+        core, outputs = self.core, self.outputs
         core.start(time.time_ns(), time.monotonic())
         # rclpy.ok() takes a lock: asked once per IMU period, not per 1 kHz step (it was
         # 6 % of the vehicle process's samples); destroy_node clears _running at once.
@@ -206,45 +160,13 @@ class SimNode(Node):
             if core.slipped_first:
                 self.get_logger().warning('physics cannot keep up with real time; slipping')
                 core.slipped_first = False
-            out = core.step()
-            t = core.epoch + sim.t
-            if out.imu is not None:
-                stamp_ns = core.stamp_ns()
-                if self.clock_pub is not None and core.clock_due():
-                    self.clock_pub.publish(clock_message(stamp_ns))
-                pubs['/uav/imu'].publish(enc.imu(out.imu, t))
-                core.imu_published(stamp_ns, time.monotonic())
-            if out.truth is not None:
-                core.truth(out.truth)
-                # The truth streams are for evaluation: encoded and sent only while
-                # somebody listens (a recorder, a tool); the referee reads the truth itself.
-                to_truth = heard['/sim/truth'].get()
-                to_low = core.low_rate_due() and heard['/sim/truth/low_rate'].get()
-                if to_truth or to_low:
-                    data = enc.truth(out.truth, t)
-                    if to_truth:
-                        pubs['/sim/truth'].publish(data)
-                    if to_low:
-                        pubs['/sim/truth/low_rate'].publish(data)
-                if heard['/sim/truth/odom'].get():
-                    pubs['/sim/truth/odom'].publish(enc.truth_odom(out.truth, t))
-            if out.mag is not None:
-                pubs['/uav/mag'].publish(enc.mag(out.mag[1], t))
-            if out.esc is not None:
-                pubs['/uav/esc'].publish(enc.esc(out.esc, t))
-            if out.rc is not None:
-                pubs['/uav/rc'].publish(enc.rc(out.rc, t))
-            if out.gps is not None:
-                pubs['/uav/gps/velocity'].publish(enc.gps_velocity(out.gps[1],
-                                                                   core.epoch + out.gps[0]))
-            for sample in out.mocap:
-                pubs['/gs/mocap/pose'].publish(enc.mocap(sample, core.epoch + sample.t))
-            if out.imu is not None:
+            stamp_ns = outputs.publish(core.step())
+            if stamp_ns is not None:              # an IMU period ended
                 core.period_done()
                 if not rclpy.ok():
                     break
                 if core.status_due():
-                    self.status_pub.publish(sim_status_message(core.status(), stamp_ns))
+                    outputs.status(stamp_ns)
                 if core.waits_for_command:
                     self._wait_for_command(stamp_ns)
 
