@@ -215,6 +215,7 @@ class AvEstimator:
         self.on_ground = False
         self._history: deque[tuple[float, Vec, Mat]] = deque(maxlen=_HISTORY)  # (t, v2, R1)
         self._innov_body = 0.0
+        self._saturated = False              # this step's ~v2 was saturated at velocity_gate
         self._innov_world = math.nan
         self._mag_innov = 0.0
         self._omega: Vec = _ZERO
@@ -464,79 +465,171 @@ class AvEstimator:
             self._fine_align(t, gyro, accel)
         return self._output(t)
 
-    def _step(self, t: float, dt: float, gyro: Vec, accel: Vec) -> None:   # noqa: C901
-        p = self.p
-        r1, r2, v1, v2, wind = self.r1, self.r2, self.v1, self.v2, self.wind
-        g = GRAVITY
+    def _step(self, t: float, dt: float, gyro: Vec, accel: Vec) -> None:
+        """Advance both filters by one IMU sample of ``dt`` [s] (Theorems 1 and 2).
 
-        # ---------------------------------------------------- aiding bookkeeping
+        The named steps, in order:
+
+        1. :meth:`_inertial_innovation`: ``~v2`` (10a-b), gated; None without aiding.
+        2. Filter 1, body frame: ``~V1`` (:meth:`_body_velocity_error`, eqs. 4 and 7a,
+           Remark 2), ``dV1`` (:meth:`_body_velocity_rate`, 6a, 7a, 8a) and the
+           corrected body rate of ``dR1`` (:meth:`_body_attitude_rate`, 6c, 7b, 8b).
+        3. Filter 2, inertial frame: ``dv2`` (:meth:`_inertial_velocity_rate`, 9a,
+           10b, 11a) and the corrected body rate of ``dR2``
+           (:meth:`_inertial_attitude_rate`, 9b, 10a, 11b).
+        4. :meth:`_add_to_slow_window` and, once per ``SLOW_EVERY`` samples, the
+           biases, scales and wind (:meth:`_slow_states`: 6d-f, 9c-f, 9d).
+        5. :meth:`_integrate`: Euler steps of V1 and v2, exponential-map steps of R1, R2.
+
+        The attitude corrections both filters share (the mocap tilt pinning, the yaw
+        rate of 7c / 21 and the coupling ``vee Pa(R1 R2^T)`` of 8b / 11b, the last
+        two held for a slow window) are evaluated here, once per sample.
+        """
+        p = self.p
+        v_err = self._inertial_innovation(t)       # may restart self.v2 from the measurement
+        r1, r2, v1, v2, wind = self.r1, self.r2, self.v1, self.v2, self.wind
+
+        # ---------------------------------------------------- Filter 1 (body frame)
+        b1w, b1a = self.b1w, self.b1a
+        w1_frd = (gyro[0] - b1w[0], gyro[1] - b1w[1], gyro[2] - b1w[2])      # Omega - b1w
+        a1_frd = (accel[0] - b1a[0], accel[1] - b1a[1], accel[2] - b1a[2])   # a - b1a
+        self.on_ground = self._detect_ground(t)
+        v_drag = (None if self.on_ground           # the ground, not the rotors, holds it up
+                  else body_velocity_from_drag(a1_frd, self.drag.value, p.thrust_accel_min))
+        e1_frd = self._body_velocity_error(v_drag, v_err, r1, v1, v2, wind)
+        dv1 = self._body_velocity_rate(w1_frd, a1_frd, e1_frd, v_err, r1, v1, v2, wind)
+        mocap_fresh = self._mocap_fresh(t)
+        if mocap_fresh and p.k_vicon_tilt > 0.0:                          # world frame
+            tilt_ned, tilt_bias_rate_ned = self._mocap_tilt()
+        else:
+            tilt_ned = tilt_bias_rate_ned = _ZERO
+        if self._slow_n == 0:   # yaw and coupling corrections, held for SLOW_EVERY steps
+            self._yaw_rate_held = self._yaw_corrections(t, r1, mocap_fresh)
+            self._pa_held = so3.vee_pa_product_t(r1, r2) if p.k1_rc or p.k2_rc else _ZERO
+        omega1_frd = self._body_attitude_rate(w1_frd, e1_frd, v_err, tilt_ned, r1)
+
+        # ---------------------------------------------------- Filter 2 (inertial frame)
+        b2a = self.b2a
+        r2a_ned = so3.mul_vec(r2, (accel[0] - b2a[0], accel[1] - b2a[1],
+                                   accel[2] - b2a[2]))                   # R2 (a - b2a)
+        r1v1_ned = so3.mul_vec(r1, v1)                                   # R1 V1 (wind, 11a)
+        dv2 = self._inertial_velocity_rate(r2a_ned, r1v1_ned, v_err, v2, wind)
+        omega2_frd = self._inertial_attitude_rate(gyro, v_err, tilt_ned, r2)
+
+        # ---------------------------------------------------- biases, scales, wind
+        self._add_to_slow_window(dt, e1_frd, tilt_bias_rate_ned, v_err, v2, r1v1_ned, a1_frd,
+                                 v_drag is not None)
+        if self._slow_n == SLOW_EVERY:
+            self._slow_states(self._slow_dt, mocap_fresh, v_err, self._saturated, r2a_ned)
+            self._reset_slow_sums()
+        if self._steps % 20 == 0:         # clamp the biases (cheap enough at 10 Hz)
+            self._clamp_biases()
+
+        self._integrate(t, dt, dv1, dv2, omega1_frd, omega2_frd)
+        self._omega = w1_frd
+
+    def _inertial_innovation(self, t: float) -> Vec | None:
+        """``~v2 = v2_hat(t_meas) - v_meas`` [m/s, NED], Filter 2's innovation (10a-b), or None.
+
+        None without a fresh mocap/GPS velocity (no aiding). The estimate is taken
+        at the measurement's own stamp (the history), so latency does not bias it.
+        When aiding is (re)gained, and when the estimate has stayed beyond
+        ``5 velocity_gate`` for ``gate_reset_time``, v2 restarts from the measurement:
+        ``self.v2`` is overwritten (counted in ``aiding_resets``). Beyond
+        ``velocity_gate`` the innovation is saturated, not rejected (a large
+        innovation after a bad start or a long dropout is information: it turns the
+        attitude; mc_quat_pos_control has already refused implausible samples), and
+        ``self._saturated`` keeps the biases from integrating it. Also sets the
+        aiding flag and ``innovation_world``.
+        """
+        p = self.p
         meas = self._vel
         fresh = (meas is not None and meas.velocity_ned is not None
                  and 0.0 <= t - meas.t <= p.aiding_timeout)
-        v_err: Vec | None = None                 # ~v2 = v2_hat(t_meas) - v_meas
-        saturated = False                        # biases do not integrate a saturated innovation
+        v_err: Vec | None = None
+        saturated = False
         if fresh:
             vm = meas.velocity_ned
-            if not self._fresh_prev:             # aiding (re)gained: restart from the measurement
+            restart = not self._fresh_prev       # aiding (re)gained: restart from the measurement
+            if restart:
                 self.aiding_resets += self._ever_aided
                 self._ever_aided = True
-                v2 = (vm[0], vm[1], vm[2])
                 self._history.clear()
                 self._past_cache = None
                 self._tilt_cache = None
-            past_v2 = self._past_values(meas)[0]
+            past_v2 = self._past_values(meas)[0]  # after a restart: the v2 before it (see report)
+            if restart:
+                self.v2 = (vm[0], vm[1], vm[2])
             e = (past_v2[0] - vm[0], past_v2[1] - vm[1], past_v2[2] - vm[2])
             norm = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
             if norm > p.velocity_gate:
-                # Saturate, do not reject: a large innovation after a bad start or a long
-                # dropout is information (it turns the attitude); mc_quat_pos_control has
-                # already refused implausible samples. Diverged far: restart v2 (counted).
                 if self._gate_since is None:
                     self._gate_since = t
                     self.rejected_velocity += 1
                 if norm > 5.0 * p.velocity_gate and t - self._gate_since >= p.gate_reset_time:
-                    v2 = (vm[0], vm[1], vm[2])
+                    self.v2 = (vm[0], vm[1], vm[2])   # diverged far: restart v2 (counted)
                     self._history.clear()
                     self._gate_since = None
                     self.aiding_resets += 1
                     e = _ZERO
                 else:
-                    k = p.velocity_gate / norm
-                    e = (e[0] * k, e[1] * k, e[2] * k)
+                    scale = p.velocity_gate / norm
+                    e = (e[0] * scale, e[1] * scale, e[2] * scale)
                 saturated = True
             else:
                 self._gate_since = None
             v_err = e
             self._vel_consumed_t = meas.t
         self._fresh_prev = fresh
-        aiding = v_err is not None
-        self._aiding = aiding
+        self._aiding = v_err is not None
+        self._saturated = saturated
         self._innov_world = (math.sqrt(v_err[0] ** 2 + v_err[1] ** 2 + v_err[2] ** 2)
                              if v_err is not None else math.nan)
+        return v_err
 
-        # ---------------------------------------------------- Filter 1 (body frame)
-        w1 = (gyro[0] - self.b1w[0], gyro[1] - self.b1w[1], gyro[2] - self.b1w[2])
-        a1 = (accel[0] - self.b1a[0], accel[1] - self.b1a[1], accel[2] - self.b1a[2])
-        c = self.drag.value
-        self.on_ground = self._detect_ground(t)
-        v_drag = (None if self.on_ground           # the ground, not the rotors, holds it up
-                  else body_velocity_from_drag(a1, c, p.thrust_accel_min))      # eq. 4
-        e1 = [0.0, 0.0, 0.0]                                              # ~V1
+    def _body_velocity_error(self, v_drag: tuple[float, float] | None, v_err: Vec | None,
+                             r1: Mat, v1: Vec, v2: Vec, wind: Vec) -> Vec:
+        """``~V1 = V1_hat - V1_meas`` [m/s, FRD], Filter 1's velocity innovation (7a).
+
+        ``V1_meas,xy`` is the drag model's ``a_xy / (c a_z)`` (eq. 4; no error where
+        there is none: on the ground or at low thrust). ``V1_meas,z`` is
+        ``(R1^T (v_meas - W))_z`` with ``v_meas = v2 - ~v2`` while aided (Remark 2);
+        without aiding there is no V_z measurement (see :meth:`_body_velocity_rate`).
+        Also sets ``innovation_body``.
+        """
         if v_drag is not None:
-            e1[0] = v1[0] - v_drag[0]
-            e1[1] = v1[1] - v_drag[1]
-        leak_z = 0.0                          # [m/s^2] along the world vertical, see below
-        if v_err is not None:                 # Remark 2: V_z from the rotated inertial velocity
-            # (R1^T (v_meas - W))_z, v_meas ~ v2 - ~v2
-            e1[2] = v1[2] - (r1[2] * (v2[0] - v_err[0] - wind[0])
-                             + r1[5] * (v2[1] - v_err[1] - wind[1])
-                             + r1[8] * (v2[2] - v_err[2] - wind[2]))
+            ex = v1[0] - v_drag[0]
+            ey = v1[1] - v_drag[1]
+        else:
+            ex = ey = 0.0
+        if v_err is not None:
+            ez = v1[2] - (r1[2] * (v2[0] - v_err[0] - wind[0])
+                          + r1[5] * (v2[1] - v_err[1] - wind[1])
+                          + r1[8] * (v2[2] - v_err[2] - wind[2]))
+        else:
+            ez = 0.0
+        self._innov_body = math.sqrt(ex ** 2 + ey ** 2 + ez ** 2)
+        return (ex, ey, ez)
+
+    def _body_velocity_rate(self, w1_frd: Vec, a1_frd: Vec, e1_frd: Vec, v_err: Vec | None,
+                            r1: Mat, v1: Vec, v2: Vec, wind: Vec) -> Vec:
+        """``dV1`` [m/s^2, FRD] (6a with 7a and 8a).
+
+        ``dV1 = -(Omega - b1w) x V1 + g u1 R1^T e3 + (a - b1a) - k1v ~V1 - k1vc D1vc``,
+        ``D1vc = V1 - R1^T (v2 - W)`` (8a), with ``k1vc`` the ground gain on the
+        ground and zero without aiding. Without aiding the air-relative climb rate
+        ``(R1 V1)_z`` instead leaks to zero at ``vz_leak`` along ``R1^T e3`` (there
+        is no barometer).
+        """
+        p = self.p
+        aiding = v_err is not None
+        d0, d1, d2 = r1[6], r1[7], r1[8]                                  # R1^T e3
+        if aiding:
+            leak_z = 0.0                      # [m/s^2] along the world vertical
         else:   # no V_z measurement: the air-relative climb rate (R1 V1)_z relaxes to 0
             leak_z = p.vz_leak * (r1[6] * v1[0] + r1[7] * v1[1] + r1[8] * v1[2])
-        self._innov_body = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-        down1 = (r1[6], r1[7], r1[8])                                     # R1^T e3
-        gu1 = g * self.u1
-        wxv = so3.cross(w1, v1)
+        g_times_u1 = GRAVITY * self.u1
+        wxv = so3.cross(w1_frd, v1)
         k1v = p.k1_v
         k1vc = p.k1_vc_ground if self.on_ground else (p.k1_vc if aiding else 0.0)
         if k1vc:
@@ -544,107 +637,149 @@ class AvEstimator:
             d1vc = (v1[0] - rel[0], v1[1] - rel[1], v1[2] - rel[2])
         else:
             d1vc = _ZERO
-        dv1 = (-wxv[0] + gu1 * down1[0] + a1[0] - k1v * e1[0] - k1vc * d1vc[0] - leak_z * down1[0],
-               -wxv[1] + gu1 * down1[1] + a1[1] - k1v * e1[1] - k1vc * d1vc[1] - leak_z * down1[1],
-               -wxv[2] + gu1 * down1[2] + a1[2] - k1v * e1[2] - k1vc * d1vc[2] - leak_z * down1[2])
-        # attitude innovation (7b), world frame: D1r = (g/u1) (R1 ~V1) x e3
-        gu = g / self.u1
-        re1x = r1[0] * e1[0] + r1[1] * e1[1] + r1[2] * e1[2]              # (R1 ~V1)_x
-        re1y = r1[3] * e1[0] + r1[4] * e1[1] + r1[5] * e1[2]              # (R1 ~V1)_y
-        d1r = (gu * re1y, -gu * re1x, 0.0)
+        a, e = a1_frd, e1_frd
+        return (-wxv[0] + g_times_u1 * d0 + a[0] - k1v * e[0] - k1vc * d1vc[0] - leak_z * d0,
+                -wxv[1] + g_times_u1 * d1 + a[1] - k1v * e[1] - k1vc * d1vc[1] - leak_z * d1,
+                -wxv[2] + g_times_u1 * d2 + a[2] - k1v * e[2] - k1vc * d1vc[2] - leak_z * d2)
+
+    def _body_attitude_rate(self, w1_frd: Vec, e1_frd: Vec, v_err: Vec | None, tilt_ned: Vec,
+                            r1: Mat) -> Vec:
+        """The body rate [rad/s, FRD] of ``dR1 = R1 [omega1]x`` (6c with 7b and 8b).
+
+        ``omega1 = (Omega - b1w) + R1^T c1``, the world-frame correction
+        ``c1 = -k1r D1r - k1rc vee Pa(R1 R2^T) + tilt + yaw``: the attitude
+        innovation ``D1r = (g/u1) (R1 ~V1) x e3`` (7b, ``k1r_aided`` while aided),
+        the coupling to Filter 2 (8b, aided only; held for the slow window), the
+        roll/pitch pinning to the mocap and the yaw rate of 7c / 21 (held).
+        """
+        p = self.p
+        aiding = v_err is not None
+        e = e1_frd
+        g_over_u1 = GRAVITY / self.u1
+        re1x = r1[0] * e[0] + r1[1] * e[1] + r1[2] * e[2]                 # (R1 ~V1)_x
+        re1y = r1[3] * e[0] + r1[4] * e[1] + r1[5] * e[2]                 # (R1 ~V1)_y
+        d1r = (g_over_u1 * re1y, -g_over_u1 * re1x, 0.0)
         k1r = p.k1_r_aided if aiding else p.k1_r
         cx, cy, cz = -k1r * d1r[0], -k1r * d1r[1], 0.0                    # world-frame rate
-        mocap_fresh = self._mocap_fresh(t)
-        if mocap_fresh and p.k_vicon_tilt > 0.0:                          # world frame
-            tilt, tilt_bias_rate = self._mocap_tilt()
-        else:
-            tilt = tilt_bias_rate = _ZERO
-        if self._slow_n == 0:   # yaw and coupling corrections, held for SLOW_EVERY steps
-            self._yaw_rate_held = self._yaw_corrections(t, r1, mocap_fresh)
-            self._pa_held = so3.vee_pa_product_t(r1, r2) if p.k1_rc or p.k2_rc else _ZERO
-        yaw_rate1, pa = self._yaw_rate_held, self._pa_held
         k1rc = p.k1_rc
         if aiding and k1rc:     # eq. 8b: the coupling Pa(R1 R2^T)
+            pa = self._pa_held
             cx -= k1rc * pa[0]
             cy -= k1rc * pa[1]
             cz -= k1rc * pa[2]
-        corr1_body = so3.mul_t_vec(r1, (cx + tilt[0], cy + tilt[1], cz + yaw_rate1))
-        omega1 = (w1[0] + corr1_body[0], w1[1] + corr1_body[1], w1[2] + corr1_body[2])
+        corr1_frd = so3.mul_t_vec(r1, (cx + tilt_ned[0], cy + tilt_ned[1],
+                                       cz + self._yaw_rate_held))
+        return (w1_frd[0] + corr1_frd[0], w1_frd[1] + corr1_frd[1], w1_frd[2] + corr1_frd[2])
 
-        # ---------------------------------------------------- Filter 2 (inertial frame)
-        w2 = (gyro[0] - self.b2w[0], gyro[1] - self.b2w[1], gyro[2] - self.b2w[2])
-        a2 = (accel[0] - self.b2a[0], accel[1] - self.b2a[1], accel[2] - self.b2a[2])
-        r2a = so3.mul_vec(r2, a2)
-        r1v1 = so3.mul_vec(r1, v1)                                        # R1 V1 (wind, 11a)
+    def _inertial_velocity_rate(self, r2a_ned: Vec, r1v1_ned: Vec, v_err: Vec | None,
+                                v2: Vec, wind: Vec) -> Vec:
+        """``dv2`` [m/s^2, NED] (9a with 10b and 11a).
+
+        ``dv2 = R2 (a - b2a) + g u2 e3 - k2v ~v2 - k2vc ((v2 - W) - R1 V1)``; the
+        coupling gain is ``k2_vc`` while aided, ``coupling_dropout`` without (Filter 2
+        then follows Filter 1, Sec. 6.3).
+        """
+        p = self.p
         e2 = v_err if v_err is not None else _ZERO
-        k2vc = p.k2_vc if aiding else p.coupling_dropout
-        gu2 = g * self.u2
+        k2vc = p.k2_vc if v_err is not None else p.coupling_dropout
+        g_times_u2 = GRAVITY * self.u2
         k2v = p.k2_v
+        ra = r2a_ned
         if k2vc:
-            d2vc = (v2[0] - wind[0] - r1v1[0], v2[1] - wind[1] - r1v1[1],
-                    v2[2] - wind[2] - r1v1[2])
-            dv2 = (r2a[0] - k2v * e2[0] - k2vc * d2vc[0],
-                   r2a[1] - k2v * e2[1] - k2vc * d2vc[1],
-                   r2a[2] + gu2 - k2v * e2[2] - k2vc * d2vc[2])
-        else:
-            dv2 = (r2a[0] - k2v * e2[0], r2a[1] - k2v * e2[1], r2a[2] + gu2 - k2v * e2[2])
-        gu_2 = g / self.u2
-        d2r = (gu_2 * e2[1], -gu_2 * e2[0], 0.0)                           # ~v2 x e3
-        k2rc = p.k2_rc if aiding else p.coupling_dropout
-        # vee(Pa(R2 R1^T)) = -vee(Pa(R1 R2^T)) (the transpose)
-        pa2 = (-pa[0], -pa[1], -pa[2]) if k2rc else _ZERO
-        k2r = p.k2_r
-        corr2 = (-k2r * d2r[0] - k2rc * pa2[0] + tilt[0], -k2r * d2r[1] - k2rc * pa2[1] + tilt[1],
-                 -k2rc * pa2[2] + (yaw_rate1 if aiding else 0.0))
-        corr2_body = so3.mul_t_vec(r2, corr2)
-        omega2 = (w2[0] + corr2_body[0], w2[1] + corr2_body[1], w2[2] + corr2_body[2])
+            d2vc = (v2[0] - wind[0] - r1v1_ned[0], v2[1] - wind[1] - r1v1_ned[1],
+                    v2[2] - wind[2] - r1v1_ned[2])
+            return (ra[0] - k2v * e2[0] - k2vc * d2vc[0],
+                    ra[1] - k2v * e2[1] - k2vc * d2vc[1],
+                    ra[2] + g_times_u2 - k2v * e2[2] - k2vc * d2vc[2])
+        return (ra[0] - k2v * e2[0], ra[1] - k2v * e2[1], ra[2] + g_times_u2 - k2v * e2[2])
 
-        # ---------------------------------------------------- biases, scales, wind
+    def _inertial_attitude_rate(self, gyro: Vec, v_err: Vec | None, tilt_ned: Vec,
+                                r2: Mat) -> Vec:
+        """The body rate [rad/s, FRD] of ``dR2 = R2 [omega2]x`` (9b with 10a and 11b).
+
+        ``omega2 = (Omega - b2w) + R2^T c2``, the world-frame correction
+        ``c2 = -k2r D2r - k2rc vee Pa(R2 R1^T) + tilt + yaw``: the attitude
+        innovation ``D2r = (g/u2) ~v2 x e3`` (10a), the coupling to Filter 1 (11b;
+        ``vee Pa(R2 R1^T) = -vee Pa(R1 R2^T)``, the held one; gain
+        ``coupling_dropout`` without aiding), the mocap tilt pinning and, while
+        aided, Filter 1's held yaw rate.
+        """
+        p = self.p
+        aiding = v_err is not None
+        b2w = self.b2w
+        w2_frd = (gyro[0] - b2w[0], gyro[1] - b2w[1], gyro[2] - b2w[2])    # Omega - b2w
+        e2 = v_err if v_err is not None else _ZERO
+        g_over_u2 = GRAVITY / self.u2
+        d2r = (g_over_u2 * e2[1], -g_over_u2 * e2[0], 0.0)                # (g/u2) ~v2 x e3
+        k2rc = p.k2_rc if aiding else p.coupling_dropout
+        pa = self._pa_held
+        pa2 = (-pa[0], -pa[1], -pa[2]) if k2rc else _ZERO                 # vee Pa(R2 R1^T)
+        k2r = p.k2_r
+        corr2_ned = (-k2r * d2r[0] - k2rc * pa2[0] + tilt_ned[0],
+                     -k2r * d2r[1] - k2rc * pa2[1] + tilt_ned[1],
+                     -k2rc * pa2[2] + (self._yaw_rate_held if aiding else 0.0))
+        corr2_frd = so3.mul_t_vec(r2, corr2_ned)
+        return (w2_frd[0] + corr2_frd[0], w2_frd[1] + corr2_frd[1], w2_frd[2] + corr2_frd[2])
+
+    def _add_to_slow_window(self, dt: float, e1_frd: Vec, tilt_bias_rate_ned: Vec,
+                            v_err: Vec | None, v2: Vec, r1v1_ned: Vec, a1_frd: Vec,
+                            drag_measured: bool) -> None:
+        """Add this sample to the slow window's sums, whose means the slow states take.
+
+        ``~V1`` (noisy: the drag model), the mocap gyro-bias rate (world x, y) and,
+        while aided, ``~v2`` and the wind's target ``v2 - R1 V1`` (9d, horizontal);
+        the specific force ``a - b1a`` of the drag fit where the drag model measured
+        (``drag_measured``) and the innovation is not saturated.
+        """
         self._slow_dt += dt
         self._slow_n += 1
-        # the slow states take the means over their window of what changes faster
-        s = self._sum_e1                 # ~V1 (noisy: the drag model)
-        s[0] += e1[0]
-        s[1] += e1[1]
-        s[2] += e1[2]
+        s = self._sum_e1                 # ~V1
+        s[0] += e1_frd[0]
+        s[1] += e1_frd[1]
+        s[2] += e1_frd[2]
         s = self._sum_bias_rate          # the mocap gyro-bias rate (world x, y)
-        s[0] += tilt_bias_rate[0]
-        s[1] += tilt_bias_rate[1]
+        s[0] += tilt_bias_rate_ned[0]
+        s[1] += tilt_bias_rate_ned[1]
         if v_err is not None:
             s = self._sum_e2             # ~v2
             s[0] += v_err[0]
             s[1] += v_err[1]
             s[2] += v_err[2]
             s = self._sum_wind_target    # the wind's target v2 - R1 V1 (9d), horizontal
-            s[0] += v2[0] - r1v1[0]
-            s[1] += v2[1] - r1v1[1]
+            s[0] += v2[0] - r1v1_ned[0]
+            s[1] += v2[1] - r1v1_ned[1]
             self._n_aided += 1
-            if not saturated and v_drag is not None:   # the drag fit's specific force
+            if not self._saturated and drag_measured:   # the drag fit's specific force
                 s = self._sum_drag_accel
-                s[0] += a1[0]
-                s[1] += a1[1]
-                s[2] += a1[2]
+                s[0] += a1_frd[0]
+                s[1] += a1_frd[1]
+                s[2] += a1_frd[2]
                 self._n_drag += 1
-        if self._slow_n == SLOW_EVERY:
-            self._slow_states(self._slow_dt, mocap_fresh, v_err, saturated, down1, r2a)
-            self._reset_slow_sums()
 
-        if self._steps % 20 == 0:         # clamp the biases (cheap enough at 10 Hz)
-            self.b1w = _clamp(self.b1w, p.gyro_bias_max)
-            self.b2w = _clamp(self.b2w, p.gyro_bias_max)
-            self.b1a = _clamp(self.b1a, p.accel_bias_max)
-            self.b2a = _clamp(self.b2a, p.accel_bias_max)
+    def _clamp_biases(self) -> None:
+        """Clamp both filters' biases to ``gyro_bias_max`` and ``accel_bias_max``."""
+        p = self.p
+        self.b1w = _clamp(self.b1w, p.gyro_bias_max)
+        self.b2w = _clamp(self.b2w, p.gyro_bias_max)
+        self.b1a = _clamp(self.b1a, p.accel_bias_max)
+        self.b2a = _clamp(self.b2a, p.accel_bias_max)
 
-        # ---------------------------------------------------- integrate
+    def _integrate(self, t: float, dt: float, dv1: Vec, dv2: Vec, omega1_frd: Vec,
+                   omega2_frd: Vec) -> None:
+        """One step of ``dt``: Euler for V1 and v2, the exponential map for R1 and R2.
+
+        ``R <- R exp([omega]x dt)`` (6c, 9b), re-orthonormalised every 200 steps;
+        the new (t, v2, R1) goes into the history of delayed measurements.
+        """
+        v1, v2 = self.v1, self.v2
         self.v1 = (v1[0] + dt * dv1[0], v1[1] + dt * dv1[1], v1[2] + dt * dv1[2])
         self.v2 = (v2[0] + dt * dv2[0], v2[1] + dt * dv2[1], v2[2] + dt * dv2[2])
-        self.r1 = so3.step(r1, omega1, dt)
-        self.r2 = so3.step(r2, omega2, dt)
+        self.r1 = so3.step(self.r1, omega1_frd, dt)
+        self.r2 = so3.step(self.r2, omega2_frd, dt)
         self._steps += 1
         if self._steps % 200 == 0:
             self.r1 = so3.orthonormalize(self.r1)
             self.r2 = so3.orthonormalize(self.r2)
-        self._omega = w1
         self._history.append((t, self.v2, self.r1))
 
     def _reset_slow_sums(self) -> None:
@@ -659,8 +794,8 @@ class AvEstimator:
         self._n_drag = 0
 
     def _slow_states(self, dt: float, mocap_fresh: bool, v_err: Vec | None,
-                     saturated: bool, down1: Vec, r2a: Vec) -> None:
-        """Biases, scales and wind (6e-f, 6d, 9d, 11a) over ``dt``: ``SLOW_EVERY`` IMU samples.
+                     saturated: bool, r2a_ned: Vec) -> None:
+        """Biases, scales and wind (6d-f, 9c-f, 9d) over ``dt``: ``SLOW_EVERY`` IMU samples.
 
         These states move with time constants of seconds, so they are
         integrated at a quarter of the IMU rate, as PX4 EKF2 fuses slower than
@@ -673,94 +808,155 @@ class AvEstimator:
         ``_reset_slow_sums``. Sampled
         instead, the mocap-lost tilt and yaw of the foreign set were up to 0.1
         and 0.3 deg worse.
+
+        In order: whether the accelerometer bias is observable
+        (:meth:`_accel_bias_observability`); Filter 1's biases and scale
+        (:meth:`_body_slow_states`); then, aided and not saturated, Filter 2's
+        (:meth:`_inertial_slow_states`, with the wind and the drag fit), or, without
+        aiding, Filter 2's biases follow Filter 1's (:meth:`_inertial_biases_follow`).
+        """
+        aiding = v_err is not None
+        inv_n = 1.0 / SLOW_EVERY
+        s = self._sum_e1
+        e1_frd = (s[0] * inv_n, s[1] * inv_n, s[2] * inv_n)            # mean ~V1
+        s = self._sum_bias_rate
+        bias_rate_ned = (s[0] * inv_n, s[1] * inv_n, self._yaw_bias_rate)   # mean, world
+        pinned, observable = self._accel_bias_observability(dt, mocap_fresh, aiding, r2a_ned)
+        self._body_slow_states(dt, aiding, e1_frd, bias_rate_ned)
+        if aiding and not saturated:
+            self._inertial_slow_states(dt, pinned, observable, bias_rate_ned)
+        elif not aiding:
+            self._inertial_biases_follow(dt)
+
+    def _accel_bias_observability(self, dt: float, mocap_fresh: bool, aiding: bool,
+                                  r2a_ned: Vec) -> tuple[bool, bool]:
+        """(pinned, observable): may the accelerometer bias integrate now (6e, 9e)?
+
+        Observable while aided with the tilt pinned by the mocap attitude, or with a
+        horizontal acceleration (``|R2 (a - b2a)|_xy`` low-passed over 2 s) of at
+        least ``accel_excitation``: a tilt error then shows in the vertical velocity.
+        Otherwise the bias is indistinguishable from tilt and is held.
         """
         p = self.p
-        g = GRAVITY
-        r1, r2, wind = self.r1, self.r2, self.wind
-        aiding = v_err is not None
-        k = 1.0 / SLOW_EVERY
-        s = self._sum_e1
-        e1 = (s[0] * k, s[1] * k, s[2] * k)                           # mean ~V1
-        s = self._sum_bias_rate
-        brw = (s[0] * k, s[1] * k, self._yaw_bias_rate)              # mean bias rate, world
-        yaw_bias = so3.mul_t_vec(r1, brw)              # gyro-bias rate from mocap/mag, body
-        # Accelerometer bias: observable with the tilt pinned by the mocap attitude, or from
-        # horizontal acceleration (a tilt error then shows in the vertical velocity);
-        # otherwise it is indistinguishable from tilt and is held.
-        self._excitation += min(1.0, dt / 2.0) * (math.hypot(r2a[0], r2a[1]) - self._excitation)
+        self._excitation += min(1.0, dt / 2.0) * (math.hypot(r2a_ned[0], r2a_ned[1])
+                                                  - self._excitation)
         pinned = p.k_vicon_tilt > 0.0 and mocap_fresh
         observable = aiding and (pinned or self._excitation >= p.accel_excitation)
         self._accel_bias_observable = observable
-        kbac = p.k_bac
-        if aiding:   # Filter 2's biases see no wind: Filter 1 takes them (docs/ESTIMATOR.md)
-            b1a, b2a, kb = self.b1a, self.b2a, dt * kbac
-            self.b1a = (b1a[0] + kb * (b2a[0] - b1a[0]), b1a[1] + kb * (b2a[1] - b1a[1]),
-                        b1a[2] + kb * (b2a[2] - b1a[2]))
+        return pinned, observable
+
+    def _body_slow_states(self, dt: float, aiding: bool, e1_frd: Vec,
+                          bias_rate_ned: Vec) -> None:
+        """Filter 1's biases (6e, 6f) and gravity scale u1 (6d) over ``dt``.
+
+        Aided, Filter 2's biases see no wind and are the better ones
+        (docs/ESTIMATOR.md): ``db1a = k_bac (b2a - b1a)``, ``db1w = k_bwc (b2w -
+        b1w)``. Without aiding, ``db1a = k1_ba ~V1`` only while c is known (held
+        while it is a guess) and ``db1w = k1_bw R1^T D1r`` (7b, the body-frame form
+        of 6f) of the mean innovation. Both gyro biases add the mocap/magnetometer
+        bias rate (``bias_rate_ned`` in the body frame).
+        ``du1 = -k1_u g ~V1 . R1^T e3``, kept within [0.8, 1.2].
+        """
+        p = self.p
+        r1 = self.r1
+        yaw_bias_frd = so3.mul_t_vec(r1, bias_rate_ned)   # gyro-bias rate from mocap/mag
+        if aiding:
+            b1a, b2a, step_bac = self.b1a, self.b2a, dt * p.k_bac
+            self.b1a = (b1a[0] + step_bac * (b2a[0] - b1a[0]),
+                        b1a[1] + step_bac * (b2a[1] - b1a[1]),
+                        b1a[2] + step_bac * (b2a[2] - b1a[2]))
         elif self.drag.known:                             # held while c is a guess
-            kb = dt * p.k1_ba
+            step_1ba = dt * p.k1_ba
             b1a = self.b1a
-            self.b1a = (b1a[0] + kb * e1[0], b1a[1] + kb * e1[1], b1a[2] + kb * e1[2])
+            self.b1a = (b1a[0] + step_1ba * e1_frd[0], b1a[1] + step_1ba * e1_frd[1],
+                        b1a[2] + step_1ba * e1_frd[2])
         b1w = self.b1w
-        if aiding:   # Filter 2's (wind-free) bias is the better one; see docs/ESTIMATOR.md
-            b2w, kb = self.b2w, dt * p.k_bwc
-            self.b1w = (b1w[0] + kb * (b2w[0] - b1w[0]) + dt * yaw_bias[0],
-                        b1w[1] + kb * (b2w[1] - b1w[1]) + dt * yaw_bias[1],
-                        b1w[2] + kb * (b2w[2] - b1w[2]) + dt * yaw_bias[2])
+        if aiding:
+            b2w, step_bwc = self.b2w, dt * p.k_bwc
+            self.b1w = (b1w[0] + step_bwc * (b2w[0] - b1w[0]) + dt * yaw_bias_frd[0],
+                        b1w[1] + step_bwc * (b2w[1] - b1w[1]) + dt * yaw_bias_frd[1],
+                        b1w[2] + step_bwc * (b2w[2] - b1w[2]) + dt * yaw_bias_frd[2])
         else:
-            kb = p.k1_bw
-            if kb:   # R1^T D1r (7b) of the mean innovation
-                gu = g / self.u1
-                d1r = (gu * (r1[3] * e1[0] + r1[4] * e1[1] + r1[5] * e1[2]),
-                       -gu * (r1[0] * e1[0] + r1[1] * e1[1] + r1[2] * e1[2]), 0.0)
-                d1r_body = so3.mul_t_vec(r1, d1r)
+            k1_bw = p.k1_bw
+            if k1_bw:   # R1^T D1r (7b) of the mean innovation
+                g_over_u1 = GRAVITY / self.u1
+                e = e1_frd
+                d1r_ned = (g_over_u1 * (r1[3] * e[0] + r1[4] * e[1] + r1[5] * e[2]),
+                           -g_over_u1 * (r1[0] * e[0] + r1[1] * e[1] + r1[2] * e[2]), 0.0)
+                d1r_frd = so3.mul_t_vec(r1, d1r_ned)
             else:
-                d1r_body = _ZERO
-            self.b1w = (b1w[0] + dt * (kb * d1r_body[0] + yaw_bias[0]),
-                        b1w[1] + dt * (kb * d1r_body[1] + yaw_bias[1]),
-                        b1w[2] + dt * (kb * d1r_body[2] + yaw_bias[2]))
-        self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * g * (
-            e1[0] * down1[0] + e1[1] * down1[1] + e1[2] * down1[2])))
-        if v_err is not None and not saturated:
-            k = 1.0 / self._n_aided      # the aided steps of the window (>= 1: this one)
-            s = self._sum_e2
-            e2 = (s[0] * k, s[1] * k, s[2] * k)                       # mean ~v2
-            s = self._sum_wind_target
-            target = (s[0] * k, s[1] * k)                             # mean v2 - R1 V1
-            gu_2 = g / self.u2
-            e2_body = so3.mul_t_vec(r2, e2)
-            d2r_body = (gu_2 * (r2[0] * e2[1] - r2[3] * e2[0]),             # R2^T D2r
-                        gu_2 * (r2[1] * e2[1] - r2[4] * e2[0]),
-                        gu_2 * (r2[2] * e2[1] - r2[5] * e2[0]))
-            if observable:
-                kb = dt * (p.k2_ba_pinned if pinned else p.k2_ba)
-                self.b2a = (self.b2a[0] + kb * e2_body[0], self.b2a[1] + kb * e2_body[1],
-                            self.b2a[2] + kb * e2_body[2])
-            yaw_bias2 = so3.mul_t_vec(r2, brw)
-            kb = p.k2_bw
-            self.b2w = (self.b2w[0] + dt * (kb * d2r_body[0] + yaw_bias2[0]),
-                        self.b2w[1] + dt * (kb * d2r_body[1] + yaw_bias2[1]),
-                        self.b2w[2] + dt * (kb * d2r_body[2] + yaw_bias2[2]))
-            self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * g * e2[2]))
-            kw = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
-            self.wind = (wind[0] - dt * kw * (wind[0] - target[0]),
-                         wind[1] - dt * kw * (wind[1] - target[1]), 0.0)
-            # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
-            # decides whether Filter 1 uses the result. Only windows aided throughout.
-            if p.drag_adapt and self._n_drag == SLOW_EVERY:
-                k = 1.0 / SLOW_EVERY
-                s = self._sum_drag_accel
-                self.drag.update(dt, (s[0] * k, s[1] * k, s[2] * k), self.v2, r1,
-                                 SLOW_EVERY)   # v2: aided and current, unlike the raw mocap
-            else:
-                self.drag.adapting = False
-        elif v_err is None:   # Filter 2's biases follow Filter 1's
-            self.drag.adapting = False   # frozen without aiding: Filter 1 keeps the last c
-            b1w, b2w, kb = self.b1w, self.b2w, dt * p.k_bwc
-            self.b2w = (b2w[0] + kb * (b1w[0] - b2w[0]), b2w[1] + kb * (b1w[1] - b2w[1]),
-                        b2w[2] + kb * (b1w[2] - b2w[2]))
-            b1a, b2a, kb = self.b1a, self.b2a, dt * kbac
-            self.b2a = (b2a[0] + kb * (b1a[0] - b2a[0]), b2a[1] + kb * (b1a[1] - b2a[1]),
-                        b2a[2] + kb * (b1a[2] - b2a[2]))
+                d1r_frd = _ZERO
+            self.b1w = (b1w[0] + dt * (k1_bw * d1r_frd[0] + yaw_bias_frd[0]),
+                        b1w[1] + dt * (k1_bw * d1r_frd[1] + yaw_bias_frd[1]),
+                        b1w[2] + dt * (k1_bw * d1r_frd[2] + yaw_bias_frd[2]))
+        e = e1_frd
+        self.u1 = min(1.2, max(0.8, self.u1 - dt * p.k1_u * GRAVITY * (
+            e[0] * r1[6] + e[1] * r1[7] + e[2] * r1[8])))
+
+    def _inertial_slow_states(self, dt: float, pinned: bool, observable: bool,
+                              bias_rate_ned: Vec) -> None:
+        """Filter 2's biases (9e, 9f), scale u2 (9c), the wind (9d) and the drag fit.
+
+        Over ``dt``, aided and not saturated, on the window's means of the aided
+        samples: ``db2a = k2ba R2^T ~v2`` while observable (``k2_ba_pinned`` when the
+        mocap pins the tilt); ``db2w = k2_bw R2^T D2r`` with ``D2r = (g/u2) ~v2 x e3``
+        (10a), plus the mocap/magnetometer bias rate; ``du2 = -k2_u g ~v2 . e3``
+        within [0.8, 1.2]; ``dW = -k_w (W - (v2 - R1 V1))``, horizontal only
+        (``K_r e3 = 0`` hides W_z) and frozen on the ground. The drag fit
+        (:class:`DragEstimator`, c and the wind jointly) takes only windows aided
+        throughout.
+        """
+        p = self.p
+        r1, r2, wind = self.r1, self.r2, self.wind
+        inv_aided = 1.0 / self._n_aided      # the aided steps of the window (>= 1: this one)
+        s = self._sum_e2
+        e2_ned = (s[0] * inv_aided, s[1] * inv_aided, s[2] * inv_aided)        # mean ~v2
+        s = self._sum_wind_target
+        target_ned = (s[0] * inv_aided, s[1] * inv_aided)                # mean v2 - R1 V1
+        g_over_u2 = GRAVITY / self.u2
+        e = e2_ned
+        e2_frd = so3.mul_t_vec(r2, e2_ned)
+        d2r_frd = (g_over_u2 * (r2[0] * e[1] - r2[3] * e[0]),                # R2^T D2r
+                   g_over_u2 * (r2[1] * e[1] - r2[4] * e[0]),
+                   g_over_u2 * (r2[2] * e[1] - r2[5] * e[0]))
+        if observable:
+            step_2ba = dt * (p.k2_ba_pinned if pinned else p.k2_ba)
+            b2a = self.b2a
+            self.b2a = (b2a[0] + step_2ba * e2_frd[0], b2a[1] + step_2ba * e2_frd[1],
+                        b2a[2] + step_2ba * e2_frd[2])
+        yaw_bias_frd = so3.mul_t_vec(r2, bias_rate_ned)
+        k2_bw = p.k2_bw
+        b2w = self.b2w
+        self.b2w = (b2w[0] + dt * (k2_bw * d2r_frd[0] + yaw_bias_frd[0]),
+                    b2w[1] + dt * (k2_bw * d2r_frd[1] + yaw_bias_frd[1]),
+                    b2w[2] + dt * (k2_bw * d2r_frd[2] + yaw_bias_frd[2]))
+        self.u2 = min(1.2, max(0.8, self.u2 - dt * p.k2_u * GRAVITY * e2_ned[2]))
+        k_w = 0.0 if self.on_ground else p.k_w   # horizontal only: K_r e3 = 0 hides W_z
+        self.wind = (wind[0] - dt * k_w * (wind[0] - target_ned[0]),
+                     wind[1] - dt * k_w * (wind[1] - target_ned[1]), 0.0)
+        # in any wind: the fit has the wind as unknowns (DragEstimator); its confidence
+        # decides whether Filter 1 uses the result. Only windows aided throughout.
+        if p.drag_adapt and self._n_drag == SLOW_EVERY:
+            inv_n = 1.0 / SLOW_EVERY
+            s = self._sum_drag_accel
+            self.drag.update(dt, (s[0] * inv_n, s[1] * inv_n, s[2] * inv_n), self.v2, r1,
+                             SLOW_EVERY)   # v2: aided and current, unlike the raw mocap
+        else:
+            self.drag.adapting = False
+
+    def _inertial_biases_follow(self, dt: float) -> None:
+        """Without aiding, Filter 2's biases follow Filter 1's (``k_bwc``, ``k_bac``).
+
+        The drag fit is frozen meanwhile: Filter 1 keeps the last c (Sec. 6.3).
+        """
+        p = self.p
+        self.drag.adapting = False
+        b1w, b2w, step_bwc = self.b1w, self.b2w, dt * p.k_bwc
+        self.b2w = (b2w[0] + step_bwc * (b1w[0] - b2w[0]), b2w[1] + step_bwc * (b1w[1] - b2w[1]),
+                    b2w[2] + step_bwc * (b1w[2] - b2w[2]))
+        b1a, b2a, step_bac = self.b1a, self.b2a, dt * p.k_bac
+        self.b2a = (b2a[0] + step_bac * (b1a[0] - b2a[0]), b2a[1] + step_bac * (b1a[1] - b2a[1]),
+                    b2a[2] + step_bac * (b1a[2] - b2a[2]))
 
     def _position(self, t: float) -> Vec:
         meas = self._vel
@@ -828,10 +1024,10 @@ class AvEstimator:
             p = self.p
             assert self._vel is not None and self._mocap_r is not None
             e = so3.vee_pa_product_t(self._mocap_r, self._past_values(self._vel)[2])
-            k, kb = p.k_vicon_tilt, p.k_vicon_bias
-            bias_rate = ((-kb * e[0], -kb * e[1], 0.0) if abs(e[0]) < 0.05 and abs(e[1]) < 0.05
-                         else _ZERO)
-            self._tilt_cache = ((k * e[0], k * e[1], 0.0), bias_rate)
+            k_tilt, k_bias = p.k_vicon_tilt, p.k_vicon_bias
+            bias_rate = ((-k_bias * e[0], -k_bias * e[1], 0.0)
+                         if abs(e[0]) < 0.05 and abs(e[1]) < 0.05 else _ZERO)
+            self._tilt_cache = ((k_tilt * e[0], k_tilt * e[1], 0.0), bias_rate)
         return self._tilt_cache
 
     def _yaw_corrections(self, t: float, r1: Mat, mocap_fresh: bool) -> float:
