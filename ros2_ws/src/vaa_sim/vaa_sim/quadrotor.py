@@ -204,9 +204,48 @@ class Quadrotor:
         return f0 * im, f1 * im, f2 * im
 
     def _physics(self, dt: float, thrust_command, armed: bool, wind_ned) -> None:
+        """Advance the true state by one physics period ``dt`` [s] (paper Sec. 2, eqs. 1-3).
+
+        The named steps, in order: :meth:`_motor_lag` (``dT_i/dt``);
+        :meth:`_rotation_floats` (R from q); :meth:`_air_velocity`
+        (``V_air = R^T (v - wind)``); :meth:`_body_force` (thrust ``-T e3``, rotor drag
+        ``D = -T K_r V_air``, parasitic drag, over m); :meth:`_world_acceleration`
+        (``R f + g e3``); the ground contact (at rest while the ground carries the
+        weight, else lift-off); :meth:`_integrate_translation` (semi-implicit
+        Euler); :meth:`_rotor_torques` and :meth:`_integrate_body_rate` (``J dw =
+        tau - w x J w``, midpoint); :meth:`_integrate_attitude` (exponential map);
+        :meth:`_touchdown` when the step ends at or below z = 0.
+        """
+        th = self._motor_lag(dt, thrust_command, armed)
+        r = self._rotation_floats()
+        vb0, vb1, vb2 = self._air_velocity(r, wind_ned)
+        self.v_air = [vb0, vb1, vb2]
+        f0, f1, f2 = self._body_force(th, vb0, vb1, vb2)
+        acc0, acc1, acc2 = self._world_acceleration(r, f0, f1, f2)
+        if self.landed:
+            if acc2 >= 0.0:            # the ground carries the weight: stay at rest
+                self._rest_on_ground()
+                return
+            self.landed = False        # thrust exceeds weight: lift off
+        self.f = [f0, f1, f2]
+        self.a = [acc0, acc1, acc2]
+        self._integrate_translation(dt, acc0, acc1, acc2)
+        w_before = self.w
+        tx, ty, tz = self._rotor_torques(th)
+        self._integrate_body_rate(dt, tx, ty, tz)
+        self._integrate_attitude(dt, w_before, self.w)
+        if self.p[2] >= 0.0:           # touchdown: an impulse stops the vehicle in this step
+            self._touchdown(dt)
+
+    def _motor_lag(self, dt: float, thrust_command, armed: bool) -> list[float]:
+        """Motor thrusts [N] after ``dt``: ``dT_i/dt = (T_i,cmd - T_i) / tau_m``, exactly.
+
+        The command is clipped to [min_thrust, max_thrust] and scaled by the motor's
+        efficiency (fault injection); disarmed, it is zero. Updates ``self.thrust``
+        in place and returns it.
+        """
         p = self.params
-        # Motor lag, exact first-order discretisation; disarmed -> commanded zero.
-        alpha = 1.0 - math.exp(-dt / p.motor_time_constant)
+        alpha = 1.0 - math.exp(-dt / p.motor_time_constant)   # exact first-order step
         th = self.thrust
         for i in range(4):
             cmd = 0.0
@@ -214,43 +253,36 @@ class Quadrotor:
                 cmd = min(max(float(thrust_command[i]), p.min_thrust), p.max_thrust)
                 cmd *= self.motor_efficiency[i]
             th[i] += alpha * (cmd - th[i])
+        return th
 
-        # Rotation matrix R (FRD -> NED) from q.
+    def _rotation_floats(self) -> tuple[float, float, float, float, float, float, float,
+                                        float, float]:
+        """R (FRD -> NED) of the current attitude q, row-major, as 9 floats."""
         qw, qx, qy, qz = self.q
-        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-        r01 = 2.0 * (qx * qy - qw * qz)
-        r02 = 2.0 * (qx * qz + qw * qy)
-        r10 = 2.0 * (qx * qy + qw * qz)
-        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-        r12 = 2.0 * (qy * qz - qw * qx)
-        r20 = 2.0 * (qx * qz - qw * qy)
-        r21 = 2.0 * (qy * qz + qw * qx)
-        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        return (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qw * qz),
+                2.0 * (qx * qz + qw * qy),
+                2.0 * (qx * qy + qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz),
+                2.0 * (qy * qz - qw * qx),
+                2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx),
+                1.0 - 2.0 * (qx * qx + qy * qy))
 
-        # Air-relative body velocity V_air = R^T (v - wind).
-        ax_, ay_, az_ = (self.v[0] - wind_ned[0], self.v[1] - wind_ned[1],
-                         self.v[2] - wind_ned[2])
-        vb0 = r00 * ax_ + r10 * ay_ + r20 * az_
-        vb1 = r01 * ax_ + r11 * ay_ + r21 * az_
-        vb2 = r02 * ax_ + r12 * ay_ + r22 * az_
-        self.v_air = [vb0, vb1, vb2]
+    def _air_velocity(self, r, wind_ned) -> tuple[float, float, float]:
+        """Air-relative body velocity [m/s, FRD]: ``V_air = R^T (v - wind)``."""
+        v = self.v
+        dv0, dv1, dv2 = v[0] - wind_ned[0], v[1] - wind_ned[1], v[2] - wind_ned[2]
+        return (r[0] * dv0 + r[3] * dv1 + r[6] * dv2,
+                r[1] * dv0 + r[4] * dv1 + r[7] * dv2,
+                r[2] * dv0 + r[5] * dv1 + r[8] * dv2)
 
-        # Body force / m: thrust -T e3, rotor drag D = -T K_r V_air, parasitic drag.
-        f0, f1, f2 = self._body_force(th, vb0, vb1, vb2)
+    @staticmethod
+    def _world_acceleration(r, f0: float, f1: float, f2: float) -> tuple[float, float, float]:
+        """World acceleration [m/s^2, NED] ``a = R f + g e3`` of the specific force f (FRD)."""
+        return (r[0] * f0 + r[1] * f1 + r[2] * f2,
+                r[3] * f0 + r[4] * f1 + r[5] * f2,
+                r[6] * f0 + r[7] * f1 + r[8] * f2 + GRAVITY)
 
-        # World acceleration a = R f + g e3.
-        acc0 = r00 * f0 + r01 * f1 + r02 * f2
-        acc1 = r10 * f0 + r11 * f1 + r12 * f2
-        acc2 = r20 * f0 + r21 * f1 + r22 * f2 + GRAVITY
-
-        if self.landed:
-            if acc2 >= 0.0:            # the ground carries the weight: stay at rest
-                self._rest_on_ground()
-                return
-            self.landed = False        # thrust exceeds weight: lift off
-
-        self.f = [f0, f1, f2]
-        self.a = [acc0, acc1, acc2]
+    def _integrate_translation(self, dt: float, acc0: float, acc1: float, acc2: float) -> None:
+        """Semi-implicit Euler: v += a dt, then p += v dt with the new v (NED)."""
         v = self.v
         v[0] += acc0 * dt
         v[1] += acc1 * dt
@@ -260,14 +292,24 @@ class Quadrotor:
         pos[1] += v[1] * dt
         pos[2] += v[2] * dt
 
-        # Torques: r_i x (-T_i e3) = (-y_i T_i, x_i T_i, 0); reaction s_i k_m T_i about z.
+    def _rotor_torques(self, th) -> tuple[float, float, float]:
+        """Body torque [N m, FRD] of the thrusts: ``sum_i r_i x (-T_i e3) + s_i k_m T_i e3``.
+
+        ``r_i x (-T_i e3) = (-y_i T_i, x_i T_i, 0)``; the rotor reaction
+        ``s_i k_m T_i`` acts about z.
+        """
         tx = ty = tz = 0.0
         for (rx, ry, km), t_i in zip(self._rotors, th, strict=True):
             tx -= ry * t_i
             ty += rx * t_i
             tz += km * t_i
+        return tx, ty, tz
 
-        # Euler's equations J dw = tau - w x J w, midpoint step.
+    def _integrate_body_rate(self, dt: float, tx: float, ty: float, tz: float) -> None:
+        """Euler's equations ``J dw/dt = tau - w x J w`` (J diagonal), one midpoint step.
+
+        Sets ``self.w`` to a new list (the caller keeps the old one).
+        """
         jx, jy, jz = self._j
         w0, w1, w2 = self.w
         d0 = (tx - (w1 * jz * w2 - w2 * jy * w1)) / jx
@@ -279,8 +321,15 @@ class Quadrotor:
         n2 = w2 + dt * (tz - (m0 * jy * m1 - m1 * jx * m0)) / jz
         self.w = [n0, n1, n2]
 
-        # Attitude: q <- q * exp(w_avg dt / 2), then renormalise.
-        h0, h1, h2 = 0.5 * dt * (w0 + n0), 0.5 * dt * (w1 + n1), 0.5 * dt * (w2 + n2)
+    def _integrate_attitude(self, dt: float, w_before, w_after) -> None:
+        """``q <- q exp(w_avg dt / 2)`` with the step's mean body rate, then renormalised.
+
+        Exact for a constant rate over the step.
+        """
+        qw, qx, qy, qz = self.q
+        h0 = 0.5 * dt * (w_before[0] + w_after[0])
+        h1 = 0.5 * dt * (w_before[1] + w_after[1])
+        h2 = 0.5 * dt * (w_before[2] + w_after[2])
         angle = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
         if angle > 1e-12:
             sc = math.sin(0.5 * angle) / angle
@@ -294,26 +343,31 @@ class Quadrotor:
         norm = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
         self.q = [nw / norm, nx / norm, ny / norm, nz / norm]
 
-        if pos[2] >= 0.0:              # touchdown: an impulse stops the vehicle in this step
-            if v[2] > CRASH_SPEED:
-                self.crashed = True
-            self.landed = True
-            q_before = np.array(self.q)
-            v_before = list(v)
-            self._rest_on_ground()
-            # The IMU feels the impulse: the velocity change as specific force, and the
-            # snap to level as a body rate, over this step (R is level-with-yaw now).
-            r_after = rotation.rotation_matrix(np.array(self.q))
-            impact = r_after.T @ (np.array([-v_before[0], -v_before[1], -v_before[2]]) / dt
-                                  - np.array([0.0, 0.0, GRAVITY]))
-            self.f = [float(x) for x in impact]
-            dq = rotation.multiply(q_before * np.array([1.0, -1.0, -1.0, -1.0]),
-                                   np.array(self.q))
-            if dq[0] < 0.0:
-                dq = -dq
-            angle = 2.0 * math.atan2(math.sqrt(float(dq[1:] @ dq[1:])), float(dq[0]))
-            axis = dq[1:] / max(math.sqrt(float(dq[1:] @ dq[1:])), 1e-12)
-            self.w = [float(x) for x in axis * angle / dt]
+    def _touchdown(self, dt: float) -> None:
+        """Stop the vehicle on the ground within this step; the IMU feels the impulse.
+
+        Faster than ``CRASH_SPEED`` down is a crash. The velocity change shows as
+        specific force and the snap to level (yaw kept) as a body rate, over ``dt``
+        (R is level-with-yaw after :meth:`_rest_on_ground`).
+        """
+        v = self.v
+        if v[2] > CRASH_SPEED:
+            self.crashed = True
+        self.landed = True
+        q_before = np.array(self.q)
+        v_before = list(v)
+        self._rest_on_ground()
+        r_after = rotation.rotation_matrix(np.array(self.q))
+        impact = r_after.T @ (np.array([-v_before[0], -v_before[1], -v_before[2]]) / dt
+                              - np.array([0.0, 0.0, GRAVITY]))
+        self.f = [float(x) for x in impact]
+        dq = rotation.multiply(q_before * np.array([1.0, -1.0, -1.0, -1.0]),
+                               np.array(self.q))
+        if dq[0] < 0.0:
+            dq = -dq
+        angle = 2.0 * math.atan2(math.sqrt(float(dq[1:] @ dq[1:])), float(dq[0]))
+        axis = dq[1:] / max(math.sqrt(float(dq[1:] @ dq[1:])), 1e-12)
+        self.w = [float(x) for x in axis * angle / dt]
 
     def _rest_on_ground(self) -> None:
         """Hold the vehicle still and level on z = 0, keeping its yaw."""
@@ -331,6 +385,13 @@ def _quat_from_yaw_and_down(yaw: float, down_frd) -> Array:
 
     The third row of R is world down seen in the body, ``(-sin pitch,
     cos pitch sin roll, cos pitch cos roll)``, independent of the yaw.
+
+    ``vaa_common.so3.from_yaw_and_down`` does the same for the estimator; this
+    copy stays on purpose (docs/FRAMES.md): the simulator makes the truth the
+    estimator is judged against, so it shares none of the estimator's rotation
+    code, and a convention bug there cannot cancel out here. It is built from
+    ``vaa_sim.rotation`` (Euler angles composed as quaternions), not the
+    estimator's matrix construction.
     """
     d = np.asarray(down_frd, dtype=float)
     d = d / np.linalg.norm(d)
