@@ -115,14 +115,15 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
            perturb: Callable[[float, AvEstimator], None] | None = None) -> ReplayResult:
     """Replay ``in_bag`` into a new bag ``out_bag``; ``topics`` maps imu/mag/mocap/esc to names.
 
+    The steps: check the bags (:func:`_check_bags`), read the parameters and the
+    wanted topics, read and sort the input messages (:func:`_read_events`), run
+    every message through its core into the output bag (:class:`_ReplayLoop`),
+    and sum up where the time went.
+
     ``perturb(t, core)``, if given, is called before every IMU step (tests use it to
     start the filters from a bad attitude mid-flight).
     """
-    in_bag, out_bag = Path(in_bag), Path(out_bag)
-    if not in_bag.is_dir():
-        raise ReplayError(f'{in_bag}: no such bag directory')
-    if out_bag.exists():
-        raise ReplayError(f'{out_bag} already exists; choose a new output bag')
+    in_bag, out_bag = _check_bags(in_bag, out_bag)
     params, mocap_params = load_params(params_file)
     wanted = _wanted(in_bag, topics)
     wall0 = time.perf_counter()
@@ -131,63 +132,117 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
         raise ReplayError(f'{in_bag}: no IMU messages on {topics["imu"]}')
     read_time = time.perf_counter() - wall0
 
-    core = AvEstimator(params)
-    mocap = MocapVelocity(mocap_params)
-    state_enc, vel_enc = ros_state.EstimatorEncoder(), ros_state.VelocityEncoder()
-    counts = dict.fromkeys(OUTPUTS, 0)
-    first_t = events[0][0]
-    span = max(events[-1][0] - first_t, 1e-9)
-    initialized_at = None
-    core_time = filter_time = mocap_time = 0.0
-    perf = time.perf_counter
+    loop = _ReplayLoop(AvEstimator(params), MocapVelocity(mocap_params), perturb)
     with BagWriter(out_bag) as bag:
         for topic, type_name in OUTPUTS.items():
             bag.add_topic(topic, type_name, bag_profile(CONTROL))
-        for n, (t, ns, kind, sample) in enumerate(events):
-            if kind == 'imu':
-                _, gyro, accel = sample
-                if perturb is not None:
-                    perturb(t, core)
-                c0 = perf()
-                out = core.imu(t, gyro, accel)
-                c1 = perf()
-                core_time += c1 - c0
-                if out.initialized and initialized_at is None:
-                    initialized_at = t - first_t
-                bag.write('/uav/estimator/state', state_enc.state(out), ns)
-                bag.write('/uav/estimator/odom', state_enc.odom(out), ns)
-                counts['/uav/estimator/state'] += 1
-                counts['/uav/estimator/odom'] += 1
-            elif kind == 'mag':
-                c0 = perf()
-                core.mag(*sample)
-                filter_time += perf() - c0
-            elif kind == 'esc':
-                c0 = perf()
-                core.esc(*sample)
-                filter_time += perf() - c0
-            else:
-                position_ned, q = sample
-                c0 = perf()
-                res = mocap.update(t, position_ned, q)
-                mocap_time += perf() - c0
-                if res.accepted:
-                    bag.write('/uav/velocity/measured', vel_enc.mocap(res), ns)
-                    counts['/uav/velocity/measured'] += 1
-                    c0 = perf()
-                    core.velocity(_velocity_input(t, res))
-                    filter_time += perf() - c0
-            if progress is not None and n % 2000 == 0:
-                progress((t - first_t) / span)
+        loop.run(events, bag, progress)
     if progress is not None:
         progress(1.0)
-    steps = max(counts['/uav/estimator/state'], 1)
     wall = time.perf_counter() - wall0
-    filters = core_time + filter_time
-    split = {'read': read_time, 'filters': filters, 'mocap velocity': mocap_time,
-             'write': wall - read_time - filters - mocap_time}
-    return ReplayResult(counts, wall, span, initialized_at, core.rejected_imu,
-                        core.rejected_velocity, core_time / steps * 1e6, split)
+    return loop.result(wall, read_time)
+
+
+def _check_bags(in_bag: str | Path, out_bag: str | Path) -> tuple[Path, Path]:
+    """(input, output) as paths: the input a directory, the output not there yet."""
+    in_bag, out_bag = Path(in_bag), Path(out_bag)
+    if not in_bag.is_dir():
+        raise ReplayError(f'{in_bag}: no such bag directory')
+    if out_bag.exists():
+        raise ReplayError(f'{out_bag} already exists; choose a new output bag')
+    return in_bag, out_bag
+
+
+class _ReplayLoop:
+    """The replay's per-message steps: each input through its core, the outputs into the bag.
+
+    IMU samples go through :meth:`AvEstimator.imu` (timed alone: the core's time per
+    step) and become an EstimatorState and an Odometry; magnetometer and ESC
+    samples are stored in the core; a pose goes through mc_quat_pos_control's
+    core (:class:`MocapVelocity`) and, when accepted, becomes a
+    VelocityMeasurement and the core's velocity input. Everything is stamped and
+    logged at the input's header stamp.
+    """
+
+    def __init__(self, core: AvEstimator, mocap: MocapVelocity,
+                 perturb: Callable[[float, AvEstimator], None] | None):
+        """Start with empty counts and timers."""
+        self.core = core
+        self.mocap = mocap
+        self.perturb = perturb
+        self.state_enc = ros_state.EstimatorEncoder()
+        self.vel_enc = ros_state.VelocityEncoder()
+        self.counts = dict.fromkeys(OUTPUTS, 0)
+        self.first_t = 0.0
+        self.span = 1e-9                 # [s] of data
+        self.initialized_at: float | None = None
+        self.core_time = 0.0             # [s] in AvEstimator.imu
+        self.filter_time = 0.0           # [s] in AvEstimator.mag, .esc, .velocity
+        self.mocap_time = 0.0            # [s] in MocapVelocity.update
+
+    def run(self, events: list[tuple[float, int, str, Any]], bag: BagWriter,
+            progress: Callable[[float], None] | None) -> None:
+        """Every event (``(t, stamp_ns, kind, sample)``, sorted; at least one) into ``bag``."""
+        self.first_t = first_t = events[0][0]
+        self.span = span = max(events[-1][0] - first_t, 1e-9)
+        for n, (t, ns, kind, sample) in enumerate(events):
+            if kind == 'imu':
+                self._imu(t, ns, sample, bag)
+            elif kind == 'mag':
+                self._sensor(self.core.mag, sample)
+            elif kind == 'esc':
+                self._sensor(self.core.esc, sample)
+            else:
+                self._pose(t, ns, sample, bag)
+            if progress is not None and n % 2000 == 0:
+                progress((t - first_t) / span)
+
+    def _imu(self, t: float, ns: int, sample: Any, bag: BagWriter) -> None:
+        """One estimator step; its EstimatorState and Odometry into the bag."""
+        _, gyro, accel = sample
+        core = self.core
+        if self.perturb is not None:
+            self.perturb(t, core)
+        c0 = time.perf_counter()
+        out = core.imu(t, gyro, accel)
+        c1 = time.perf_counter()
+        self.core_time += c1 - c0
+        if out.initialized and self.initialized_at is None:
+            self.initialized_at = t - self.first_t
+        enc, counts = self.state_enc, self.counts
+        bag.write('/uav/estimator/state', enc.state(out), ns)
+        bag.write('/uav/estimator/odom', enc.odom(out), ns)
+        counts['/uav/estimator/state'] += 1
+        counts['/uav/estimator/odom'] += 1
+
+    def _sensor(self, store: Callable[..., bool], sample: Any) -> None:
+        """A magnetometer or ESC sample into the core (``AvEstimator.mag`` or ``.esc``)."""
+        c0 = time.perf_counter()
+        store(*sample)
+        self.filter_time += time.perf_counter() - c0
+
+    def _pose(self, t: float, ns: int, sample: Any, bag: BagWriter) -> None:
+        """A mocap pose: velocity by mc_quat_pos_control's core; if accepted, out and in."""
+        position_ned, q = sample
+        c0 = time.perf_counter()
+        res = self.mocap.update(t, position_ned, q)
+        self.mocap_time += time.perf_counter() - c0
+        if res.accepted:
+            bag.write('/uav/velocity/measured', self.vel_enc.mocap(res), ns)
+            self.counts['/uav/velocity/measured'] += 1
+            c0 = time.perf_counter()
+            self.core.velocity(_velocity_input(t, res))
+            self.filter_time += time.perf_counter() - c0
+
+    def result(self, wall: float, read_time: float) -> ReplayResult:
+        """What the replay did, with the split of the wall time ``wall`` [s]."""
+        steps = max(self.counts['/uav/estimator/state'], 1)
+        filters = self.core_time + self.filter_time
+        split = {'read': read_time, 'filters': filters, 'mocap velocity': self.mocap_time,
+                 'write': wall - read_time - filters - self.mocap_time}
+        return ReplayResult(self.counts, wall, self.span, self.initialized_at,
+                            self.core.rejected_imu, self.core.rejected_velocity,
+                            self.core_time / steps * 1e6, split)
 
 
 def time_core(in_bag: str | Path, topics: dict[str, str],
