@@ -4,12 +4,12 @@
 sensor outputs and the mission's setpoint; it returns per-motor thrusts
 [N] and the arming state.
 
-``TruthAutopilot`` is the stand-in until then: a PD position / velocity
-controller with a geometric attitude loop that reads **ground truth**
-(``StepOutput.truth``), not the sensors. It exists so the simulator can be
-tested and benchmarked closed loop; it is not the paper's controller and
-it estimates nothing. (``vaa sim --stack paper`` flies the project's cores
-instead: ``vaa_tools.paper_stack``.)
+``TruthAutopilot`` is the truth-fed stand-in (``vaa sim``'s default stack): a
+PD position / velocity controller with a geometric attitude loop that reads
+**ground truth** (``StepOutput.truth``), not the sensors. It exists so the
+simulator can be tested and benchmarked closed loop; it is not the paper's
+controller and it estimates nothing. (``vaa sim --stack paper`` flies the
+project's estimator and controller cores instead: ``vaa_tools.paper_stack``.)
 """
 
 from __future__ import annotations
