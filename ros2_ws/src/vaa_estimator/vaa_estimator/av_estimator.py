@@ -557,7 +557,7 @@ class AvEstimator:
                 self._history.clear()
                 self._past_cache = None
                 self._tilt_cache = None
-            past_v2 = self._past_values(meas)[0]  # after a restart: the v2 before it (see report)
+            past_v2 = self._past_values(meas)[0]  # after a restart: still the v2 before it
             if restart:
                 self.v2 = (vm[0], vm[1], vm[2])
             e = (past_v2[0] - vm[0], past_v2[1] - vm[1], past_v2[2] - vm[2])
