@@ -26,12 +26,12 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from vaa_common.qos import CONTROL, SENSOR
+from vaa_msgs.msg import SimTruth, VelocityMeasurement
 
 # SENSOR's reliability with a deep queue: a recorder starved of the CPU for a second
 # (a busy 2-core machine) must not drop the poses it is there to compare with
 RECORDING = QoSProfile(depth=500, reliability=SENSOR.reliability,
                        durability=SENSOR.durability)
-from vaa_msgs.msg import SimTruth, VelocityMeasurement
 
 
 def stamp_ns(stamp) -> int:
