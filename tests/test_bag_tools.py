@@ -12,8 +12,6 @@ own private ROS_DOMAIN_ID like the ``ros_env`` fixture gives each function.
 
 from __future__ import annotations
 
-import os
-import random
 import re
 import signal
 import subprocess
@@ -121,11 +119,8 @@ def metadata_of(bag: Path) -> dict:
 
 
 @pytest.fixture(scope='module')
-def bag_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+def bag_env(module_ros_env) -> dict[str, str]:
+    return module_ros_env
 
 
 @pytest.fixture(scope='module')

@@ -14,7 +14,6 @@ wall-clock waits only bound a hang.
 from __future__ import annotations
 
 import os
-import random
 import re
 import signal
 import subprocess
@@ -32,11 +31,8 @@ NO_MODE_SP = '{position: {x: 1.0, y: 0.5, z: -1.0}}'
 
 
 @pytest.fixture(scope='module')
-def env() -> dict[str, str]:
-    e = dict(os.environ)
-    e['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
-    e['PYTHONUNBUFFERED'] = '1'
-    return e
+def env(module_ros_env) -> dict[str, str]:
+    return module_ros_env
 
 
 def ros2(env, *args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
