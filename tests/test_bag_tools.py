@@ -447,12 +447,12 @@ def test_a_sigkilled_recorder_leaves_readable_chunks_and_repair_regenerates_meta
 
 # --- command line -----------------------------------------------------------------------------
 
+# Every verb's help is checked in process (vaa_tools/test/test_bag_cli.py); one process per
+# entry point keeps the `python -m` wiring tested.
 @pytest.mark.parametrize('command', [
-    bag_cli('record', '--help'), bag_cli('play', '--help'), bag_cli('info', '--help'),
-    bag_cli('reindex', '--help'), bag_cli('--help'),
-    [sys.executable, '-m', 'vaa_tools.cli', 'bag', 'repair', '--help'],
+    bag_cli('--help'), [sys.executable, '-m', 'vaa_tools.cli', 'bag', 'repair', '--help'],
 ])
-def test_every_subcommand_prints_its_help(command, bag_env):
+def test_every_entry_point_prints_its_help(command, bag_env):
     result = subprocess.run(command, env=bag_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and result.stdout.startswith('usage: '), result.stderr
 
