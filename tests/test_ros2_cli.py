@@ -7,6 +7,7 @@ Discovery has no daemon to lean on, so list-type calls get a generous ``--spin-t
 
 from __future__ import annotations
 
+import importlib
 import json
 import queue
 import re
@@ -21,10 +22,13 @@ import pytest
 import yaml
 from processes import stop
 
+from vaa_tools.cli_ros2.parsers import build_parser
+
 REPO = Path(__file__).resolve().parents[1]
 ROS2 = REPO / 'scripts' / 'bin' / 'ros2'
 PROBE = Path(__file__).parent / 'nodes' / 'ros2_cli_probe.py'
 LIST_SPIN = '4'
+DISPATCHER = importlib.import_module('vaa_tools.cli_ros2.__main__')   # `ros2 ...`
 
 
 class Lines:
@@ -96,9 +100,26 @@ def one_message(yaml_output: str) -> dict:
     return yaml.safe_load(first)
 
 
-def test_help_of_every_command_and_verb_exits_0(ros_env):
-    from vaa_tools.cli_ros2.parsers import build_parser
+def run_in_process(args: list[str], capsys) -> tuple[int, str, str]:
+    """The ``ros2`` dispatcher's ``main(args)`` in this process: (exit code, stdout, stderr)."""
+    try:
+        code = DISPATCHER.main(args)
+    except SystemExit as exc:                  # argparse's --help and usage errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
 
+
+def test_the_ros2_command_prints_its_help_and_exits_0(ros_env):
+    """One real process: the scripts/bin/ros2 shim -> python -m vaa_tools.cli_ros2 wiring."""
+    result = ros2('--help', env=ros_env)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith('usage: ros2 [-h]')
+    assert '  topic      Various topic related sub-commands' in result.stdout
+
+
+def test_help_of_every_command_and_verb_exits_0(capsys):
+    """In process: the dispatcher's main, for every command and verb the parser knows."""
     parser = build_parser()
     commands = [['--help']]
     top = next(a for a in parser._actions if a.dest == 'command')
@@ -109,9 +130,12 @@ def test_help_of_every_command_and_verb_exits_0(ros_env):
         verbs = next(a for a in command._actions if a.dest == 'verb')
         commands += [[name, verb, '--help'] for verb in verbs.choices]
     assert len(commands) >= 18
-    for args, result in zip(commands, ros2_parallel(*commands, env=ros_env), strict=True):
-        assert result.returncode == 0, (args, result.stderr)
-        assert result.stdout.startswith('usage: ros2'), args
+    for args in commands:
+        code, out, err = run_in_process(args, capsys)
+        assert code == 0, (args, err)
+        assert out.startswith('usage: ros2'), args
+        if len(args) > 1:
+            assert out.startswith(f"usage: ros2 {' '.join(args[:-1])} "), (args, out[:80])
 
 
 def test_a_trajectory_setpoint_published_at_20_hz_is_echoed_once_as_yaml(ros_env):
@@ -223,25 +247,41 @@ def test_pub_once_reaches_a_subscriber_of_gs_fsm_command(ros_env, probe):
     assert json.loads(received) == {'state': 2, 'source': ''}
 
 
-@pytest.mark.parametrize(('values', 'named'), [
+BAD_FIELDS = [
     ('{stat: 2}', "'stat'"),
     ('{state: 300}', "'state'"),
     ("{state: 'two'}", "'state'"),
     ('{header: {stamp: {sec: 1.5}}}', "'header.stamp.sec'"),
-])
-def test_a_bad_field_is_a_one_line_error_naming_it(ros_env, values, named):
+]
+
+
+@pytest.mark.parametrize(('values', 'named'), BAD_FIELDS)
+def test_a_bad_field_is_a_one_line_error_naming_it(capsys, values, named):
+    """In process (the values themselves: vaa_tools/test/test_ros2_values.py)."""
+    code, out, err = run_in_process(['topic', 'pub', '-1', '/gs/fsm/command',
+                                     'vaa_msgs/msg/FsmCommand', values], capsys)
+    assert code == 1
+    assert err.count('\n') == 1, err
+    assert err.startswith(f'Failed to populate field {named}: ')
+    assert 'publisher: beginning loop' not in out
+
+
+def test_a_bad_field_given_to_the_ros2_command_is_a_one_line_error_and_nothing_is_published(
+        ros_env):
+    values, named = BAD_FIELDS[-1]
     result = ros2('topic', 'pub', '-1', '/gs/fsm/command', 'vaa_msgs/msg/FsmCommand', values,
                   env=ros_env, timeout=30)
-    assert result.returncode != 0
+    assert result.returncode == 1
     assert result.stderr.count('\n') == 1, result.stderr
     assert result.stderr.startswith(f'Failed to populate field {named}: ')
     assert 'publisher: beginning loop' not in result.stdout
 
 
-def test_an_unknown_message_type_is_a_one_line_error(ros_env):
-    result = ros2('topic', 'pub', '-1', '/x', 'vaa_msgs/msg/NoSuchType', env=ros_env)
-    assert result.returncode == 1
-    assert result.stderr.count('\n') == 1 and "'vaa_msgs/msg/NoSuchType'" in result.stderr
+def test_an_unknown_message_type_is_a_one_line_error(capsys):
+    code, _, err = run_in_process(['topic', 'pub', '-1', '/x', 'vaa_msgs/msg/NoSuchType'],
+                                  capsys)
+    assert code == 1
+    assert err.count('\n') == 1 and "'vaa_msgs/msg/NoSuchType'" in err
 
 
 def test_interface_show_prints_the_trajectory_setpoint_constants(ros_env):
