@@ -211,8 +211,25 @@ def test_with_use_gps_the_node_exits_cleanly_on_sigint(gps_run):
 
 # ---- parameters ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize('param', ['min_dt:=0.5', 'lowpass_alpha:=0.0', 'max_speed:=5'])
-def test_a_bad_parameter_stops_the_node_with_exit_code_2_and_says_why(ros_env, param):
+BAD_PARAMETERS = ['min_dt:=0.5', 'lowpass_alpha:=0.0', 'max_speed:=5']
+
+
+@pytest.mark.parametrize('param', BAD_PARAMETERS)
+def test_a_bad_parameter_stops_the_node_with_exit_code_2_and_says_why(ros_env, monkeypatch,
+                                                                       capfd, param):
+    """The node's real main, in this process (rclpy, its own domain); one process below."""
+    from vaa_estimator import mc_quat_pos_control_node
+
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    with pytest.raises(SystemExit) as stopped:
+        mc_quat_pos_control_node.main(['--ros-args', '-p', param])
+    assert stopped.value.code == 2
+    err = capfd.readouterr().err
+    assert 'bad parameter' in err and param.split(':=')[0] in err, err
+
+
+def test_a_bad_parameter_stops_the_node_process_with_exit_code_2_and_says_why(ros_env):
+    param = BAD_PARAMETERS[-1]
     result = subprocess.run(
         [sys.executable, '-m', 'vaa_estimator.mc_quat_pos_control_node', '--ros-args',
          '-p', param], env=ros_env, capture_output=True, text=True, timeout=20, check=False)
