@@ -4,7 +4,7 @@
 #   bash scripts/coverage.sh                  # both stages, in-process only
 #   bash scripts/coverage.sh --subprocess     # also measure the node/CLI subprocesses
 #   bash scripts/coverage.sh --stage tests    # only pytest tests/ (or: --stage packages)
-#   bash scripts/coverage.sh -- -k wiring     # extra arguments for the tests/ pytest run
+#   bash scripts/coverage.sh -- -x            # extra arguments for every pytest run     
 #
 # Stages: "packages" runs pytest --cov on each package's test/ folder (what colcon test
 # runs), "tests" runs pytest --cov on tests/; the data are combined and reported as the
