@@ -12,8 +12,6 @@ own private ROS_DOMAIN_ID like the ``ros_env`` fixture gives each function.
 
 from __future__ import annotations
 
-import os
-import random
 import re
 import signal
 import subprocess
@@ -121,11 +119,8 @@ def metadata_of(bag: Path) -> dict:
 
 
 @pytest.fixture(scope='module')
-def bag_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+def bag_env(module_ros_env) -> dict[str, str]:
+    return module_ros_env
 
 
 @pytest.fixture(scope='module')
@@ -452,12 +447,12 @@ def test_a_sigkilled_recorder_leaves_readable_chunks_and_repair_regenerates_meta
 
 # --- command line -----------------------------------------------------------------------------
 
+# Every verb's help is checked in process (vaa_tools/test/test_bag_cli.py); one process per
+# entry point keeps the `python -m` wiring tested.
 @pytest.mark.parametrize('command', [
-    bag_cli('record', '--help'), bag_cli('play', '--help'), bag_cli('info', '--help'),
-    bag_cli('reindex', '--help'), bag_cli('--help'),
-    [sys.executable, '-m', 'vaa_tools.cli', 'bag', 'repair', '--help'],
+    bag_cli('--help'), [sys.executable, '-m', 'vaa_tools.cli', 'bag', 'repair', '--help'],
 ])
-def test_every_subcommand_prints_its_help(command, bag_env):
+def test_every_entry_point_prints_its_help(command, bag_env):
     result = subprocess.run(command, env=bag_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and result.stdout.startswith('usage: '), result.stderr
 
