@@ -30,6 +30,16 @@ import yaml
 MAX_TILT_DEG = 30.0
 
 
+#: The most simulated seconds per wall-clock second a live flight test gives the lockstep
+#: simulator. In lockstep every control period waits for the flight stack's command and every
+#: other node runs on the sim's /clock, so the flight in simulated time is the same at any
+#: speed; a busy machine only makes it slower (docs/SIMULATOR.md, "Lockstep and real time").
+#: Tests that measure wall-clock rates, or that fly on the wall clock, keep 1.
+TEST_REAL_TIME_FACTOR = 3.0
+#: The ``-p`` argument of a directly started sim node for that speed.
+FAST_SIM = f'real_time_factor:={TEST_REAL_TIME_FACTOR}'
+
+
 def sim_param(stats: Path) -> str:
     """The ``-p`` argument that makes a directly started sim node write ``stats``."""
     return f'stats_file:={stats}'

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from flight_safety import assert_upright, params_file, sim_param
+from flight_safety import FAST_SIM, TEST_REAL_TIME_FACTOR, assert_upright, params_file, sim_param
 from processes import start_node as node
 from processes import stop
 
@@ -51,7 +51,8 @@ def run_pilot(procs, env, script: str, *args: str, timeout: float = 240.0) -> di
 
 def start_vehicle(env, stats: Path, *controller_params: str) -> list[subprocess.Popen]:
     """sim (writing ``stats``), radio_link, the two estimator nodes and the controller."""
-    return [node('vaa_sim.sim_node', env, 'scenario:=hover', 'seed:=4', sim_param(stats)),
+    return [node('vaa_sim.sim_node', env, 'scenario:=hover', 'seed:=4', sim_param(stats),
+                 FAST_SIM),
             node('vaa_sim.radio_link_node', env, SIM_TIME),
             node('vaa_estimator.mc_quat_pos_control_node', env, SIM_TIME),
             node('vaa_estimator.av_estimator_node', env, SIM_TIME),
@@ -176,7 +177,8 @@ def test_when_the_estimator_dies_in_flight_it_lands_upright_on_the_imu_and_disar
     estimator.pop('process')
     graph_file = tmp_path / 'sim_estimator_stays_dead.yaml'
     graph_file.write_text(yaml.safe_dump(graph, sort_keys=False), encoding='utf-8')
-    params = params_file(tmp_path, stats, {'sim': {'scenario': 'hover', 'seed': 4}})
+    params = params_file(tmp_path, stats, {'sim': {'scenario': 'hover', 'seed': 4,
+                                                    'real_time_factor': TEST_REAL_TIME_FACTOR}})
     launched = Launched([str(graph_file), '--own-process', 'av_estimator', '--skip',
                          'ground_station_fsm', '--skip', 'status_line', '--params',
                          str(params)], ros_env)

@@ -25,7 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from flight_safety import assert_upright, sim_param
+from flight_safety import FAST_SIM, assert_upright, sim_param
 from processes import start_node, stop
 
 NODES = Path(__file__).parent / 'nodes'
@@ -198,7 +198,7 @@ def stats(tmp_path) -> Path:
 @pytest.fixture
 def live(ros_env, stats):
     vehicle = [start_node('vaa_sim.sim_node', ros_env, 'scenario:=hover', 'seed:=4',
-                          sim_param(stats)),
+                          sim_param(stats), FAST_SIM),
                start_node('vaa_sim.radio_link_node', ros_env, SIM_TIME),
                start_node('vaa_estimator.mc_quat_pos_control_node', ros_env, SIM_TIME),
                start_node('vaa_estimator.av_estimator_node', ros_env, SIM_TIME),

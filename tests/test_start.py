@@ -172,8 +172,10 @@ def test_ros2_bag_play_of_the_flight_feeds_a_running_estimator(flight, ros_env):
     nodes = [start_node('vaa_estimator.mc_quat_pos_control_node', ros_env),
              start_node('vaa_estimator.av_estimator_node', ros_env)]
     try:
+        # the first 12 s of the flight: the estimator aligns on them (the rest adds nothing)
         play = subprocess.Popen(['ros2', 'bag', 'play', str(bag), '--topics', '/uav/imu',
-                                 '/uav/mag', '/uav/mocap/pose'], env=ros_env,
+                                 '/uav/mag', '/uav/mocap/pose', '--playback-duration', '12'],
+                                env=ros_env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         echo = subprocess.run(
             [sys.executable, '-m', 'vaa_ros2cli', 'topic', 'echo',
