@@ -14,9 +14,9 @@ velocity towards ``land_speed`` (down):
     T = m (g - k_p (v_land - v_z) - k_i int(v_land - v_z)) / cos(tilt)
 
 On the ground the vehicle cannot descend, so the integral lowers the thrust;
-below 70 % of hover thrust for the touchdown time counts as landed (in the
-air so little thrust would make it fall, and the loop would push back) and
-the supervisor disarms. The touchdown impact (specific force above
+below 70 % of hover thrust (:mod:`vaa_controller.touchdown`) for the touchdown
+time counts as landed (in the air so little thrust would make it fall, and the
+loop would push back) and the supervisor disarms. The touchdown impact (specific force above
 ``impact`` = 2 g) is a faster sign: from then on the thrust goes to its
 minimum at once, so the vehicle cannot bounce back up on a velocity estimate
 that missed the impact (a lost IMU sample). Gyro integration drifts slowly (the biases were
@@ -50,6 +50,7 @@ from collections import deque
 import numpy as np
 
 from vaa_common.rotations import quat_canonical, quat_multiply, rotation_matrix, yaw_of_quaternion
+from vaa_controller.touchdown import thrust_below_touchdown
 from vaa_controller.velocity_controller import GRAVITY
 
 #: IMU samples kept to bring a late estimate up to date (2 s at 200 Hz).
@@ -135,7 +136,8 @@ class AttitudeOnlyLanding:
 
     def landed(self, hover_thrust: float) -> bool:
         """Whether the thrust is so low that the vehicle must be on the ground."""
-        return bool(self._engaged and (self.touched_down or self.thrust < 0.7 * hover_thrust))
+        return bool(self._engaged and (self.touched_down
+                                     or thrust_below_touchdown(self.thrust, hover_thrust)))
 
     def propagate(self, dt: float, gyro_frd, accel_frd, t: float | None = None) -> None:
         """Advance the attitude and vertical velocity by one IMU sample of ``dt`` [s].
