@@ -1,16 +1,29 @@
-"""The ground-station FSM's message encoding (the ROS boundary of its pure cores).
+"""The ground-station FSM's ROS boundary: messages <-> the pure cores' values.
 
 ``SetpointEncoder`` serializes a :class:`~ground_station_fsm.trajectories.Setpoint`
 (NED/FRD, SI units) as a ``vaa_msgs/TrajectorySetpoint`` with ``frame_id``
 ``ned``, packed with :class:`vaa_common.ros_cdr.CdrPacker`: building the Python
 message and letting rclpy convert it cost 12 % of the node's CPU at 50 Hz.
+The inputs (setpoints, phone commands, mocap poses in map ENU / base_link FLU,
+estimates in NED/FRD) become the cores' tuples here; quaternions become
+(w, x, y, z) numpy arrays (``vaa_common.conversions.quaternion_to_np``).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, Vector3
+from rclpy.serialization import deserialize_message
+
+from ground_station_fsm.machine import FsmOutput, PhoneInput
 from ground_station_fsm.trajectories import Setpoint
+from vaa_common.conversions import quaternion_to_np, vector3_to_np
+from vaa_common.frames import enu_to_ned, q_enu_flu_to_q_ned_frd
 from vaa_common.ros_cdr import CdrPacker
-from vaa_msgs.msg import TrajectorySetpoint
+from vaa_common.rotations import yaw_of_quaternion
+from vaa_msgs.msg import EstimatorState, FsmState, PhoneCommand, TrajectorySetpoint
 
 
 class SetpointEncoder:
@@ -25,3 +38,58 @@ class SetpointEncoder:
         return self._packer.pack((
             *divmod(int(stamp_ns), 1_000_000_000), sp.mode, sp.frame, *sp.position,
             *sp.velocity, *sp.acceleration, sp.yaw_mode, float(sp.yaw), float(sp.yaw_rate)))
+
+
+def vector_from_msg(msg: Vector3) -> tuple[float, float, float]:
+    """A geometry_msgs/Vector3 as a float (x, y, z) tuple, frame unchanged."""
+    return (float(msg.x), float(msg.y), float(msg.z))
+
+
+def setpoint_from_msg(msg: TrajectorySetpoint) -> Setpoint:
+    """The pure Setpoint of a TrajectorySetpoint message (fields copied, no checks)."""
+    return Setpoint(int(msg.mode), int(msg.frame), vector_from_msg(msg.position),
+                    vector_from_msg(msg.velocity), vector_from_msg(msg.acceleration),
+                    int(msg.yaw_mode), float(msg.yaw), float(msg.yaw_rate))
+
+
+def phone_input_from_msg(msg: PhoneCommand) -> PhoneInput:
+    """The machine's PhoneInput of a vaa_msgs/PhoneCommand (velocity in {C})."""
+    return PhoneInput(int(msg.mode), vector_from_msg(msg.velocity), float(msg.yaw),
+                      float(msg.yaw_rate), bool(msg.yaw_lock), msg.client_id, int(msg.seq))
+
+
+def pose_ned_from_bytes(data: bytes) -> tuple[np.ndarray, float | None]:
+    """Serialized PoseStamped (map ENU / base_link FLU) -> (NED position [m], yaw [rad]).
+
+    The yaw is None when the orientation is not a rotation.
+    """
+    msg = deserialize_message(data, PoseStamped)
+    p = msg.pose.position
+    position_ned = enu_to_ned((p.x, p.y, p.z))
+    try:
+        q_ned_frd = q_enu_flu_to_q_ned_frd(quaternion_to_np(msg.pose.orientation))
+        yaw: float | None = yaw_of_quaternion(q_ned_frd)
+    except ValueError:
+        yaw = None
+    return position_ned, yaw
+
+
+def estimate_from_msg(msg: EstimatorState
+                      ) -> tuple[np.ndarray, float, tuple[float, ...]] | None:
+    """(NED velocity [m/s], yaw [rad], attitude FRD->NED (w, x, y, z)) of an estimate.
+
+    None when its attitude is not near a unit quaternion (no estimate yet).
+    """
+    q = quaternion_to_np(msg.attitude)
+    if float(q @ q) <= 0.5:
+        return None
+    return vector3_to_np(msg.velocity_world), yaw_of_quaternion(q), tuple(q)
+
+
+def fsm_state_msg(out: FsmOutput, time_in_state: float, stamp: Any) -> FsmState:
+    """vaa_msgs/FsmState of a step's output; ``time_in_state`` [s] as of ``stamp``."""
+    msg = FsmState(state=out.state, name=out.name, accepted_from=out.accepted_from,
+                   previous_state=out.previous_state, time_in_state=float(time_in_state),
+                   message=out.message)
+    msg.header.stamp = stamp
+    return msg

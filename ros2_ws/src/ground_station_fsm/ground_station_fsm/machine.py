@@ -327,9 +327,9 @@ def validate_setpoint(sp: Setpoint) -> str | None:
 class _Vehicle:
     """What the machine knows about the vehicle (NED, SI)."""
 
-    position: np.ndarray | None = None
-    position_t: float = -math.inf
-    velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    position_ned: np.ndarray | None = None     # [m] mocap
+    position_t: float = -math.inf               # [s] node time of position_ned
+    velocity_ned: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))  # [m/s]
     yaw: float | None = None
     attitude: tuple[float, float, float, float] | None = None
     armed: bool = False
@@ -347,10 +347,10 @@ class GroundStationFsm:
 
     def __init__(self, params: FsmParams | None = None):
         """Start in 0 (idle), nothing known about the vehicle."""
-        self.p = params or FsmParams()
-        self.fence = Geofence(self.p.fence)
-        self.planner = Planner(self.p.trajectory, self.fence.box, self.p.fence.accel_max)
-        self.v = _Vehicle()
+        self.params = params or FsmParams()
+        self.fence = Geofence(self.params.fence)
+        self.planner = Planner(self.params.trajectory, self.fence.box, self.params.fence.accel_max)
+        self.vehicle = _Vehicle()
         self.message = ''
         self._state, self._previous, self._from = st.IDLE, st.IDLE, 'start'
         self._t_entry: float | None = None
@@ -362,7 +362,7 @@ class GroundStationFsm:
         self._traj_t0 = 0.0
         self._yaw_ref = 0.0
         self._hold_reason: str | None = None
-        self._velocity = np.zeros(3)
+        self._velocity_command_ned = np.zeros(3)
         self._armed_seen = False
         self._ground = np.zeros(3)
         self._arm_t = -math.inf
@@ -388,7 +388,7 @@ class GroundStationFsm:
 
     def vehicle_airborne(self) -> bool:
         """Whether the controller reports armed and not landed."""
-        return self.v.armed and not self.v.landed
+        return self.vehicle.armed and not self.vehicle.landed
 
     def on_vehicle(self, now: float, position_ned: ArrayLike | None = None,
                    velocity_ned: ArrayLike | None = None, yaw: float | None = None,
@@ -402,31 +402,31 @@ class GroundStationFsm:
         ``armed``/``landed`` (ControllerStatus), ``estimator_ok``
         (initialised, healthy and aided by Vicon/GPS velocity: status OK).
         """
-        v = self.v
+        vehicle = self.vehicle
         if position_ned is not None:
-            p = np.array(vec3(position_ned))
-            if np.all(np.isfinite(p)):
-                v.position, v.position_t = p, now
+            position = np.array(vec3(position_ned))
+            if np.all(np.isfinite(position)):
+                vehicle.position_ned, vehicle.position_t = position, now
         if velocity_ned is not None:
             vel = np.array(vec3(velocity_ned))
             if np.all(np.isfinite(vel)):
-                v.velocity = vel
+                vehicle.velocity_ned = vel
         if yaw is not None and math.isfinite(yaw):
-            v.yaw = float(yaw)
+            vehicle.yaw = float(yaw)
         if attitude is not None and all(math.isfinite(c) for c in attitude):
-            v.attitude = tuple(float(c) for c in attitude)  # type: ignore[assignment]
+            vehicle.attitude = tuple(float(c) for c in attitude)  # type: ignore[assignment]
         if armed is not None:
-            v.armed = bool(armed)
+            vehicle.armed = bool(armed)
         if landed is not None:
-            if landed and not v.landed:
-                v.landed_since = now
+            if landed and not vehicle.landed:
+                vehicle.landed_since = now
             elif not landed:
-                v.landed_since = None
-            elif v.landed_since is None:
-                v.landed_since = now
-            v.landed = bool(landed)
+                vehicle.landed_since = None
+            elif vehicle.landed_since is None:
+                vehicle.landed_since = now
+            vehicle.landed = bool(landed)
         if estimator_ok is not None:
-            v.estimator_ok, v.estimator_t = bool(estimator_ok), now
+            vehicle.estimator_ok, vehicle.estimator_t = bool(estimator_ok), now
 
     def set_waypoints(self, points: Sequence[Waypoint], speed: float | None = None,
                       dwell: float | None = None) -> None:
@@ -518,19 +518,19 @@ class GroundStationFsm:
             self._enter(code, source, now, f'accepted {label} ({source}): {row.description}')
             return True, self.message
         if row.needs_airborne and not self._flying():
-            why = 'disarmed' if not self.v.armed else (
-                'landed' if self.v.landed else f'in state {self._state}')
+            why = 'disarmed' if not self.vehicle.armed else (
+                'landed' if self.vehicle.landed else f'in state {self._state}')
             return self._refuse(f'refused {label} ({source}): not airborne ({why}); take off '
                                 'with 1 first')
         if not self._pose_fresh(now):
             return self._refuse(f'refused {label} ({source}): no fresh vehicle position '
-                                f'(/gs/mocap/pose older than {self.p.pose_timeout:g} s)')
+                                f'(/gs/mocap/pose older than {self.params.pose_timeout:g} s)')
         if code == st.TAKEOFF:
             if not self._estimator_fresh(now):
                 return self._refuse(f'refused {label} ({source}): the estimator is not '
                                     'initialised, healthy and aided by Vicon/GPS velocity '
                                     '(ARM would be refused)')
-            if self.v.graph_at_speed is False:
+            if self.vehicle.graph_at_speed is False:
                 return self._refuse(f'refused {label} ({source}): the graph is not running '
                                     'at speed yet (the simulator has not had 2 s of complete '
                                     'control periods; /sim/status)')
@@ -557,22 +557,26 @@ class GroundStationFsm:
     def takeoff_ready(self, now: float) -> bool:
         """Whether 1 (take off) would be accepted now (pose, estimator, idle on the ground)."""
         return (not self.vehicle_airborne() and self._pose_fresh(now)
-                and self._estimator_fresh(now) and self.v.graph_at_speed is not False
+                and self._estimator_fresh(now) and self.vehicle.graph_at_speed is not False
                 and self._state in (st.IDLE,))
 
     def on_graph_speed(self, at_speed: bool | None) -> None:
         """Whether the graph runs at speed (None: not required); take-off waits for True."""
-        self.v.graph_at_speed = None if at_speed is None else bool(at_speed)
+        self.vehicle.graph_at_speed = None if at_speed is None else bool(at_speed)
 
     def _pose_fresh(self, now: float) -> bool:
-        return self.v.position is not None and now - self.v.position_t <= self.p.pose_timeout
+        vehicle = self.vehicle
+        return vehicle.position_ned is not None and \
+            now - vehicle.position_t <= self.params.pose_timeout
 
     def _estimator_fresh(self, now: float) -> bool:
-        return self.v.estimator_ok and now - self.v.estimator_t <= self.p.estimator_timeout
+        vehicle = self.vehicle
+        return vehicle.estimator_ok and \
+            now - vehicle.estimator_t <= self.params.estimator_timeout
 
     def _external_fresh(self, now: float) -> bool:
         return self._external is not None and \
-            now - self._external[0] <= self.p.external_timeout
+            now - self._external[0] <= self.params.external_timeout
 
     def _flying(self) -> bool:
         return self._state not in (st.IDLE, st.KILL) and self.vehicle_airborne()
@@ -580,8 +584,8 @@ class GroundStationFsm:
     # ------------------------------------------------------------ transitions
 
     def _position(self) -> np.ndarray:
-        if self.v.position is not None:
-            return self.v.position.copy()
+        if self.vehicle.position_ned is not None:
+            return self.vehicle.position_ned.copy()
         if self._ref is not None and self._ref.uses_position:
             return np.array(self._ref.position)
         return np.zeros(3)
@@ -596,11 +600,11 @@ class GroundStationFsm:
             p0, v0 = self._position(), np.array(ref.velocity)
         else:
             p0 = self._position()
-            v0 = self.v.velocity.copy() if self.vehicle_airborne() else np.zeros(3)
+            v0 = self.vehicle.velocity_ned.copy() if self.vehicle_airborne() else np.zeros(3)
         if ref is not None and ref.yaw_mode == YAW_ANGLE:
             yaw = ref.yaw
         else:
-            yaw = self.v.yaw if self.v.yaw is not None else self._yaw_ref
+            yaw = self.vehicle.yaw if self.vehicle.yaw is not None else self._yaw_ref
         return p0, v0, float(yaw)
 
     def _notice(self, message: str) -> None:
@@ -620,7 +624,7 @@ class GroundStationFsm:
         self._yaw_ref = yaw
         self._traj, self._traj_t0 = None, now
         self._hold_reason = None
-        self._velocity = v0.copy()
+        self._velocity_command_ned = v0.copy()
         planner = self.planner
         plan = None
         if code == st.IDLE:
@@ -631,15 +635,15 @@ class GroundStationFsm:
             self._kill_sent = False
         elif code == st.TAKEOFF:
             self._kill_until = -math.inf
-            self._armed_seen = self.v.armed
+            self._armed_seen = self.vehicle.armed
             self._arm_t = -math.inf
             self._ground = p0
             if self.vehicle_airborne():
                 plan = planner.takeoff(p0, v0, yaw)
         elif code == st.LAND:
-            self._armed_seen = self.v.armed
+            self._armed_seen = self.vehicle.armed
             self._disarm_t = -math.inf
-            if self.v.armed:
+            if self.vehicle.armed:
                 plan = planner.land(p0, v0, yaw)
         else:
             build = {
@@ -683,7 +687,8 @@ class GroundStationFsm:
         sp = self._setpoint(now, dt, commands)
         clamped: tuple[str, ...] = ()
         if sp is not None:
-            result = self.fence.apply(sp, self.v.position, landing=self._state == st.LAND)
+            result = self.fence.apply(sp, self.vehicle.position_ned,
+                                      landing=self._state == st.LAND)
             sp, clamped = result.setpoint, result.clamped
             if clamped and clamped != self._last_clamped:
                 self._notice(f'geofence: limited {", ".join(clamped)}')
@@ -702,15 +707,15 @@ class GroundStationFsm:
                          changed, notices, clamped)
 
     def _touched_down(self, now: float) -> bool:
-        v = self.v
-        if not v.landed or v.landed_since is None:
+        vehicle = self.vehicle
+        if not vehicle.landed or vehicle.landed_since is None:
             return False
-        low = v.position is None or -v.position[2] <= \
-            self.p.fence.altitude_min + self.p.landed_altitude
-        return now - v.landed_since >= self.p.touchdown_time and low
+        low = vehicle.position_ned is None or -vehicle.position_ned[2] <= \
+            self.params.fence.altitude_min + self.params.landed_altitude
+        return now - vehicle.landed_since >= self.params.touchdown_time and low
 
     def _auto(self, now: float, commands: list[str]) -> None:
-        s, v = self._state, self.v
+        s, vehicle = self._state, self.vehicle
         kind = st.STATES[s].kind
         if s == st.KILL:
             if self._kill_sent:
@@ -718,19 +723,20 @@ class GroundStationFsm:
         elif s == st.TAKEOFF:
             self._auto_takeoff(now, commands)
         elif s == st.LAND:
-            if not v.armed:
+            if not vehicle.armed:
                 text = 'landed and disarmed: idle (0)' if self._armed_seen else \
                     'on the ground and disarmed: idle (0)'
                 self._enter(st.IDLE, 'auto', now, text, True)
-            elif self._touched_down(now) and now - self._disarm_t >= self.p.disarm_retry_period:
+            elif self._touched_down(now) and \
+                    now - self._disarm_t >= self.params.disarm_retry_period:
                 commands.append('disarm')
                 self._disarm_t = now
         elif s == st.IDLE:
-            if v.armed and self._touched_down(now) and \
-                    now - self._disarm_t >= self.p.disarm_retry_period:
+            if vehicle.armed and self._touched_down(now) and \
+                    now - self._disarm_t >= self.params.disarm_retry_period:
                 commands.append('disarm')
                 self._disarm_t = now
-        elif not v.armed:
+        elif not vehicle.armed:
             self._enter(st.IDLE, 'auto', now, 'the controller reports disarmed: idle (0)', True)
         elif kind == 'trajectory' and self._traj is not None and \
                 self._traj.sample(now - self._traj_t0).done:
@@ -738,17 +744,17 @@ class GroundStationFsm:
                         f'{st.name_of(s)} done: hovering (2)', True)
 
     def _auto_takeoff(self, now: float, commands: list[str]) -> None:
-        v, p = self.v, self.p
-        if v.armed:
+        vehicle, params = self.vehicle, self.params
+        if vehicle.armed:
             self._armed_seen = True
-        if not v.armed:
+        if not vehicle.armed:
             if self._armed_seen:
                 self._enter(st.IDLE, 'auto', now, 'disarmed during take-off: idle (0)', True)
-            elif now - self._t_entry > p.arm_timeout:   # type: ignore[operator]
+            elif now - self._t_entry > params.arm_timeout:   # type: ignore[operator]
                 self._enter(st.IDLE, 'auto', now,
-                            f'take-off abandoned: still disarmed {p.arm_timeout:g} s after '
+                            f'take-off abandoned: still disarmed {params.arm_timeout:g} s after '
                             'ARM (estimator healthy? controller running?): idle (0)', True)
-            elif now - self._arm_t >= p.arm_retry_period:
+            elif now - self._arm_t >= params.arm_retry_period:
                 commands.append('arm')
                 self._arm_t = now
             return
@@ -760,12 +766,12 @@ class GroundStationFsm:
         if not self._traj.sample(t).done:
             return
         target_z = self._traj.end.position[2]
-        z = v.position[2] if v.position is not None else target_z
-        if abs(z - target_z) <= p.takeoff_tolerance:
+        z = vehicle.position_ned[2] if vehicle.position_ned is not None else target_z
+        if abs(z - target_z) <= params.takeoff_tolerance:
             self._enter(st.HOVER, 'auto', now, 'hover height reached: hovering (2)', True)
-        elif t - self._traj.duration > p.takeoff_timeout:
+        elif t - self._traj.duration > params.takeoff_timeout:
             self._enter(st.HOVER, 'auto', now,
-                        f'hover height not reached {p.takeoff_timeout:g} s after the climb '
+                        f'hover height not reached {params.takeoff_timeout:g} s after the climb '
                         f'(altitude {-z:.2f} m): hovering (2) where it is', True)
 
     def _setpoint(self, now: float, dt: float, commands: list[str]) -> Setpoint | None:
@@ -775,7 +781,7 @@ class GroundStationFsm:
         if s == st.KILL:
             commands.append('kill')
             self._kill_sent = True
-            self._kill_until = now + self.p.kill_repeat_time
+            self._kill_until = now + self.params.kill_repeat_time
             self._kill_t = now
             return None
         if s == st.TAKEOFF and self._traj is None:
@@ -805,16 +811,16 @@ class GroundStationFsm:
         return self._traj.sample(now - self._traj_t0).setpoint()
 
     def _measured_yaw(self) -> float:
-        return self.v.yaw if self.v.yaw is not None else self._yaw_ref
+        return self.vehicle.yaw if self.vehicle.yaw is not None else self._yaw_ref
 
     def _phone_setpoint(self, now: float, dt: float) -> Setpoint:
-        p = self.p
-        fresh = self._phone is not None and now - self._phone[0] <= p.phone_timeout
+        params = self.params
+        fresh = self._phone is not None and now - self._phone[0] <= params.phone_timeout
         if not fresh:
             if self._phone is None:
                 return self._hold(now, 'none', 'no phone command yet: holding position')
             return self._hold(now, 'timeout', f'phone commands stopped for '
-                              f'{p.phone_timeout:g} s: holding position')
+                              f'{params.phone_timeout:g} s: holding position')
         assert self._phone is not None
         command = self._phone[1]
         if command.mode == PHONE_POSITION:
@@ -824,36 +830,36 @@ class GroundStationFsm:
                 self._notice('phone commands resumed: velocity control')
             self._hold_reason = None
             ref = self._ref
-            self._velocity = np.array(ref.velocity) if ref is not None and ref.uses_velocity \
-                else np.zeros(3)
+            self._velocity_command_ned = np.array(ref.velocity) \
+                if ref is not None and ref.uses_velocity else np.zeros(3)
         yaw_now = self._measured_yaw()
         target = rotate_z(yaw_now, command.velocity)
-        delta = target - self._velocity
-        limit = p.velocity_slew * dt
+        delta = target - self._velocity_command_ned
+        limit = params.velocity_slew * dt
         norm = float(np.linalg.norm(delta))
         if norm > limit:
             delta *= limit / norm
-        self._velocity = self._velocity + delta
+        self._velocity_command_ned = self._velocity_command_ned + delta
         yaw_mode, yaw_rate = YAW_ANGLE, 0.0
         if command.yaw_lock:
             pass
         elif abs(command.yaw_rate) > 1e-9:
             yaw_mode = YAW_RATE
-            yaw_rate = max(-p.yaw_rate_max, min(p.yaw_rate_max, command.yaw_rate))
+            yaw_rate = max(-params.yaw_rate_max, min(params.yaw_rate_max, command.yaw_rate))
             self._yaw_ref = yaw_now
         else:
             error = wrap_angle(command.yaw - self._yaw_ref)
-            step = p.yaw_rate_max * dt
+            step = params.yaw_rate_max * dt
             self._yaw_ref = wrap_angle(self._yaw_ref + max(-step, min(step, error)))
         return Setpoint(MODE_VELOCITY, FRAME_WORLD, vec3(self._position()),
-                        vec3(self._velocity), (0.0, 0.0, 0.0), yaw_mode, self._yaw_ref,
+                        vec3(self._velocity_command_ned), (0.0, 0.0, 0.0), yaw_mode, self._yaw_ref,
                         yaw_rate)
 
     def _external_setpoint(self, now: float) -> Setpoint:
-        p = self.p
+        params = self.params
         if not self._external_fresh(now):
             return self._hold(now, 'timeout', f'external setpoints stopped for '
-                              f'{p.external_timeout:g} s: holding position')
+                              f'{params.external_timeout:g} s: holding position')
         if self._hold_reason is not None:
             self._notice('external setpoints resumed')
             self._hold_reason = None
@@ -869,7 +875,7 @@ class GroundStationFsm:
             if sp.frame == FRAME_HEADING:
                 return rotate_z(yaw_now, v)
             if sp.frame == FRAME_BODY:
-                return rotate_body(self.v.attitude, v) if self.v.attitude is not None \
+                return rotate_body(self.vehicle.attitude, v) if self.vehicle.attitude is not None \
                     else rotate_z(yaw_now, v)
             return np.array(v, dtype=float)
 
@@ -881,7 +887,7 @@ class GroundStationFsm:
             self._yaw_ref = wrap_angle(sp.yaw)
         elif sp.yaw_mode == YAW_RATE:
             yaw_mode = YAW_RATE
-            yaw_rate = max(-self.p.yaw_rate_max, min(self.p.yaw_rate_max, sp.yaw_rate))
+            yaw_rate = max(-self.params.yaw_rate_max, min(self.params.yaw_rate_max, sp.yaw_rate))
             self._yaw_ref = yaw_now
         else:
             assert sp.yaw_mode == YAW_HOLD

@@ -568,7 +568,7 @@ def test_external_body_frame_uses_the_attitude():
 
 def test_external_offsets_in_the_heading_frame_are_relative_to_the_vehicle():
     sim = external_sim(yaw=math.pi)
-    here = sim.fsm.v.position.copy()
+    here = sim.fsm.vehicle.position_ned.copy()
     sim.fsm.on_external_setpoint(sim.t, Setpoint(MODE_POSITION, FRAME_HEADING,
                                                  position=(0.5, 0.0, 0.0)))
     out = sim.fsm.step(sim.t)

@@ -1,0 +1,84 @@
+r"""The ``ground_station_fsm`` node: the integer-state machine on topics, with a terminal.
+
+Usage::
+
+    ground_station_fsm [--ros-args --params-file ground_station_fsm.yaml -p name:=value ...]
+    printf '1\nsleep 8\n7\nsleep 14\n3\n' | ground_station_fsm     # a scripted flight
+
+Publishes /gs/setpoint (vaa_msgs/TrajectorySetpoint, FRAME_WORLD, fenced;
+``setpoint_rate`` 50 Hz, CONTROL QoS; nothing in 0 and 99), /gs/command
+(vaa_msgs/VehicleCommand ARM/DISARM/KILL, CONTROL) and /gs/fsm/state
+(vaa_msgs/FsmState, LATCHED = transient local, on every change and at
+``state_rate`` 1 Hz). Subscribes /gs/fsm/command (vaa_msgs/FsmCommand,
+reliable volatile depth 10, so ``ros2 topic pub /gs/fsm/command
+vaa_msgs/msg/FsmCommand "{state: 2}"`` works), /gs/setpoint/external
+(TrajectorySetpoint for state 20, CONTROL), /gs/phone/command
+(vaa_msgs/PhoneCommand, CONTROL), /uav/estimator/state (EstimatorState:
+velocity, attitude/yaw, health; CONTROL), /gs/mocap/pose
+(geometry_msgs/PoseStamped, map ENU / base_link FLU, SENSOR: the position)
+and /uav/control/status (ControllerStatus: armed, landed; CONTROL).
+Rename any of them with ``-r from:=to``; across the radio, take the
+estimate from its 10 Hz telemetry with
+``-r /uav/estimator/state:=/gs/estimator/state`` (about half the CPU).
+
+The terminal (parameter ``terminal``, default true) reads stdin in a thread,
+one command per line (ground_station_fsm.terminal): an integer 0-99, help,
+q, sleep SECONDS, # comments. On a TTY it shows the prompt ``[2 hover]> ``;
+on a pipe there is no prompt, and end of input does NOT stop the node: it
+keeps flying the last state (stop it with SIGINT, or end the script with q).
+Every request (terminal, topic or phone), accepted or refused, and every
+automatic transition is one line on stdout, as are the vehicle's inputs
+starting and stopping (``vehicle: mocap pose received``, ``vehicle:
+estimator healthy``, ``vehicle: controller status received ...``). ``q`` on the ground quits at
+once; airborne it asks ``land (3) and quit after touchdown? [y/N]`` on a
+TTY and just does so from a script. Ctrl-D on a TTY is ``q``.
+
+Parameters (read-only; config/ground_station_fsm.yaml lists them all with
+their ranges): the FSM's, the trajectories' and the geofence's (see
+ground_station_fsm.machine.PARAMETERS), plus ``waypoint_file`` (YAML for
+state 5, re-read at every request of 5), ``setpoint_rate``, ``state_rate``,
+``phone_disconnect_timeout``, ``terminal`` and ``require_sim_at_speed``
+(take-off waits until /sim/status says the simulated graph runs at speed:
+every control period of the last 2 s complete). A bad value exits with code 2.
+Time is the node clock (``use_sim_time`` honoured): the step timer, the
+timeouts and a script's ``sleep`` and ``wait`` all run on simulated time in a
+lockstep simulation, so a script means the same flight on a slow machine.
+"""
+
+from __future__ import annotations
+
+from ground_station_fsm import states as st
+from ground_station_fsm.machine import PARAMETERS, default_value
+
+NODE_NAME = 'ground_station_fsm'
+
+
+def usage_text() -> str:
+    """What ``ground_station_fsm --help`` prints: this module's text, parameters, states."""
+    lines = [(__doc__ or '').strip(), '', 'Parameters:']
+    for spec in PARAMETERS:
+        lines.append(f'  {spec.name} (default {default_value(spec)}, range '
+                     f'{spec.low:g}..{spec.high:g}): {spec.description}')
+    lines += ['  waypoint_file (default ""): YAML waypoints of state 5',
+              '  setpoint_rate (default 50.0, 5..200): [Hz]',
+              '  state_rate (default 1.0, 0.1..50): [Hz]',
+              '  phone_disconnect_timeout (default 2.0, 0.1..60): [s]',
+              '  terminal (default true): read commands from stdin',
+              '', 'States:', st.table_text()]
+    return '\n'.join(lines)
+
+
+def own_arguments(argv: list[str]) -> tuple[bool, str | None]:
+    """(print the usage, error) for the arguments before ``--ros-args``.
+
+    ``-h``/``--help`` asks for the usage; anything else there is an error
+    (parameters go after ``--ros-args``).
+    """
+    ros_index = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    own = argv[:ros_index]
+    if any(a in ('-h', '--help') for a in own):
+        return True, None
+    if own:
+        return False, (f'{NODE_NAME}: unknown argument {own[0]!r} (see --help; parameters go '
+                       'after --ros-args)')
+    return False, None
