@@ -6,7 +6,9 @@
 message and letting rclpy convert it cost 12 % of the node's CPU at 50 Hz.
 The inputs (setpoints, phone commands, mocap poses in map ENU / base_link FLU,
 estimates in NED/FRD) become the cores' tuples here; quaternions become
-(w, x, y, z) numpy arrays (``vaa_common.conversions.quaternion_to_np``).
+(w, x, y, z) numpy arrays (``vaa_common.conversions.quaternion_to_np``). For the
+phone bridge: its commands as messages, and the vehicle's messages as the
+page's ``state`` (docs/PHONE.md lists its fields).
 """
 
 from __future__ import annotations
@@ -17,13 +19,22 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, Vector3
 from rclpy.serialization import deserialize_message
 
+from ground_station_fsm import phone_core
 from ground_station_fsm.machine import FsmOutput, PhoneInput
-from ground_station_fsm.trajectories import Setpoint
+from ground_station_fsm.trajectories import Setpoint, rotate_z
 from vaa_common.conversions import quaternion_to_np, vector3_to_np
 from vaa_common.frames import enu_to_ned, q_enu_flu_to_q_ned_frd
 from vaa_common.ros_cdr import CdrPacker
 from vaa_common.rotations import yaw_of_quaternion
-from vaa_msgs.msg import EstimatorState, FsmState, PhoneCommand, TrajectorySetpoint
+from vaa_msgs.msg import (
+    ControllerStatus,
+    EstimatorState,
+    FsmCommand,
+    FsmState,
+    LinkStatus,
+    PhoneCommand,
+    TrajectorySetpoint,
+)
 
 
 class SetpointEncoder:
@@ -93,3 +104,89 @@ def fsm_state_msg(out: FsmOutput, time_in_state: float, stamp: Any) -> FsmState:
                    message=out.message)
     msg.header.stamp = stamp
     return msg
+
+
+# ------------------------------------------------------------------ phone bridge
+
+def phone_command_msg(action: phone_core.Publish, stamp: Any) -> PhoneCommand:
+    """vaa_msgs/PhoneCommand (MODE_VELOCITY, velocity in {C}) of the pilot's command."""
+    msg = PhoneCommand()
+    msg.header.stamp = stamp
+    msg.mode = PhoneCommand.MODE_VELOCITY
+    c = action.command
+    msg.velocity.x, msg.velocity.y, msg.velocity.z = c.velocity_c
+    msg.yaw, msg.yaw_rate, msg.yaw_lock = c.yaw, c.yaw_rate, c.yaw_lock
+    msg.client_id, msg.seq = action.client_id, action.seq
+    return msg
+
+
+def fsm_command_msg(action: phone_core.Request, stamp: Any) -> FsmCommand:
+    """vaa_msgs/FsmCommand of a button's state request."""
+    msg = FsmCommand()
+    msg.header.stamp = stamp
+    msg.state, msg.source = action.state, action.source
+    return msg
+
+
+def rpy_of_wxyz(w: float, x: float, y: float, z: float) -> list[float]:
+    """Roll, pitch, yaw [rad] (ZYX) of the FRD->NED quaternion (w, x, y, z)."""
+    from transforms3d.euler import quat2euler
+
+    yaw, pitch, roll = quat2euler((w, x, y, z), 'rzyx')
+    return [roll, pitch, yaw]
+
+
+def ned_to_heading_frame(vn: float, ve: float, vd: float, yaw: float | None) -> list[float]:
+    """NED velocity -> {C} (forward, right, down): the FSM's rotate_z, inverted."""
+    if yaw is None:
+        return [vn, ve, vd]
+    return [float(x) for x in rotate_z(-yaw, (vn, ve, vd))]
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def vehicle_state_fields(fsm: FsmState | None, estimate: EstimatorState | None,
+                         status: ControllerStatus | None, link: LinkStatus | None,
+                         setpoint: bytes | None, now_ns: int) -> dict[str, Any]:
+    """The vehicle part of the page's ``state`` message from the newest messages.
+
+    ``setpoint`` is a serialized TrajectorySetpoint; ``now_ns`` the node clock
+    (the estimate's ``age``). Velocities in {C} use the estimate's yaw.
+    """
+    out: dict[str, Any] = {}
+    out['fsm'] = None if fsm is None else {
+        'state': fsm.state, 'name': fsm.name, 'message': fsm.message,
+        'accepted_from': fsm.accepted_from}
+    yaw = None
+    if estimate is not None:
+        q = estimate.attitude
+        roll, pitch, yaw = rpy_of_wxyz(q.w, q.x, q.y, q.z)
+        v, p = estimate.velocity_world, estimate.position_world
+        out['estimate'] = {
+            'status': estimate.status, 'aiding': estimate.inertial_aiding,
+            'position_ned': [p.x, p.y, p.z], 'velocity_ned': [v.x, v.y, v.z],
+            'velocity_c': ned_to_heading_frame(v.x, v.y, v.z, yaw), 'rpy': [roll, pitch, yaw],
+            'age': (now_ns - _stamp_ns(estimate.header.stamp)) * 1e-9}
+    else:
+        out['estimate'] = None
+    out['vehicle'] = None if status is None else {
+        'armed': status.armed, 'landed': status.landed, 'failsafe': status.failsafe,
+        'mode': status.mode, 'message': status.message}
+    out['link'] = None if link is None else {
+        'up': link.link_up, 'mocap_rate': link.mocap_rate, 'latency': link.mean_latency,
+        'lost': link.dropped_loss + link.dropped_link_down}
+    out['desired'] = None
+    if setpoint is not None:
+        sp = deserialize_message(setpoint, TrajectorySetpoint)
+        if sp.mode in (TrajectorySetpoint.MODE_VELOCITY,
+                       TrajectorySetpoint.MODE_POSITION_VELOCITY):
+            v = sp.velocity
+            vc = (ned_to_heading_frame(v.x, v.y, v.z, yaw)
+                  if sp.frame == TrajectorySetpoint.FRAME_WORLD and yaw is not None
+                  else [v.x, v.y, v.z])
+            out['desired'] = {'velocity_c': vc, 'yaw': sp.yaw}
+        else:
+            out['desired'] = {'velocity_c': [0.0, 0.0, 0.0], 'yaw': sp.yaw}
+    return out

@@ -92,3 +92,45 @@ def test_an_fsm_output_becomes_the_state_message_with_its_time_in_state():
         2, 'hover', 1, 'terminal')
     assert msg.time_in_state == 3.25 and msg.message == 'hovering'
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (4, 5)
+
+
+def test_the_pilots_command_and_a_button_become_phone_and_fsm_command_messages():
+    from builtin_interfaces.msg import Time
+
+    from ground_station_fsm import phone_core as core
+    from ground_station_fsm import phone_protocol as proto
+    from ground_station_fsm.conversions import fsm_command_msg, phone_command_msg
+    from vaa_msgs.msg import PhoneCommand
+
+    command = proto.Command((1.0, -0.5, 0.25), 0.3, 0.1, False)
+    msg = phone_command_msg(core.Publish(command, 'pilot-1', 7), Time(sec=3))
+    assert msg.mode == PhoneCommand.MODE_VELOCITY and msg.header.stamp.sec == 3
+    assert (msg.velocity.x, msg.velocity.y, msg.velocity.z) == (1.0, -0.5, 0.25)
+    assert (msg.yaw, msg.yaw_rate, msg.yaw_lock, msg.client_id, msg.seq) == (
+        0.3, 0.1, False, 'pilot-1', 7)
+    request = fsm_command_msg(core.Request(17, 'phone'), Time(sec=4))
+    assert (request.state, request.source, request.header.stamp.sec) == (17, 'phone', 4)
+
+
+def test_the_page_state_shows_the_estimate_in_the_heading_frame_and_the_desired_velocity():
+    import math
+
+    from rclpy.serialization import serialize_message
+
+    from ground_station_fsm.conversions import vehicle_state_fields
+    from vaa_msgs.msg import EstimatorState
+
+    est = EstimatorState()
+    est.attitude.w, est.attitude.z = math.cos(math.pi / 4), math.sin(math.pi / 4)   # yaw 90 deg
+    est.velocity_world.y = 2.0                         # east = forward when facing east
+    est.header.stamp.sec = 10
+    sp = TrajectorySetpoint(mode=TrajectorySetpoint.MODE_VELOCITY,
+                            frame=TrajectorySetpoint.FRAME_WORLD, yaw=1.0)
+    sp.velocity.y = 1.0
+    out = vehicle_state_fields(None, est, None, None, serialize_message(sp), 10_500_000_000)
+    assert out['fsm'] is None and out['vehicle'] is None and out['link'] is None
+    assert out['estimate']['velocity_c'] == pytest.approx([2.0, 0.0, 0.0], abs=1e-12)
+    assert out['estimate']['rpy'][2] == pytest.approx(math.pi / 2)
+    assert out['estimate']['age'] == pytest.approx(0.5)
+    assert out['desired']['velocity_c'] == pytest.approx([1.0, 0.0, 0.0], abs=1e-12)
+    assert out['desired']['yaw'] == 1.0
