@@ -222,10 +222,10 @@ class GroundStationFsmNode(Node):
                 self.console.say(ses.closed_text(self.machine.state))
             elif isinstance(item, ses.RequestState):
                 self._request(item.code, 'terminal', now)
-            elif isinstance(item, ses.Quit | ses.LandThenQuit):
-                if self._carry_out(self.quit.on_quit(self.machine.vehicle_airborne())
-                                   if isinstance(item, ses.Quit)
-                                   else self.quit.on_land_then_quit(), now):
+            elif isinstance(item, ses.LandThenQuit):
+                self._carry_out(self.quit.on_land_then_quit(), now)
+            elif isinstance(item, ses.Quit):
+                if self._carry_out(self.quit.on_quit(self.machine.vehicle_airborne()), now):
                     break                   # quitting: the rest of the lines are not read
         self._say(self.watch.pose_check(now))
         for client in self.watch.phones_gone(now):
