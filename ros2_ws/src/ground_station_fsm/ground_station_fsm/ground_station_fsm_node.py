@@ -273,8 +273,9 @@ class GroundStationFsmNode(Node):
             self.context.try_shutdown()
 
     def _on_sigint(self, signum, frame) -> None:
-        """First SIGINT: land if airborne, then quit (see step); the second quits at once."""
-        if self.quit.on_sigint(stepped=self._last_output is not None):
+        """First SIGINT: land if airborne, then quit (see step); landed or a second: at once."""
+        if self.quit.on_sigint(stepped=self._last_output is not None,
+                               airborne=self.machine.vehicle_airborne()):
             raise KeyboardInterrupt
 
     def state_callback(self) -> None:

@@ -169,10 +169,15 @@ class QuitPolicy:
         self.quit_after_landing = True
         return QuitStep(say=('quitting after touchdown',), land_source='terminal')
 
-    def on_sigint(self, stepped: bool) -> bool:
-        """Count a SIGINT; True: stop at once (the second, or before the first step)."""
+    def on_sigint(self, stepped: bool, airborne: bool) -> bool:
+        """Count a SIGINT; True: stop at once (the second, before the first step, or landed).
+
+        On the ground nothing is left to do, so the node stops without waiting for its
+        next step: on ``use_sim_time`` that step never comes once the simulator (and its
+        /clock) has stopped first, and the process would wait for its SIGKILL.
+        """
         self.interrupts += 1
-        return self.interrupts > 1 or not stepped
+        return self.interrupts > 1 or not stepped or not airborne
 
     def after_step(self, state: int, airborne: bool) -> QuitStep:
         """Touchdown after a quit, or a pending Ctrl-C."""

@@ -66,17 +66,22 @@ def test_quit_on_the_ground_stops_at_once_and_airborne_lands_then_stops_after_to
 
 def test_the_first_ctrl_c_lands_an_airborne_vehicle_and_the_second_stops_at_once():
     policy = ses.QuitPolicy()
-    assert policy.on_sigint(stepped=True) is False
+    assert policy.on_sigint(stepped=True, airborne=True) is False
     step = policy.after_step(st.HOVER, airborne=True)
     assert step.land_source == 'Ctrl-C' and not step.stop
     assert step.say == ('Ctrl-C: landing first, then quitting (Ctrl-C again: quit now)',)
-    assert policy.on_sigint(stepped=True) is True
-    assert ses.QuitPolicy().on_sigint(stepped=False) is True     # before the first step
+    assert policy.on_sigint(stepped=True, airborne=True) is True
+    assert ses.QuitPolicy().on_sigint(stepped=False, airborne=True) is True   # before a step
 
 
-def test_ctrl_c_on_the_ground_stops_at_the_next_step():
+def test_ctrl_c_on_the_ground_stops_at_once_without_waiting_for_a_step():
+    # with use_sim_time a step may never come again: the simulator's /clock stopped first
+    assert ses.QuitPolicy().on_sigint(stepped=True, airborne=False) is True
+
+
+def test_a_pending_ctrl_c_on_the_ground_stops_at_the_next_step():
     policy = ses.QuitPolicy()
-    policy.on_sigint(stepped=True)
+    policy.on_sigint(stepped=True, airborne=True)      # airborne when it came ...
     assert policy.after_step(st.IDLE, airborne=False) == ses.QuitStep((), None, True)
 
 
