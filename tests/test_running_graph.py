@@ -17,6 +17,7 @@ import os
 import re
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -51,9 +52,53 @@ def echo_field(env, topic: str, field: str, raw: bool = False):
     return text if raw else yaml.safe_load(text)
 
 
-def position(env) -> tuple[float, float, float]:
-    p = echo_field(env, '/sim/truth', 'position')
-    return (float(p['x']), float(p['y']), float(p['z']))
+class Echo:
+    """A running ``ros2 topic echo TOPIC --field FIELD --csv``: the latest line it printed.
+
+    One process for the whole module, as a user leaves an echo open in a terminal, instead
+    of a new ``ros2`` process (start-up and discovery: seconds on a busy 2-core machine)
+    for every sample.
+    """
+
+    def __init__(self, env, topic: str, field: str, *qos: str) -> None:
+        self.proc = subprocess.Popen(['ros2', 'topic', 'echo', topic, '--field', field,
+                                      '--csv', '--no-lost-messages', *qos], env=env,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.lines: list[tuple[float, str]] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            if line.strip() and line.strip() != '---':
+                self.lines.append((time.monotonic(), line.strip()))
+
+    def latest(self, timeout: float = 10.0) -> str:
+        """The first line printed after this call (a sample newer than the question)."""
+        asked = time.monotonic()
+        deadline = asked + timeout
+        while time.monotonic() < deadline:
+            if self.lines and self.lines[-1][0] > asked:
+                return self.lines[-1][1]
+            assert self.proc.poll() is None, self.proc.stderr.read() if self.proc.stderr else ''
+            time.sleep(0.05)
+        raise AssertionError(f'{self.proc.args[3]}: nothing echoed in {timeout} s')
+
+    def stop(self) -> None:
+        stop(self.proc)
+
+
+@pytest.fixture(scope='module')
+def truth(env, graph):
+    """The true position [m, NED] from /sim/truth/low_rate (20 Hz of simulated time)."""
+    echo = Echo(env, '/sim/truth/low_rate', 'position')
+    yield echo
+    echo.stop()
+
+
+def position(truth: Echo) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in truth.latest().split(','))
+    return (x, y, z)
 
 
 def fsm_state(env) -> int:
@@ -142,7 +187,7 @@ def test_state_20_is_refused_until_an_external_setpoint_has_arrived(env, graph):
     assert 'external' in echo_field(env, '/gs/fsm/state', 'message', raw=True)
 
 
-def test_external_position_setpoints_fly_the_vehicle_there(env, graph):
+def test_external_position_setpoints_fly_the_vehicle_there(env, graph, truth):
     pub = publisher(env, 10, POSITION_SP)
     try:
         time.sleep(2.0)
@@ -152,7 +197,7 @@ def test_external_position_setpoints_fly_the_vehicle_there(env, graph):
         wait_for(lambda: fsm_state(env) == 20, 10, 'state 20')
 
         def there():
-            x, y, z = position(env)
+            x, y, z = position(truth)
             return abs(x - 1.0) < 0.15 and abs(y - 0.5) < 0.15 and abs(z + 1.0) < 0.15
         wait_for(there, 25, 'the vehicle at (1.0, 0.5, -1.0)')
         bad = ros2(env, 'topic', 'pub', '-1', '/gs/setpoint/external',
@@ -164,16 +209,17 @@ def test_external_position_setpoints_fly_the_vehicle_there(env, graph):
         stop(pub)
 
 
-def test_external_velocity_setpoints_move_it_until_the_geofence_and_it_holds_after(env, graph):
+def test_external_velocity_setpoints_move_it_until_the_geofence_and_it_holds_after(env, graph,
+                                                                                  truth):
     """The hold is seen in the FSM's output (FsmState.message keeps only the latest notice)."""
-    x0 = position(env)[0]                                    # about 1.0 m, from the last test
+    x0 = position(truth)[0]                                  # about 1.0 m, from the last test
     pub = publisher(env, 10, VELOCITY_SP)
     try:
-        wait_for(lambda: position(env)[0] > x0 + 0.3, 15, 'motion along +x at 0.5 m/s')
-        wait_for(lambda: position(env)[0] > 1.5, 15, 'the geofence face at x = 1.7 m')
+        wait_for(lambda: position(truth)[0] > x0 + 0.3, 15, 'motion along +x at 0.5 m/s')
+        wait_for(lambda: position(truth)[0] > 1.5, 15, 'the geofence face at x = 1.7 m')
         xs = []
         for _ in range(6):                                   # 3-6 s at the face
-            xs.append(position(env)[0])
+            xs.append(position(truth)[0])
             time.sleep(0.3)
         # clamped at the face: the velocity limit lets the vehicle overshoot it by up to
         # about 0.1 m before it turns back (docs/GROUND_STATION.md, known limitation)
@@ -181,9 +227,9 @@ def test_external_velocity_setpoints_move_it_until_the_geofence_and_it_holds_aft
     finally:
         stop(pub)
     time.sleep(2.0)                                          # > 0.5 s without setpoints
-    a = position(env)
+    a = position(truth)
     time.sleep(2.0)
-    b = position(env)
+    b = position(truth)
     assert max(abs(p - q) for p, q in zip(a, b, strict=True)) < 0.1    # holding
     assert fsm_state(env) == 20
     _, log, _ = graph
@@ -229,7 +275,8 @@ def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
                                 start_new_session=True)
         try:
             wait_for(lambda: hovering(env), 180, 'the FSM to hover (2) after take-off')
-            assert position(env)[2] < -0.8                        # airborne at about 1 m
+            z = float(echo_field(env, '/sim/truth', 'position')['z'])
+            assert z < -0.8                                       # airborne at about 1 m
             os.killpg(proc.pid, signal.SIGINT)                    # Ctrl-C in a terminal
             code = proc.wait(timeout=60)
         finally:
