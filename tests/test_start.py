@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from flight_safety import assert_bag_upright
+from flight_safety import TEST_REAL_TIME_FACTOR, assert_bag_upright, params_file
 from rosbags.highlevel import AnyReader
 
 REPO = Path(__file__).resolve().parents[1]
@@ -207,9 +207,12 @@ def test_a_headless_flight_that_hits_the_ground_exits_non_zero_saying_why(tmp_pa
     script.write_text('wait ready\n1\nwait 2 60\n99\nsleep 3\nq\n', encoding='utf-8')
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
+    # in lockstep the fall is the same at up to 3x real time (tests/flight_safety.py)
+    params = params_file(tmp_path, tmp_path / 'sim_stats.json',
+                         {'sim': {'real_time_factor': TEST_REAL_TIME_FACTOR}})
     result = subprocess.run(
         ['bash', str(REPO / 'scripts' / 'start.sh'), '--headless', '--no-status', '--script',
-         str(script), '--duration', '240'],
+         str(script), '--params', str(params), '--duration', '240'],
         env=env, capture_output=True, text=True, timeout=600, check=False)   # bounds a hang
     text = result.stdout + result.stderr
     # the sim's own line (the launcher may repeat it among a failed node's last lines)
