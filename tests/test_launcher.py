@@ -7,7 +7,6 @@ real ROS nodes over DDS, including the whole simulation graph.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import signal
 import subprocess
@@ -428,16 +427,6 @@ def test_namespace_moves_every_graph_topic_so_a_second_graph_runs_apart(ros_env,
         assert finish(proc, 60) == 130, (tmp_path / 'launch.err').read_text()[-3000:]
 
 
-def project_recorder_exists() -> bool:
-    """Whether ``python -m vaa_ros2cli.bag`` can run (it is being written in parallel)."""
-    spec = importlib.util.find_spec('vaa_ros2cli.bag')
-    if spec is None or spec.submodule_search_locations is None:
-        return spec is not None
-    return importlib.util.find_spec('vaa_ros2cli.bag.__main__') is not None
-
-
-@pytest.mark.skipif(not project_recorder_exists(),
-                    reason='python -m vaa_ros2cli.bag (ros2 bag record) is not runnable yet')
 def test_record_with_the_project_recorder_writes_a_bag_of_the_graph(ros_env, tmp_path):
     graph = write_graph(
         tmp_path, {'name': 'talker', 'command': [sys.executable, str(NODES / 'wiring_talker.py')],
