@@ -37,20 +37,29 @@ def flight(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
     env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
     env['PYTHONUNBUFFERED'] = '1'
     bag = tmp_path_factory.mktemp('start') / 'flight'
+    # up to 3x real time in lockstep (tests/flight_safety.py): the same flight in simulated
+    # time, so everything below compares header stamps, never the bag's wall-clock times
+    params = params_file(bag.parent, bag.parent / 'sim_stats.json',
+                         {'sim': {'real_time_factor': TEST_REAL_TIME_FACTOR}})
     result = subprocess.run(
         ['bash', str(REPO / 'scripts' / 'start.sh'), '--headless', '--scenario', 'figure8',
          # --duration is wall time: it only bounds a hang (the FSM quits after landing,
          # about 40 s of simulated time)
-         '--duration', '240', '--record', str(bag)],
+         '--duration', '240', '--record', str(bag), '--params', str(params)],
         env=env, capture_output=True, text=True, timeout=600, check=False)   # bounds a hang
     return result, bag
 
 
 def _messages(bag: Path) -> dict[str, list[tuple[int, object]]]:
+    """Topic -> (header stamp [ns] in simulated time, or the bag time without a header, msg)."""
     out: dict[str, list[tuple[int, object]]] = {}
     with AnyReader([bag]) as reader:
         for conn, t, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
+            msg = reader.deserialize(raw, conn.msgtype)
+            header = getattr(msg, 'header', None)
+            if header is not None:
+                t = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+            out.setdefault(conn.topic, []).append((t, msg))
     return out
 
 
