@@ -75,8 +75,8 @@ install_requirements() {
   if [[ "${VAA_INSTALLER:-uv}" == uv ]] &&
      "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input -q \
        "uv==$UV_VERSION" && "$VENV/bin/python" -m uv --version; then
-    # --native-tls: the system's CA store (a registry proxy's CA lives there, as for pip)
-    "$VENV/bin/python" -m uv pip install --python "$VENV/bin/python" --native-tls \
+    # --system-certs: the system's CA store (a registry proxy's CA lives there, as for pip)
+    "$VENV/bin/python" -m uv pip install --python "$VENV/bin/python" --system-certs \
       "${reqs[@]}" && return 0
     echo "uv failed: installing with pip instead"
   fi
