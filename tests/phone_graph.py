@@ -57,7 +57,7 @@ class PhoneGraph(Graph):
     def ready(self) -> None:
         """The FSM sees the stub, the listener runs and the bridge serves its page."""
         super().ready()
-        self.wait('the listener', lambda: any('"alive"' in x for x in self.listener.lines), 30)
+        self.wait('the listener, matched with the bridge\'s publishers', self._matched, 30)
 
         def serving() -> bool:
             try:
@@ -66,6 +66,11 @@ class PhoneGraph(Graph):
             except OSError:
                 return False
         self.wait('the phone page', serving, 30)
+
+    def _matched(self) -> bool:
+        alive = [json.loads(x) for x in list(self.listener.lines) if '"alive"' in x]
+        return bool(alive) and alive[-1]['phone_publishers'] >= 1 and \
+            alive[-1]['fsm_publishers'] >= 1
 
     def wait(self, what: str, predicate: Callable[[], bool], timeout: float) -> None:
         for proc in ('bridge', 'listener'):

@@ -31,9 +31,14 @@ class PhoneListener(Node):
 
     def __init__(self) -> None:
         super().__init__('phone_listener')
-        self.create_subscription(PhoneCommand, '/gs/phone/command', self.on_phone, CONTROL)
-        self.create_subscription(FsmCommand, '/gs/fsm/command', self.on_fsm, CONTROL)
-        self.create_timer(0.5, lambda: say({'topic': 'alive'}))
+        phone = self.create_subscription(PhoneCommand, '/gs/phone/command', self.on_phone,
+                                         CONTROL)
+        fsm = self.create_subscription(FsmCommand, '/gs/fsm/command', self.on_fsm, CONTROL)
+        # matched publishers: a command sent before the match would be missed, so a test
+        # waits for them before its first click
+        self.create_timer(0.5, lambda: say({'topic': 'alive',
+                                            'phone_publishers': phone.get_publisher_count(),
+                                            'fsm_publishers': fsm.get_publisher_count()}))
 
     def on_phone(self, msg: PhoneCommand) -> None:
         say({'topic': 'phone', 'mode': msg.mode, 'client_id': msg.client_id, 'seq': msg.seq,
