@@ -31,7 +31,6 @@ from __future__ import annotations
 import sys
 from collections import deque
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
 from ground_station_fsm.status_line import (
@@ -44,6 +43,7 @@ from ground_station_fsm.status_line import (
 )
 from vaa_common.qos import CONTROL, LATCHED
 from vaa_common.ros_node import run_node
+from vaa_common.ros_params import declare
 from vaa_msgs.msg import ControllerStatus, EstimatorState, FsmState, SimStatus, SimTruth
 
 #: estimates (10 Hz) and truth samples (20 Hz) kept: about 1.6 s of each.
@@ -73,14 +73,8 @@ class StatusLineNode(Node):
         """Parameters, subscriptions, a 5 Hz check."""
         super().__init__('status_line', **node_options)
 
-        def rng(text, low, high):
-            return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
-                FloatingPointRange(from_value=low, to_value=high)])
-
-        period = self.declare_parameter('period', 2.0, rng('[s] between changed lines',
-                                                           0.2, 60.0)).value
-        heartbeat = self.declare_parameter('heartbeat', 10.0, rng('[s] between same lines',
-                                                                  1.0, 600.0)).value
+        period = declare(self, 'period', 2.0, '[s] between changed lines', 0.2, 60.0)
+        heartbeat = declare(self, 'heartbeat', 10.0, '[s] between same lines', 1.0, 600.0)
         self.throttle = Throttle(period, heartbeat)
         self.snap = Snapshot()
         self.estimates: deque[Stamped] = deque(maxlen=ESTIMATES_KEPT)
