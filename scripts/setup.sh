@@ -75,9 +75,12 @@ install_requirements() {
   if [[ "${VAA_INSTALLER:-uv}" == uv ]] &&
      "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input -q \
        "uv==$UV_VERSION" && "$VENV/bin/python" -m uv --version; then
-    # --system-certs: the system's CA store (a registry proxy's CA lives there, as for pip)
+    # --system-certs: the system's CA store (a registry proxy's CA lives there, as for pip).
+    # --link-mode copy: uv's default hard-links files from its cache, and the CMake fix-up
+    # below edits installed files in place: it would edit the cache, and so every other venv
+    # installed from it (seen: a second clone's CMake files named the first clone's venv).
     "$VENV/bin/python" -m uv pip install --python "$VENV/bin/python" --system-certs \
-      "${reqs[@]}" && return 0
+      --link-mode copy "${reqs[@]}" && return 0
     echo "uv failed: installing with pip instead"
   fi
   "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input "${reqs[@]}"
