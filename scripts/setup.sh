@@ -79,8 +79,11 @@ install_requirements() {
     # --link-mode copy: uv's default hard-links files from its cache, and the CMake fix-up
     # below edits installed files in place: it would edit the cache, and so every other venv
     # installed from it (seen: a second clone's CMake files named the first clone's venv).
+    # --compile-bytecode: pip writes the .pyc files, uv only when asked; without them every
+    # process compiles what it imports (numpy, rclpy: +0.25 s a start), since this machine
+    # sets PYTHONDONTWRITEBYTECODE=1 and nothing is ever cached.
     "$VENV/bin/python" -m uv pip install --python "$VENV/bin/python" --system-certs \
-      --link-mode copy "${reqs[@]}" && return 0
+      --link-mode copy --compile-bytecode "${reqs[@]}" && return 0
     echo "uv failed: installing with pip instead"
   fi
   "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input "${reqs[@]}"
@@ -128,5 +131,12 @@ else
   echo "$src_hash" >"$stamp"
   say "built $(grep -c '^Finished <<<' "$LOG_DIR/colcon-build.log" || true) packages"
 fi
+
+# Byte-compile the project's own Python (the symlinked sources and the tests' helpers): with
+# PYTHONDONTWRITEBYTECODE=1 (set on this machine) no process would ever cache its imports,
+# and each node, tool and test process would compile them again. Stale files are harmless
+# (Python checks each .pyc against its source); __pycache__ is ignored by git and the hash.
+"$VENV/bin/python" -m compileall -q -j 0 "$WS/src" "$REPO/tests" "$REPO/scripts" >/dev/null ||
+  say "warning: byte-compiling ros2_ws/src failed (everything still runs, only slower)"
 
 say "done in $((SECONDS - START)) s; now: source scripts/env.sh"
