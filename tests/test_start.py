@@ -186,15 +186,17 @@ def test_ros2_bag_play_of_the_flight_feeds_a_running_estimator(flight, ros_env):
                                  '/uav/mag', '/uav/mocap/pose', '--playback-duration', '12'],
                                 env=ros_env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # the first estimate aided by the bag's motion capture (through mc_quat_pos_control):
+        # status 2, STATUS_OK; the estimator runs unaided (3) until that velocity arrives
         echo = subprocess.run(
             [sys.executable, '-m', 'vaa_ros2cli', 'topic', 'echo',
-             '/uav/estimator/state', '--field', 'status', '--timeout', '30', '--once',
-             '--qos-reliability', 'reliable'],
+             '/uav/estimator/state', '--field', 'status', '--filter', 'm == 2',
+             '--timeout', '30', '--once', '--qos-reliability', 'reliable'],
             env=ros_env, capture_output=True, text=True, timeout=60, check=False)
         out, err = play.communicate(timeout=90)
         assert play.returncode == 0, err
-        assert echo.returncode == 0, echo.stderr
-        assert int(echo.stdout.split('---')[0].strip()) in (1, 2)   # aligning or running
+        assert echo.returncode == 0, f'no aided estimate while the bag played: {echo.stderr}'
+        assert echo.stdout.split('---')[0].strip() == '2'
     finally:
         for node in nodes:
             stop(node)

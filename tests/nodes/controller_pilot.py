@@ -110,9 +110,9 @@ def main() -> None:
         cmd_pub.publish(VehicleCommand(command=VehicleCommand.KILL, source='pilot'))
     for _ in sim.during(args.listen):
         pass
+    stop_spinning()                   # the callbacks stop writing before seen is read
     seen['after_kill'] = seen['after_kill'][:50]
     print(json.dumps(seen), flush=True)
-    stop_spinning()
 
 
 if __name__ == '__main__':

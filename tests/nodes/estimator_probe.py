@@ -62,6 +62,7 @@ def main() -> None:
     node.create_subscription(EstimatorState, '/uav/estimator/state', on_state, CONTROL)
     stop_spinning = spin_in_background(node)
     time.sleep(args.warmup + args.duration)
+    stop_spinning()              # the callbacks stop adding before the dicts are read
     state = last.get('state')
     # matched at the end: the truth of a stamp may arrive after its estimate (or before)
     errors = [angle_deg(q, truth[ms]) for ms, q in estimates.items() if ms in truth]
@@ -73,7 +74,6 @@ def main() -> None:
         'status': int(state.status) if state else None,
         'compared': len(errors), 'max_error_deg': max(errors) if errors else None,
     }), flush=True)
-    stop_spinning()
 
 
 if __name__ == '__main__':

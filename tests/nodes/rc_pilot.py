@@ -118,8 +118,8 @@ def main() -> None:
     seen['alt_when_lost'] = seen['alt']
     for _ in sim.during(args.listen, period=0.02):
         send(0.0, 0.0, 0.0, VELOCITY_STICKS, valid=False)   # the receiver lost the link
+    stop_spinning()                   # the callbacks stop writing before seen is read
     print(json.dumps(seen), flush=True)
-    stop_spinning()
 
 
 if __name__ == '__main__':

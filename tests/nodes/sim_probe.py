@@ -66,6 +66,7 @@ def main() -> None:
     node.create_subscription(SimTruth, '/sim/truth', record('/sim/truth'), CONTROL)
     stop_spinning = spin_in_background(node)
     time.sleep(args.duration)
+    stop_spinning()                   # the callbacks stop writing before stamps is read
     result = {}
     for topic, values in stamps.items():
         span = values[-1] - values[0] if len(values) > 1 else 0.0
@@ -77,7 +78,6 @@ def main() -> None:
     result['imu_frame'] = imu.header.frame_id if imu else None
     result['imu_acc_z'] = imu.linear_acceleration.z if imu else None
     print(json.dumps(result), flush=True)
-    stop_spinning()
 
 
 if __name__ == '__main__':
