@@ -10,10 +10,13 @@
 #                /opt/ros/jazzy/setup.bash exists, else pip)
 #   VAA_PYTHON   interpreter for the pip route (default python3.11)
 #   VAA_FORCE    1 = reinstall requirements and rebuild even if nothing changed
+#   VAA_INSTALLER uv | pip (default uv, pinned; pip is the fallback)
+#   VAA_MSGS_CPP 1 = also generate vaa_msgs' C++ headers and type supports (default 0:
+#                the stack is Python; C and Python build in about half the time)
 set -euo pipefail
 
 if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then
-  sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
   exit 0
 fi
 
@@ -115,7 +118,9 @@ fi
 
 # ---------------------------------------------------------------- colcon build
 # Rebuild only when a source file, the requirements or the mode changed.
-src_hash="$( (echo "$deps_hash"; cd "$WS" && find src -type f -not -path '*/__pycache__/*' \
+msgs_cpp=OFF
+[[ "${VAA_MSGS_CPP:-0}" == 1 ]] && msgs_cpp=ON
+src_hash="$( (echo "$deps_hash msgs_cpp=$msgs_cpp"; cd "$WS" && find src -type f -not -path '*/__pycache__/*' \
   -not -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum) | sha256sum | cut -d' ' -f1)"
 stamp="$WS/install/vaa-build.sha"
 if [[ "${VAA_FORCE:-0}" != 1 && -f "$WS/install/setup.bash" && "$(cat "$stamp" 2>/dev/null)" == "$src_hash" ]]; then
@@ -126,7 +131,8 @@ else
     cd "$WS"
     run_logged "colcon build" "$LOG_DIR/colcon-build.log" \
       "$colcon" build --symlink-install --event-handlers console_cohesion+ \
-      --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF
+      --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
+      -DVAA_MSGS_CPP="$msgs_cpp"
   )
   echo "$src_hash" >"$stamp"
   say "built $(grep -c '^Finished <<<' "$LOG_DIR/colcon-build.log" || true) packages"
