@@ -34,7 +34,8 @@ case "$STAGE" in packages|tests|all) ;; *) echo "coverage.sh: bad --stage $STAGE
 cd "$REPO" || exit 1
 # shellcheck disable=SC1091
 source "$REPO/scripts/env.sh" || exit 1
-export ROS_DOMAIN_ID="${VAA_TEST_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
+# 200-229, apart from the per-test domains (100-199, tests/domains.py; Fast DDS ports end at 232)
+export ROS_DOMAIN_ID="${VAA_TEST_DOMAIN_ID:-$(( (RANDOM % 30) + 200 ))}"
 
 OUT="$REPO/coverage-results"
 rm -rf "$OUT"

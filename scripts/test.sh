@@ -27,17 +27,30 @@ source "$REPO/scripts/env.sh" || { echo "0 passed, 1 failed"; exit 1; }
 rm -rf "$RESULTS"
 mkdir -p "$RESULTS/colcon" "$RESULTS/tests" "$RESULTS/lint"
 # Tests get a private DDS domain so they never talk to a graph the user is running.
-export ROS_DOMAIN_ID="${VAA_TEST_DOMAIN_ID:-$(( (RANDOM % 100) + 100 ))}"
+# 200-229, apart from the per-test domains (100-199, tests/domains.py; Fast DDS ports end at 232)
+export ROS_DOMAIN_ID="${VAA_TEST_DOMAIN_ID:-$(( (RANDOM % 30) + 200 ))}"
 echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
 
 echo "test: [colcon] colcon test"
+# Two colcon runs side by side: vaa_tools (the longest tests, about 40 s) and the rest.
+# colcon starts a package's tests only after its dependencies' tests, which these pure
+# tests do not need: in one run vaa_tools waited for vaa_sim and one core idled for ~40 s.
 (
-  cd "$REPO/ros2_ws" &&
-  colcon test --test-result-base "$RESULTS/colcon" --event-handlers console_cohesion+ \
-    >"$REPO/.logs/colcon-test.log" 2>&1
+  cd "$REPO/ros2_ws" || exit 1
+  colcon --log-base log/test-vaa_tools test --packages-select vaa_tools \
+    --test-result-base "$RESULTS/colcon" --event-handlers console_cohesion+ \
+    >"$REPO/.logs/colcon-test-vaa_tools.log" 2>&1 &
+  tools=$!
+  colcon test --packages-skip vaa_tools --test-result-base "$RESULTS/colcon" \
+    --event-handlers console_cohesion+ >"$REPO/.logs/colcon-test.log" 2>&1
+  rest_rc=$?
+  wait "$tools"
+  tools_rc=$?
+  [[ $rest_rc -ne 0 ]] && tail -n 40 "$REPO/.logs/colcon-test.log"
+  [[ $tools_rc -ne 0 ]] && tail -n 40 "$REPO/.logs/colcon-test-vaa_tools.log"
+  (( rest_rc == 0 && tools_rc == 0 ))
 )
 colcon_rc=$?
-[[ $colcon_rc -ne 0 ]] && tail -n 40 "$REPO/.logs/colcon-test.log"
 (cd "$REPO/ros2_ws" && colcon test-result --test-result-base "$RESULTS/colcon" --verbose)
 result_rc=$?
 [[ $colcon_rc -eq 0 ]] && colcon_rc=$result_rc

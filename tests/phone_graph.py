@@ -11,8 +11,6 @@ the stub's /uav/* state (remapped from /gs/*: there is no radio here).
 from __future__ import annotations
 
 import json
-import os
-import random
 import socket
 import sys
 import time
@@ -21,6 +19,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from domains import node_env, private_domain
 from test_fsm_wiring import NODES, Graph, Proc
 
 TOKEN = 'phone-test-token-7'
@@ -106,16 +105,15 @@ def running_graph(tmp: Path, quiet: bool = True) -> Iterator[PhoneGraph]:
 
     ``quiet=False`` prints the bridge's stderr at the end (its log lines).
     """
-    env = dict(os.environ, PYTHONUNBUFFERED='1',
-               ROS_DOMAIN_ID=str(random.SystemRandom().randint(100, 199)))
-    graph = PhoneGraph(env, tmp)
-    try:
-        graph.ready()
-        yield graph
-    finally:
-        errors = graph.stop()
-        if not quiet:
-            print(errors['bridge'][-3000:])
+    with private_domain() as domain:
+        graph = PhoneGraph(node_env(domain), tmp)
+        try:
+            graph.ready()
+            yield graph
+        finally:
+            errors = graph.stop()
+            if not quiet:
+                print(errors['bridge'][-3000:])
 
 
 def hello(token: str = TOKEN, name: str = 'test phone') -> str:

@@ -13,8 +13,6 @@ the worst true tilt from the simulator's stats file (the project's 30 deg rule).
 
 from __future__ import annotations
 
-import os
-import random
 import re
 import subprocess
 import sys
@@ -101,9 +99,9 @@ def take_off(page, start: StartSh, timeout: float = 90.0) -> None:
     raise AssertionError(f'take-off not accepted in {timeout} s: {refusals[-3:]}')
 
 
-def test_the_printed_url_flies_the_simulated_vehicle_forward_stops_it_and_lands_it(tmp_path):
-    env = dict(os.environ, PYTHONUNBUFFERED='1',
-               ROS_DOMAIN_ID=str(random.SystemRandom().randint(100, 199)))
+def test_the_printed_url_flies_the_simulated_vehicle_forward_stops_it_and_lands_it(tmp_path,
+                                                                                   ros_env):
+    env = ros_env
     stats = tmp_path / 'stats.json'
     script = tmp_path / 'phone.txt'
     script.write_text(SCRIPT, encoding='utf-8')

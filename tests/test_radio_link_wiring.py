@@ -12,8 +12,6 @@ Each run happens once per module; each test checks one claim.
 from __future__ import annotations
 
 import json
-import os
-import random
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -21,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from domains import node_env, private_domain
 from processes import stop
 
 from vaa_msgs.msg import ControllerStatus, TrajectorySetpoint, VehicleCommand
@@ -39,9 +38,8 @@ SIM_WINDOW_S = (1.5, 2.5)  # link down, in seconds since radio_link's first cloc
 class Processes:
     """Node processes on one private DDS domain, all stopped by ``stop_all``."""
 
-    def __init__(self) -> None:
-        self.env = dict(os.environ, PYTHONUNBUFFERED='1',
-                        ROS_DOMAIN_ID=str(random.SystemRandom().randint(100, 199)))
+    def __init__(self, domain: int) -> None:
+        self.env = node_env(domain)
         self.procs: list[subprocess.Popen] = []
 
     def start(self, *cmd: str) -> subprocess.Popen:
@@ -76,7 +74,11 @@ def stop_link(procs: Processes, link: subprocess.Popen) -> dict:
 
 @pytest.fixture(scope='module')
 def run() -> Iterator[dict]:
-    procs = Processes()
+    with private_domain() as domain:
+        yield from _run(Processes(domain))
+
+
+def _run(procs: Processes) -> Iterator[dict]:
     try:
         link = procs.start(*RADIO_LINK, '-p', 'seed:=7')
         listener = procs.start(sys.executable, str(NODES / 'radio_listener.py'),
@@ -93,7 +95,11 @@ def run() -> Iterator[dict]:
 
 @pytest.fixture(scope='module')
 def sim_run() -> Iterator[dict]:
-    procs = Processes()
+    with private_domain() as domain:
+        yield from _sim_run(Processes(domain))
+
+
+def _sim_run(procs: Processes) -> Iterator[dict]:
     start, end = SIM_WINDOW_S
     try:
         link = procs.start(*RADIO_LINK, '-p', 'use_sim_time:=true',

@@ -260,9 +260,8 @@ def test_ctrl_c_stops_the_whole_graph(env, graph):
     assert_upright(stats, text)          # the module's whole flight, never past 30 deg
 
 
-def test_ctrl_c_while_airborne_lands_first_then_stops_everything(env, tmp_path):
-    env = dict(env)                      # a domain of its own, apart from the module's graph
-    env['ROS_DOMAIN_ID'] = str((int(env['ROS_DOMAIN_ID']) - 100 + 50) % 100 + 100)
+def test_ctrl_c_while_airborne_lands_first_then_stops_everything(ros_env, tmp_path):
+    env = ros_env                        # a domain of its own, apart from the module's graph
     script = tmp_path / 'fly.txt'
     script.write_text('wait ready\n1\nwait 2\nsleep 600\n', encoding='utf-8')
     log, stats = tmp_path / 'start.log', tmp_path / 'sim_stats.json'

@@ -29,13 +29,8 @@ FIGURE8 = 7
 
 
 @pytest.fixture(scope='module')
-def flight(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
-    import os
-    import random
-
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
-    env['PYTHONUNBUFFERED'] = '1'
+def flight(tmp_path_factory, module_ros_env) -> tuple[subprocess.CompletedProcess, Path]:
+    env = module_ros_env
     bag = tmp_path_factory.mktemp('start') / 'flight'
     # up to 3x real time in lockstep (tests/flight_safety.py): the same flight in simulated
     # time, so everything below compares header stamps, never the bag's wall-clock times
@@ -204,20 +199,16 @@ def test_ros2_bag_play_of_the_flight_feeds_a_running_estimator(flight, ros_env):
             assert node.returncode == 0, node.stderr.read() if node.stderr else ''
 
 
-def test_a_headless_flight_that_hits_the_ground_exits_non_zero_saying_why(tmp_path):
+def test_a_headless_flight_that_hits_the_ground_exits_non_zero_saying_why(tmp_path, ros_env):
     """The referee: motors stopped (99) at the hover height, a fall of about 1 m.
 
     The touchdown at about 4.5 m/s is a ground contact outside a landing; the
     simulator says so in one line and start.sh exits 1 although every node
     stopped cleanly and the FSM script ran to its end.
     """
-    import os
-    import random
-
     script = tmp_path / 'drop.txt'
     script.write_text('wait ready\n1\nwait 2 60\n99\nsleep 3\nq\n', encoding='utf-8')
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
+    env = ros_env
     # in lockstep the fall is the same at up to 3x real time (tests/flight_safety.py)
     params = params_file(tmp_path, tmp_path / 'sim_stats.json',
                          {'sim': {'real_time_factor': TEST_REAL_TIME_FACTOR}})
@@ -235,21 +226,18 @@ def test_a_headless_flight_that_hits_the_ground_exits_non_zero_saying_why(tmp_pa
 
 
 def test_a_free_running_headless_figure8_flies_safely_with_the_simulator_in_the_vehicle_process(
-        tmp_path):
+        tmp_path, ros_env):
     """`--realtime`: no lockstep, every node on the wall clock, the same process groups.
 
     Judged by the simulator's own figures (its stats file: mode, truth's worst
     tilt, tracking), not by the exit code alone.
     """
     import json
-    import os
-    import random
 
     stats = tmp_path / 'stats.json'
     params = tmp_path / 'params.yaml'
     params.write_text(f'sim:\n  ros__parameters:\n    stats_file: {stats}\n', encoding='utf-8')
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 199))
+    env = ros_env
     result = subprocess.run(
         ['bash', str(REPO / 'scripts' / 'start.sh'), '--headless', '--no-status', '--scenario',
          'figure8', '--realtime', '--params', str(params), '--duration', '240'],
