@@ -5,14 +5,17 @@
 #
 # Stages (each one's JUnit XML goes to test-results/<stage>/):
 #   colcon  colcon test + colcon test-result --verbose (the packages' test/ folders)
-#   tests   pytest tests/ (cross-package, wiring and end-to-end tests, real processes)
+#   batch   pytest tests/batch/ (offline end to end: simulate, replay, score; no DDS graph)
+#   tests   pytest tests/ (wiring and live end-to-end tests, real processes)
 #   lint    ruff check (configured in pyproject.toml), counted as one check
+# colcon and batch are pure computation: they run in the background at nice 19 while the
+# live tests run, on the CPU the live graphs leave idle.
 # Installs Debian's chromium (apt, as root) when missing: the phone page tests drive it.
 # Exit status is non-zero if anything failed or if no test ran.
 set -uo pipefail
 
 if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then
-  sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'
   exit 0
 fi
 
@@ -25,38 +28,15 @@ bash "$REPO/scripts/setup.sh" || { echo "test.sh: setup failed"; echo "0 passed,
 source "$REPO/scripts/env.sh" || { echo "0 passed, 1 failed"; exit 1; }
 
 rm -rf "$RESULTS"
-mkdir -p "$RESULTS/colcon" "$RESULTS/tests" "$RESULTS/lint"
+mkdir -p "$RESULTS/colcon" "$RESULTS/batch" "$RESULTS/tests" "$RESULTS/lint"
 # Tests get a private DDS domain so they never talk to a graph the user is running.
 # 200-229, apart from the per-test domains (100-199, tests/domains.py; Fast DDS ports end at 232)
 export ROS_DOMAIN_ID="${VAA_TEST_DOMAIN_ID:-$(( (RANDOM % 30) + 200 ))}"
 echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
 
-echo "test: [colcon] colcon test"
-# Two colcon runs side by side: vaa_tools (the longest tests, about 40 s) and the rest.
-# colcon starts a package's tests only after its dependencies' tests, which these pure
-# tests do not need: in one run vaa_tools waited for vaa_sim and one core idled for ~40 s.
-(
-  cd "$REPO/ros2_ws" || exit 1
-  colcon --log-base log/test-vaa_tools test --packages-select vaa_tools \
-    --test-result-base "$RESULTS/colcon" --event-handlers console_cohesion+ \
-    >"$REPO/.logs/colcon-test-vaa_tools.log" 2>&1 &
-  tools=$!
-  colcon test --packages-skip vaa_tools --test-result-base "$RESULTS/colcon" \
-    --event-handlers console_cohesion+ >"$REPO/.logs/colcon-test.log" 2>&1
-  rest_rc=$?
-  wait "$tools"
-  tools_rc=$?
-  [[ $rest_rc -ne 0 ]] && tail -n 40 "$REPO/.logs/colcon-test.log"
-  [[ $tools_rc -ne 0 ]] && tail -n 40 "$REPO/.logs/colcon-test-vaa_tools.log"
-  (( rest_rc == 0 && tools_rc == 0 ))
-)
-colcon_rc=$?
-(cd "$REPO/ros2_ws" && colcon test-result --test-result-base "$RESULTS/colcon" --verbose)
-result_rc=$?
-[[ $colcon_rc -eq 0 ]] && colcon_rc=$result_rc
-
-# The phone page tests drive Debian's Chromium with Playwright (tests/browser.py): install it
-# when it is missing (as root or with password-less sudo; Playwright never downloads a browser).
+# The phone page and report tests drive Debian's Chromium with Playwright (tests/browser.py):
+# install it when it is missing (as root or with password-less sudo; Playwright never
+# downloads a browser).
 install_chromium() {
   local sudo=()
   [[ $(id -u) -ne 0 ]] && sudo=(sudo -n)
@@ -70,9 +50,55 @@ if [[ -z "${VAA_CHROMIUM:-}" ]] && ! command -v chromium >/dev/null 2>&1; then
     echo "test: chromium could not be installed: the browser tests will fail (see the log)"
 fi
 
+# The pure stages (colcon: the packages' tests; batch: tests/batch) run in the background at
+# nice 19 while the live tests run in the foreground: pure computation with no wall-clock
+# checks, they only take the CPU the live graphs leave idle (about half a core on 2 cores),
+# and a live graph keeps the priority a user's graph would have.
+colcon_stage() {
+  cd "$REPO/ros2_ws" || return 1
+  # vaa_tools (the longest tests) in a colcon run of its own beside the others: colcon starts
+  # a package's tests only after its dependencies' tests, which these tests do not need.
+  colcon --log-base log/test-vaa_tools test --packages-select vaa_tools \
+    --test-result-base "$RESULTS/colcon" --event-handlers console_cohesion+ \
+    >"$REPO/.logs/colcon-test-vaa_tools.log" 2>&1 &
+  local tools=$!
+  colcon test --packages-skip vaa_tools --test-result-base "$RESULTS/colcon" \
+    --event-handlers console_cohesion+ >"$REPO/.logs/colcon-test.log" 2>&1
+  local rest_rc=$?
+  wait "$tools"
+  local tools_rc=$?
+  (( rest_rc == 0 && tools_rc == 0 ))
+}
+batch_stage() {
+  python -m pytest "$REPO/tests/batch" -p no:cacheprovider -n 2 --dist loadfile \
+    --junitxml="$RESULTS/batch/pytest.xml" -q >"$REPO/.logs/pytest-batch.log" 2>&1
+}
+echo "test: [colcon] colcon test, in the background at nice 19 (log: .logs/colcon-test*.log)"
+( renice -n 19 -p "$BASHPID" >/dev/null; colcon_stage ) &
+colcon_pid=$!
+echo "test: [batch] pytest tests/batch, in the background at nice 19 (log: .logs/pytest-batch.log)"
+( renice -n 19 -p "$BASHPID" >/dev/null; batch_stage ) &
+batch_pid=$!
+
 echo "test: [tests] pytest tests/"
-python -m pytest "$REPO/tests" -p no:cacheprovider --junitxml="$RESULTS/tests/pytest.xml" -q
+python -m pytest "$REPO/tests" --ignore="$REPO/tests/batch" -p no:cacheprovider \
+  --junitxml="$RESULTS/tests/pytest.xml" -q
 tests_rc=$?
+
+echo "test: [colcon] colcon test-result"
+wait "$colcon_pid"
+colcon_rc=$?
+if [[ $colcon_rc -ne 0 ]]; then
+  tail -n 40 "$REPO/.logs/colcon-test.log" "$REPO/.logs/colcon-test-vaa_tools.log"
+fi
+(cd "$REPO/ros2_ws" && colcon test-result --test-result-base "$RESULTS/colcon" --verbose)
+result_rc=$?
+[[ $colcon_rc -eq 0 ]] && colcon_rc=$result_rc
+
+echo "test: [batch] pytest tests/batch"
+wait "$batch_pid"
+batch_rc=$?
+if [[ $batch_rc -eq 0 ]]; then tail -n 1 "$REPO/.logs/pytest-batch.log"; else cat "$REPO/.logs/pytest-batch.log"; fi
 
 echo "test: [lint] ruff check"
 ruff check "$REPO" >"$RESULTS/lint/ruff.txt" 2>&1
@@ -88,4 +114,5 @@ EOF
 
 echo "test: summary"
 python "$REPO/scripts/lib/summarize_results.py" "$RESULTS" \
-  --stage "colcon=$colcon_rc" --stage "tests=$tests_rc" --stage "lint=$lint_rc"
+  --stage "colcon=$colcon_rc" --stage "batch=$batch_rc" --stage "tests=$tests_rc" \
+  --stage "lint=$lint_rc"

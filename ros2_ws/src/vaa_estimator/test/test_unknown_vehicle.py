@@ -1,7 +1,7 @@
 """The estimator on a vehicle it was not tuned for: start anywhere, observability, learning.
 
 Pure core tests (no ROS) on exact synthetic readings; the simulated foreign-vehicle
-set is scored in tests/test_foreign_vehicle.py and by ``vaa bench foreign``.
+set is scored in tests/batch/test_foreign_vehicle.py and by ``vaa bench foreign``.
 """
 
 import math
