@@ -36,7 +36,8 @@ def main() -> int:
     parser.add_argument('extra', nargs='*')
     parser.add_argument('--wait-for', metavar='FILE',
                         help='first wait (up to 30 s) until FILE exists')
-    parser.add_argument('--pidfile', help='append the pid to this file at start')
+    parser.add_argument('--pidfile', help='append the pid to this file once running (its '
+                        'signal dispositions set, waiting for SIGINT)')
     parser.add_argument('--lines', type=int, default=0, help='print N numbered lines at start')
     parser.add_argument('--exit-after', type=float, help='exit after S seconds')
     parser.add_argument('--exit-code', type=int, default=0)
@@ -66,9 +67,6 @@ def main() -> int:
             time.sleep(0.02)
     print(f'ros-args: {" ".join(ros_args)}', flush=True)
     print(f'extra: {" ".join(args.extra)}', flush=True)
-    if args.pidfile:
-        with open(args.pidfile, 'a') as f:
-            f.write(f'{os.getpid()}\n')
     if args.spawn_child:
         grandchild = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(600)'])
         with open(args.spawn_child, 'a') as f:
@@ -95,6 +93,9 @@ def main() -> int:
             print(f'got: {line.rstrip()}', flush=True)
         return 0
     deadline = time.monotonic() + args.exit_after if args.exit_after is not None else None
+    if args.pidfile:             # last: a test that saw the pid may signal at once
+        with open(args.pidfile, 'a') as f:
+            f.write(f'{os.getpid()}\n')
     try:
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.05)
