@@ -71,8 +71,9 @@ else
 fi
 echo "$mode" >"$VENV/vaa-ros-mode"
 
-# uv (pinned) installs the same pinned wheels as pip, resolved the same way, in about 9 s
-# instead of 54 s on the build machine; pip stays the fallback (and VAA_INSTALLER=pip).
+# uv (pinned) installs the same pinned wheels as pip, resolved the same way: 17-24 s for a
+# clean venv on the 2-core build machine (uv itself included) against 62 s with pip
+# (.logs/pip.log times of clean-clone runs); pip stays the fallback (and VAA_INSTALLER=pip).
 UV_VERSION=0.13.8
 install_requirements() {
   if [[ "${VAA_INSTALLER:-uv}" == uv ]] &&

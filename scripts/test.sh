@@ -51,9 +51,10 @@ if [[ -z "${VAA_CHROMIUM:-}" ]] && ! command -v chromium >/dev/null 2>&1; then
 fi
 
 # The pure stages (colcon: the packages' tests; batch: tests/batch) run in the background at
-# nice 19 while the live tests run in the foreground: pure computation with no wall-clock
-# checks, they only take the CPU the live graphs leave idle (about half a core on 2 cores),
-# and a live graph keeps the priority a user's graph would have.
+# nice 19 while the live tests run in the foreground: pure computation with no DDS graph and
+# no rate checks (one lenient wall-clock bound: vaa_ros2cli's StopFlag test, < 2 s for a
+# 50 ms timer), they take mostly the CPU the live graphs leave idle, and a live graph keeps
+# the priority a user's graph would have.
 colcon_stage() {
   cd "$REPO/ros2_ws" || return 1
   # vaa_tools (the longest tests) in a colcon run of its own beside the others: colcon starts
