@@ -13,6 +13,7 @@ page's ``state`` (docs/PHONE.md lists its fields).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -34,7 +35,11 @@ from vaa_msgs.msg import (
     LinkStatus,
     PhoneCommand,
     TrajectorySetpoint,
+    VehicleCommand,
 )
+
+COMMAND_CODES = {'arm': VehicleCommand.ARM, 'disarm': VehicleCommand.DISARM,
+                 'kill': VehicleCommand.KILL}
 
 
 class SetpointEncoder:
@@ -97,6 +102,11 @@ def estimate_from_msg(msg: EstimatorState
     return vector3_to_np(msg.velocity_world), yaw_of_quaternion(q), tuple(q)
 
 
+def vehicle_command_msg(command: str, source: str) -> VehicleCommand:
+    """vaa_msgs/VehicleCommand of a machine command (``arm``, ``disarm`` or ``kill``)."""
+    return VehicleCommand(command=COMMAND_CODES[command], source=source)
+
+
 def fsm_state_msg(out: FsmOutput, time_in_state: float, stamp: Any) -> FsmState:
     """vaa_msgs/FsmState of a step's output; ``time_in_state`` [s] as of ``stamp``."""
     msg = FsmState(state=out.state, name=out.name, accepted_from=out.accepted_from,
@@ -145,6 +155,29 @@ def ned_to_heading_frame(vn: float, ve: float, vd: float, yaw: float | None) -> 
 
 def _stamp_ns(stamp: Any) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+@dataclasses.dataclass
+class PhoneTelemetry:
+    """The newest messages the phone page shows (written by the executor, read by the server).
+
+    ``setpoint`` is a serialized TrajectorySetpoint (decoded only when a state goes out).
+    """
+
+    fsm: FsmState | None = None
+    estimate: EstimatorState | None = None
+    status: ControllerStatus | None = None
+    link: LinkStatus | None = None
+    setpoint: bytes | None = None
+
+
+def phone_state_message(bridge: phone_core.BridgeCore, latest: PhoneTelemetry, now_ns: int
+                        ) -> dict[str, Any]:
+    """The page's ``state`` message at node time ``now_ns`` (docs/PHONE.md lists its fields)."""
+    return {'type': 'state', 't': now_ns * 1e-9, 'pilot': bridge.pilot_name(),
+            'clients': len(bridge.paired_clients()), 'deadman': bridge.deadman_active(),
+            **vehicle_state_fields(latest.fsm, latest.estimate, latest.status, latest.link,
+                                   latest.setpoint, now_ns)}
 
 
 def vehicle_state_fields(fsm: FsmState | None, estimate: EstimatorState | None,

@@ -259,6 +259,11 @@ def default_value(spec: ParamSpec) -> float | int:
     return getattr(source, spec.field)
 
 
+def parameter_rows() -> tuple[tuple[str, float | int, str, float, float], ...]:
+    """:data:`PARAMETERS` as rows (name, default, description, low, high) for declaring."""
+    return tuple((s.name, default_value(s), s.description, s.low, s.high) for s in PARAMETERS)
+
+
 def params_from_values(values: Mapping[str, float]) -> FsmParams:
     """Build :class:`FsmParams` from flat parameter values (missing ones: defaults).
 

@@ -29,76 +29,37 @@ socket: ROS callbacks store the latest messages, the asyncio thread reads them.
 
 from __future__ import annotations
 
-import dataclasses
+import functools
 import os
-import secrets
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ground_station_fsm import conversions as cv
 from ground_station_fsm import phone_core as core
-from ground_station_fsm import phone_protocol as proto
 from ground_station_fsm import phone_web as web
-from ground_station_fsm.conversions import (
-    fsm_command_msg,
-    phone_command_msg,
-    vehicle_state_fields,
-)
 from ground_station_fsm.phone_page import LOOPBACK, page_url
 from ground_station_fsm.phone_server import (
+    ALLOWED_ORIGINS_DOC,
+    SERVER_PARAMETERS,
     BridgeConfigError,
     PhoneServer,
-    ServerConfig,
-    load_pages,
-    read_token,
-    ssl_context,
+    configure,
 )
 from vaa_common.qos import CONTROL, LATCHED
-from vaa_common.ros_params import declare, descriptor
-from vaa_msgs.msg import (
-    ControllerStatus,
-    EstimatorState,
-    FsmCommand,
-    FsmState,
-    LinkStatus,
-    PhoneCommand,
-    TrajectorySetpoint,
-)
+from vaa_common.ros_params import declare_table, descriptor
+from vaa_msgs import msg as vm
 
 TELEMETRY_CHECK_S = 0.25   # [s] how soon the telemetry is subscribed after a client pairs
-
-MAPPING_DOC = {
-    'deadzone': '[rad] phone tilt (and twist) below this is zero',
-    'full_tilt': '[rad] tilt at which the speed reaches max_speed',
-    'max_speed': '[m/s] horizontal speed limit in the pilot frame {C}',
-    'max_climb': '[m/s] vertical speed limit',
-    'max_yaw_rate': '[rad/s] yaw rate limit',
-}
-BRIDGE_DOC = {
-    'deadman_timeout': '[s] no valid control from the pilot for this long: zero velocity',
-    'deadman_period': '[s] period of the deadman zero-velocity commands',
-    'auth_timeout': '[s] a connection that has not paired by then is closed',
-    'max_message_rate': '[1/s] messages per client per second; more are dropped, counted',
-    'burst': '[-] messages a client may send at once above max_message_rate',
-    'max_error_rate': '[1/s] error replies per client per second',
-    'max_command_rate': '[Hz] highest rate of /gs/phone/command',
-    'max_clients': '[-] connections at once (pilot and viewers)',
-}
-
-
-@dataclass
-class _Latest:
-    """The newest ROS inputs, written by the executor, read by the asyncio thread."""
-
-    fsm: FsmState | None = None
-    estimate: EstimatorState | None = None
-    status: ControllerStatus | None = None
-    link: LinkStatus | None = None
-    setpoint: bytes | None = None
+#: what the page shows, subscribed while a client is paired: (field of cv.PhoneTelemetry,
+#: type, topic, raw: decoded only when a state goes out)
+TELEMETRY = (('estimate', vm.EstimatorState, '/gs/estimator/state', False),
+             ('status', vm.ControllerStatus, '/gs/control/status', False),
+             ('link', vm.LinkStatus, '/gs/link/status', False),
+             ('setpoint', vm.TrajectorySetpoint, '/gs/setpoint', True))
 
 
 class PhoneBridgeNode(Node):
@@ -107,115 +68,60 @@ class PhoneBridgeNode(Node):
     def __init__(self, **node_options: Any) -> None:
         """Declare the parameters, create the ROS interfaces, start the server thread."""
         super().__init__('phone_bridge', **node_options)
-        config = self._declare()
-        self.latest = _Latest()
-        self.phone_pub = self.create_publisher(PhoneCommand, '/gs/phone/command', CONTROL)
-        self.fsm_pub = self.create_publisher(FsmCommand, '/gs/fsm/command', CONTROL)
-        self.create_subscription(FsmState, '/gs/fsm/state', self._on_fsm, LATCHED)
-        # the telemetry the page shows is subscribed only while a client is paired: with
-        # nobody on the page the bridge hears one 1 Hz topic (about 90 fewer callbacks/s)
+        values = declare_table(self, SERVER_PARAMETERS + core.PARAMETERS, integer_step=1)
+        # an empty array has no type in YAML or on the command line: declare the type only
+        self.declare_parameter('allowed_origins', Parameter.Type.STRING_ARRAY,
+                               descriptor(ALLOWED_ORIGINS_DOC))
+        origins = list(self.get_parameter_or(
+            'allowed_origins', Parameter('allowed_origins', value=[])).value or [])
+        bridge = configure(values, origins, _installed_web_root)   # BridgeConfigError: exit 2
+        self.core, self.token, self.host = bridge.core, bridge.token, bridge.config.host
+        self.latest = cv.PhoneTelemetry()
+        self.phone_pub = self.create_publisher(vm.PhoneCommand, '/gs/phone/command', CONTROL)
+        self.fsm_pub = self.create_publisher(vm.FsmCommand, '/gs/fsm/command', CONTROL)
+        self.create_subscription(vm.FsmState, '/gs/fsm/state',
+                                 functools.partial(setattr, self.latest, 'fsm'), LATCHED)
+        # with nobody on the page the bridge hears one 1 Hz topic (about 90 fewer callbacks/s)
         self._telemetry: list[Any] = []
         self._idle_since: float | None = time.monotonic()
         self.create_timer(TELEMETRY_CHECK_S, self._manage_telemetry)
-        self.server = PhoneServer(self.core, config, self, self.get_logger())
+        self.server = PhoneServer(self.core, bridge.config, self, self.get_logger())
         self.server.start()
         # a token of start.sh stays out of the logs; one drawn here is the only way to learn it
-        shown = page_url(self.host, self.server.port, config.ssl is not None,
-                         None if self.token_file else self.token)
-        self.get_logger().info(
-            f'phone page at {shown}' + (f' (pairing token in {self.token_file})'
-                                        if self.token_file else ''))
+        shown = page_url(self.host, self.server.port, bridge.config.ssl is not None,
+                         None if bridge.token_file else self.token)
+        self.get_logger().info(f'phone page at {shown}' + (
+            f' (pairing token in {bridge.token_file})' if bridge.token_file else ''))
         if self.host not in LOOPBACK:
             self.get_logger().warning(
                 f'listening on {self.host}: any device on the network can reach the page '
                 '(the pairing token still guards the controls)')
-
-    def _declare(self) -> ServerConfig:
-        """The parameters: the core's, the mapping's and the server's configuration."""
-        self.host = declare(self, 'host', '127.0.0.1',
-                            'interface to listen on: 127.0.0.1 (this machine only) or 0.0.0.0 '
-                            '(the network: a phone)')
-        port = self._declare_int('port', 8765, 'TCP port of the page and websocket; 0 = any '
-                                 'free port (logged)', 0, 65535)
-        self.token_file = declare(self, 'token_file', '',
-                                  'file holding the pairing token (start.sh writes one per '
-                                  'start); empty: a random token is drawn and logged')
-        # an empty array has no type in YAML or on the command line: declare the type only
-        self.declare_parameter('allowed_origins', Parameter.Type.STRING_ARRAY, descriptor(
-            "extra Origin values accepted besides the page's own (e.g. "
-            "https://192.168.1.5:8765)"))
-        allowed_origins = list(self.get_parameter_or(
-            'allowed_origins', Parameter('allowed_origins', value=[])).value or [])
-        tls_cert = declare(self, 'tls_cert', '',
-                           'PEM certificate: serve https/wss (phones give motion sensors to '
-                           'secure pages only); with tls_key')
-        tls_key = declare(self, 'tls_key', '', 'PEM private key of tls_cert')
-        state_rate = declare(self, 'state_rate', 10.0, '[Hz] vehicle state sent to the page',
-                             1.0, 20.0)
-        web_root = declare(self, 'web_root', '',
-                           'folder of index.html, app.js, style.css; empty: the installed '
-                           'share/ground_station_fsm/web')
-        mapping = {name: declare(self, name, default, MAPPING_DOC[name],
-                                 *proto.PhoneMapping.RANGES[name])
-                   for name, default in dataclasses.asdict(proto.PhoneMapping()).items()}
-        bridge = {name: self._declare_int(name, default, BRIDGE_DOC[name],
-                                          *core.BridgeParams.RANGES[name])
-                  if isinstance(default, int) else
-                  declare(self, name, default, BRIDGE_DOC[name], *core.BridgeParams.RANGES[name])
-                  for name, default in dataclasses.asdict(core.BridgeParams()).items()}
-        self.token = read_token(self.token_file) if self.token_file else \
-            secrets.token_urlsafe(12)
-        try:
-            self.core = core.BridgeCore(self.token, proto.PhoneMapping(**mapping),
-                                        core.BridgeParams(**bridge))
-        except ValueError as error:
-            raise BridgeConfigError(str(error)) from None
-        tls = ssl_context(tls_cert, tls_key)
-        root = Path(web_root) if web_root else _installed_web_root()
-        return ServerConfig(self.host, port, tls, web.clean_origins(allowed_origins),
-                            load_pages(root), state_rate)
-
-    def _declare_int(self, name: str, default: int, text: str, low: int, high: int) -> int:
-        """An integer parameter whose range keeps its step of 1."""
-        return declare(self, name, default, text, low, high, step=1)
-
-    # ------------------------------------------------------------ ROS side (executor)
-
-    def _on_fsm(self, msg: FsmState) -> None:
-        self.latest.fsm = msg
 
     def _manage_telemetry(self) -> None:
         """Timer (executor thread): subscribe the telemetry while clients are paired."""
         wanted, self._idle_since = web.telemetry_wanted(
             self.server.paired, bool(self._telemetry), self._idle_since, time.monotonic())
         if wanted and not self._telemetry:
-            store = self.latest
             self._telemetry = [
-                self.create_subscription(EstimatorState, '/gs/estimator/state',
-                                         lambda m: setattr(store, 'estimate', m), CONTROL),
-                self.create_subscription(ControllerStatus, '/gs/control/status',
-                                         lambda m: setattr(store, 'status', m), CONTROL),
-                self.create_subscription(LinkStatus, '/gs/link/status',
-                                         lambda m: setattr(store, 'link', m), CONTROL),
-                self.create_subscription(TrajectorySetpoint, '/gs/setpoint',
-                                         lambda m: setattr(store, 'setpoint', m), CONTROL,
-                                         raw=True)]
+                self.create_subscription(kind, topic, functools.partial(setattr, self.latest,
+                                                                        name), CONTROL, raw=raw)
+                for name, kind, topic, raw in TELEMETRY]
         elif not wanted and self._telemetry:
             for subscription in self._telemetry:
                 self.destroy_subscription(subscription)
             self._telemetry = []
-            self.latest.estimate = self.latest.status = self.latest.link = None
-            self.latest.setpoint = None
+            for name, *_ in TELEMETRY:
+                setattr(self.latest, name, None)
 
     # ------------------------------------------------------------ server hooks (its thread)
 
     def publish(self, action: core.Publish) -> None:
         """The pilot's velocity command on /gs/phone/command."""
-        self.phone_pub.publish(phone_command_msg(action, self.get_clock().now().to_msg()))
+        self.phone_pub.publish(cv.phone_command_msg(action, self.get_clock().now().to_msg()))
 
     def request(self, action: core.Request) -> None:
         """A button's state request on /gs/fsm/command."""
-        self.fsm_pub.publish(fsm_command_msg(action, self.get_clock().now().to_msg()))
+        self.fsm_pub.publish(cv.fsm_command_msg(action, self.get_clock().now().to_msg()))
 
     def fsm_state(self) -> int | None:
         """The FSM's latest state code."""
@@ -224,13 +130,7 @@ class PhoneBridgeNode(Node):
 
     def state_message(self) -> dict[str, Any]:
         """The ``state`` message from the newest inputs (docs/PHONE.md lists its fields)."""
-        now_ns = self.get_clock().now().nanoseconds
-        latest = self.latest
-        return {'type': 'state', 't': now_ns * 1e-9, 'pilot': self.core.pilot_name(),
-                'clients': len(self.core.paired_clients()),
-                'deadman': self.core.deadman_active(),
-                **vehicle_state_fields(latest.fsm, latest.estimate, latest.status, latest.link,
-                                       latest.setpoint, now_ns)}
+        return cv.phone_state_message(self.core, self.latest, self.get_clock().now().nanoseconds)
 
     def crashed(self, error: BaseException) -> None:
         """The server failed: a bridge without its server must not look alive (exit 1)."""

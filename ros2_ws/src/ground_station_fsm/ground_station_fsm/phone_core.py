@@ -32,7 +32,9 @@ from __future__ import annotations
 
 import hmac
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 from ground_station_fsm import phone_protocol as proto
 
@@ -58,9 +60,43 @@ class BridgeParams:
               'burst': (1.0, 500.0), 'max_error_rate': (0.1, 100.0),
               'max_command_rate': (1.0, 100.0), 'max_clients': (1, 64)}
 
+    DOC = {
+        'deadman_timeout': '[s] no valid control from the pilot for this long: zero velocity',
+        'deadman_period': '[s] period of the deadman zero-velocity commands',
+        'auth_timeout': '[s] a connection that has not paired by then is closed',
+        'max_message_rate': '[1/s] messages per client per second; more are dropped, counted',
+        'burst': '[-] messages a client may send at once above max_message_rate',
+        'max_error_rate': '[1/s] error replies per client per second',
+        'max_command_rate': '[Hz] highest rate of /gs/phone/command',
+        'max_clients': '[-] connections at once (pilot and viewers)',
+    }
+
     def check(self) -> None:
         """Raise ValueError naming the parameter when a value is outside its range."""
         proto.check_ranges(self, self.RANGES)
+
+
+def _rows(defaults: object, ranges: dict, doc: dict) -> tuple[tuple, ...]:
+    return tuple((name, default, doc[name], *ranges[name])
+                 for name, default in asdict(defaults).items())  # type: ignore[call-overload]
+
+
+#: the bridge's rule parameters, the mapping's then the limits': (name, default, text, low, high)
+PARAMETERS: tuple[tuple, ...] = (
+    _rows(proto.PhoneMapping(), proto.PhoneMapping.RANGES, proto.PhoneMapping.DOC)
+    + _rows(BridgeParams(), BridgeParams.RANGES, BridgeParams.DOC))
+
+
+def bridge_of_values(token: str, values: Mapping[str, Any]) -> BridgeCore:
+    """The core of the pairing ``token`` and the :data:`PARAMETERS` values by name.
+
+    Raises:
+        ValueError: a value outside its range or inconsistent (names the parameter).
+    """
+    def pick(kind: type) -> Any:
+        return kind(**{f.name: values[f.name] for f in fields(kind) if f.name in values})
+
+    return BridgeCore(token, pick(proto.PhoneMapping), pick(BridgeParams))
 
 
 class TokenBucket:

@@ -295,6 +295,11 @@ class PhoneMapping:
 
     RANGES = {'deadzone': (0.0, 0.5), 'full_tilt': (0.1, 1.2), 'max_speed': (0.1, 5.0),
               'max_climb': (0.1, 3.0), 'max_yaw_rate': (0.1, 3.0)}
+    DOC = {'deadzone': '[rad] phone tilt (and twist) below this is zero',
+           'full_tilt': '[rad] tilt at which the speed reaches max_speed',
+           'max_speed': '[m/s] horizontal speed limit in the pilot frame {C}',
+           'max_climb': '[m/s] vertical speed limit',
+           'max_yaw_rate': '[rad/s] yaw rate limit'}
 
     def check(self) -> None:
         """Raise ValueError naming the parameter when a value is outside its range."""

@@ -16,6 +16,7 @@ import asyncio
 import dataclasses
 import logging
 import mimetypes
+import secrets
 import ssl
 import threading
 import time
@@ -73,6 +74,59 @@ class ServerConfig:
     allowed_origins: list[str]
     pages: dict[str, tuple[bytes, str]]
     state_rate: float
+
+
+#: the server's parameters: (name, default, text, low, high); the rules' are phone_core's
+SERVER_PARAMETERS: tuple[tuple[str, Any, str, Any, Any], ...] = (
+    ('host', '127.0.0.1', 'interface to listen on: 127.0.0.1 (this machine only) or 0.0.0.0 '
+     '(the network: a phone)', None, None),
+    ('port', 8765, 'TCP port of the page and websocket; 0 = any free port (logged)', 0, 65535),
+    ('token_file', '', 'file holding the pairing token (start.sh writes one per start); '
+     'empty: a random token is drawn and logged', None, None),
+    ('tls_cert', '', 'PEM certificate: serve https/wss (phones give motion sensors to secure '
+     'pages only); with tls_key', None, None),
+    ('tls_key', '', 'PEM private key of tls_cert', None, None),
+    ('state_rate', 10.0, '[Hz] vehicle state sent to the page', 1.0, 20.0),
+    ('web_root', '', 'folder of index.html, app.js, style.css; empty: the installed '
+     'share/ground_station_fsm/web', None, None),
+)
+#: the one parameter of no fixed type in YAML or on the command line when empty
+ALLOWED_ORIGINS_DOC = ("extra Origin values accepted besides the page's own (e.g. "
+                       'https://192.168.1.5:8765)')
+
+
+@dataclasses.dataclass(frozen=True)
+class Bridge:
+    """What the parameters make: the pairing token, the rules' core, the server's config."""
+
+    token: str
+    token_file: str             # '' when the token was drawn here (then it is logged)
+    core: core.BridgeCore
+    config: ServerConfig
+
+
+def configure(values: dict[str, Any], allowed_origins: list[str],
+              installed_web_root: Any) -> Bridge:
+    """The bridge of the parameter values by name.
+
+    ``values``: :data:`SERVER_PARAMETERS` and ``phone_core.PARAMETERS``;
+    ``installed_web_root()`` is asked for the page's folder when ``web_root`` is empty.
+
+    Raises:
+        BridgeConfigError: a value that cannot work (names the parameter).
+    """
+    token_file = str(values['token_file'])
+    token = read_token(token_file) if token_file else secrets.token_urlsafe(12)
+    try:
+        bridge = core.bridge_of_values(token, values)
+    except ValueError as error:
+        raise BridgeConfigError(str(error)) from None
+    tls = ssl_context(str(values['tls_cert']), str(values['tls_key']))
+    web_root = str(values['web_root'])
+    root = Path(web_root) if web_root else installed_web_root()
+    return Bridge(token, token_file, bridge, ServerConfig(
+        str(values['host']), int(values['port']), tls, web.clean_origins(allowed_origins),
+        load_pages(root), float(values['state_rate'])))
 
 
 def read_token(token_file: str) -> str:

@@ -47,10 +47,25 @@ lockstep simulation, so a script means the same flight on a slow machine.
 
 from __future__ import annotations
 
+from typing import Any
+
 from ground_station_fsm import states as st
 from ground_station_fsm.machine import PARAMETERS, default_value
 
 NODE_NAME = 'ground_station_fsm'
+
+#: the node's own parameters besides the machine's: (name, default, text, low, high)
+NODE_PARAMETERS: tuple[tuple[str, Any, str, float | None, float | None], ...] = (
+    ('waypoint_file', '', 'YAML waypoints of state 5 (re-read at each request of 5)',
+     None, None),
+    ('setpoint_rate', 50.0, '[Hz] /gs/setpoint rate and FSM step rate', 5.0, 200.0),
+    ('state_rate', 1.0, '[Hz] /gs/fsm/state repeat rate (also on every change)', 0.1, 50.0),
+    ('phone_disconnect_timeout', 2.0,
+     '[s] no PhoneCommand at all for this long = phone disconnected', 0.1, 60.0),
+    ('terminal', True, 'read commands from stdin', None, None),
+    ('require_sim_at_speed', False, 'take-off waits for /sim/status at_speed (a simulated graph '
+     'whose last 2 s of control periods were all complete)', None, None),
+)
 
 
 def usage_text() -> str:
@@ -59,26 +74,10 @@ def usage_text() -> str:
     for spec in PARAMETERS:
         lines.append(f'  {spec.name} (default {default_value(spec)}, range '
                      f'{spec.low:g}..{spec.high:g}): {spec.description}')
-    lines += ['  waypoint_file (default ""): YAML waypoints of state 5',
-              '  setpoint_rate (default 50.0, 5..200): [Hz]',
-              '  state_rate (default 1.0, 0.1..50): [Hz]',
-              '  phone_disconnect_timeout (default 2.0, 0.1..60): [s]',
-              '  terminal (default true): read commands from stdin',
-              '', 'States:', st.table_text()]
+    for name, default, text, low, high in NODE_PARAMETERS:
+        shown = {'': '""', True: 'true', False: 'false'}.get(default, default) \
+            if isinstance(default, str | bool) else default
+        span = f', {low:g}..{high:g}' if low is not None and high is not None else ''
+        lines.append(f'  {name} (default {shown}{span}): {text}')
+    lines += ['', 'States:', st.table_text()]
     return '\n'.join(lines)
-
-
-def own_arguments(argv: list[str]) -> tuple[bool, str | None]:
-    """(print the usage, error) for the arguments before ``--ros-args``.
-
-    ``-h``/``--help`` asks for the usage; anything else there is an error
-    (parameters go after ``--ros-args``).
-    """
-    ros_index = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
-    own = argv[:ros_index]
-    if any(a in ('-h', '--help') for a in own):
-        return True, None
-    if own:
-        return False, (f'{NODE_NAME}: unknown argument {own[0]!r} (see --help; parameters go '
-                       'after --ros-args)')
-    return False, None

@@ -75,3 +75,67 @@ def test_the_page_is_its_three_files_and_the_root_is_index_html(tmp_path):
     (tmp_path / 'app.js').unlink()
     with pytest.raises(BridgeConfigError, match='app.js is missing'):
         load_pages(tmp_path)
+
+
+def parameter_values(**changes):
+    from ground_station_fsm import phone_core as core
+    from ground_station_fsm.phone_server import SERVER_PARAMETERS
+
+    return {**{row[0]: row[1] for row in SERVER_PARAMETERS + core.PARAMETERS}, **changes}
+
+
+def web_root(tmp_path):
+    for name in web.WEB_FILES:
+        (tmp_path / name).write_text(name, encoding='utf-8')
+    return tmp_path
+
+
+def never_installed():
+    raise AssertionError('the installed web root must not be asked for')
+
+
+def test_every_rule_parameter_has_a_row_with_its_text_default_and_range():
+    from dataclasses import fields
+
+    from ground_station_fsm import phone_core as core
+    from ground_station_fsm import phone_protocol as proto
+
+    rows = {row[0]: row for row in core.PARAMETERS}
+    for kind in (proto.PhoneMapping, core.BridgeParams):
+        for f in fields(kind):
+            name, default, text, low, high = rows[f.name]
+            assert default == f.default and text and (low, high) == kind.RANGES[name]
+
+
+def test_the_parameters_make_the_core_the_token_and_the_server_config(tmp_path):
+    from ground_station_fsm.phone_server import configure
+
+    token_file = tmp_path / 'token'
+    token_file.write_text('paired-token-1\n', encoding='utf-8')
+    bridge = configure(parameter_values(token_file=str(token_file), port=0, max_speed=2.5,
+                                        max_clients=3, web_root=str(web_root(tmp_path))),
+                       ['https://phone.local:8765/', ''], never_installed)
+    assert bridge.token == 'paired-token-1' and bridge.token_file == str(token_file)
+    assert bridge.core.mapping.max_speed == 2.5 and bridge.core.params.max_clients == 3
+    assert bridge.config.allowed_origins == ['https://phone.local:8765']
+    assert bridge.config.port == 0 and bridge.config.ssl is None
+    assert set(bridge.config.pages) == {'/', '/index.html', '/app.js', '/style.css'}
+
+
+def test_without_a_token_file_a_token_is_drawn_and_the_installed_page_is_served(tmp_path):
+    from ground_station_fsm.phone_server import configure
+
+    bridge = configure(parameter_values(), [], lambda: web_root(tmp_path))
+    assert bridge.token_file == '' and web.token_problem(bridge.token) is None
+    assert configure(parameter_values(), [], lambda: tmp_path).token != bridge.token
+
+
+def test_a_parameter_that_cannot_work_is_a_config_error_naming_it(tmp_path):
+    from ground_station_fsm.phone_server import configure
+
+    root = str(web_root(tmp_path))
+    with pytest.raises(BridgeConfigError, match='full_tilt'):
+        configure(parameter_values(web_root=root, deadzone=0.4, full_tilt=0.3), [],
+                  never_installed)
+    with pytest.raises(BridgeConfigError, match='tls_cert and tls_key go together'):
+        configure(parameter_values(web_root=root, tls_cert='cert.pem'), [], never_installed)

@@ -6,6 +6,7 @@ import faulthandler
 import gc
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -113,9 +114,39 @@ def teardown_watchdog(timeout: float | None = None) -> Iterator[None]:
             signal.signal(signal.SIGINT, previous)
 
 
+def own_arguments(name: str, argv: list[str], strict: bool = False) -> tuple[bool, str | None]:
+    """(print the usage, error) of the arguments before ``--ros-args`` of node ``name``.
+
+    ``-h``/``--help`` there asks for the usage. Anything else there is an error
+    when ``strict`` (parameters go after ``--ros-args``), ignored otherwise.
+    """
+    ros_index = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    own = argv[:ros_index]
+    if any(a in ('-h', '--help') for a in own):
+        return True, None
+    if own and strict:
+        return False, (f'{name}: unknown argument {own[0]!r} (see --help; parameters go '
+                       'after --ros-args)')
+    return False, None
+
+
+def default_usage(factory: Callable[[], Node], name: str) -> str:
+    """The ``--help`` of a node without its own: its module's docstring and how to see more."""
+    module = sys.modules.get(getattr(factory, '__module__', ''))
+    text = ((module.__doc__ if module is not None else None) or '').strip()
+    return (f'{text}\n\nUsage: {name} [--ros-args -p NAME:=VALUE ... --params-file FILE]\n'
+            f'While it runs, `ros2 param list /{name}` lists its parameters and '
+            f'`ros2 param describe /{name} NAME` gives the meaning and range of one.')
+
+
 def run_node(factory: Callable[[], Node], name: str, args=None,
-             config_errors: tuple[type[BaseException], ...] = ()) -> None:
+             config_errors: tuple[type[BaseException], ...] = (), *,
+             usage: Callable[[], str] | None = None, strict_args: bool = False) -> None:
     """Build the node with ``factory`` and spin it until SIGINT or an external shutdown.
+
+    ``-h``/``--help`` before ``--ros-args`` prints ``usage()`` (by default
+    :func:`default_usage`) and returns without starting ROS; with
+    ``strict_args`` any other argument there exits with code 2.
 
     A parameter error (rclpy's ParameterException or one of ``config_errors``)
     while building is logged once as fatal and exits with code 2; the node
@@ -134,6 +165,14 @@ def run_node(factory: Callable[[], Node], name: str, args=None,
     its referee judged the flight unsafe) makes the process exit with it
     after a clean stop.
     """
+    show_usage, error = own_arguments(name, list(sys.argv[1:] if args is None else args),
+                                      strict_args)
+    if show_usage:
+        print(usage() if usage is not None else default_usage(factory, name))
+        return
+    if error:
+        print(error, file=sys.stderr)
+        raise SystemExit(2)
     rclpy.init(args=args)
     try:
         node = factory()

@@ -53,3 +53,18 @@ def declare(node: Any, name: str, default: Any, description: str,
     return node.declare_parameter(
         name, declared, descriptor(description, low, high, integer=is_integer(default),
                                    read_only=read_only, step=step)).value
+
+
+#: one parameter of a table: (name, default, description, low, high); no range: None, None
+ParameterRow = tuple[str, Any, str, 'float | None', 'float | None']
+
+
+def declare_table(node: Any, rows: Any, *, read_only: bool = True,
+                  integer_step: int = 0) -> dict[str, Any]:
+    """Declare every :data:`ParameterRow` of ``rows`` on ``node``; their values by name.
+
+    ``integer_step`` is the step of the integer ranges (floating-point ranges have none).
+    """
+    return {name: declare(node, name, default, text, low, high, read_only=read_only,
+                          step=integer_step if is_integer(default) else 0)
+            for name, default, text, low, high in rows}

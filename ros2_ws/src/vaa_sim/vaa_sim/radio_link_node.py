@@ -45,7 +45,7 @@ from rclpy.parameter import Parameter
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_node import run_node
-from vaa_common.ros_params import declare, descriptor
+from vaa_common.ros_params import declare, declare_table, descriptor
 from vaa_msgs.msg import (
     ControllerStatus,
     EstimatorState,
@@ -99,8 +99,7 @@ class RadioLinkNode(Node):
 
     def declare_link_parameters(self) -> tuple[LinkParams, int]:
         """Declare the parameters (read-only, with units and ranges); build LinkParams."""
-        values = {name: declare(self, name, default, description, low, high)
-                  for name, default, description, low, high in LINK_PARAMETERS}
+        values = declare_table(self, LINK_PARAMETERS)
         # An empty array has no type in YAML or on the command line: declare the type only.
         self.declare_parameter('link_down_windows', Parameter.Type.DOUBLE_ARRAY, descriptor(
             'Outages [s since node start], flat: [start0, end0, start1, end1, ...].'))
