@@ -43,3 +43,16 @@ def test_pa_of_two_rotations_is_the_small_rotation_between_them():
     assert so3.quaternion_angle(q_rotated, q_base) == pytest.approx(angle, rel=1e-6)
     assert so3.quaternion_angle(q_rotated, tuple(-c for c in q_base)) == pytest.approx(
         angle, rel=1e-6)                                   # q and -q are the same attitude
+
+
+def test_a_step_is_bit_for_bit_the_product_with_the_exponential_map():
+    rng = np.random.default_rng(7)
+    r = so3.exp_rotation(tuple(rng.normal(size=3)))
+    for scale in (1e-4, 1e-2, 0.3, 2.0):          # both branches of Rodrigues' formula
+        for _ in range(50):
+            omega, dt = tuple(float(v) for v in rng.normal(scale=scale, size=3)), 0.005
+            expected = so3.matmul(r, so3.exp_rotation((omega[0] * dt, omega[1] * dt,
+                                                       omega[2] * dt)))
+            assert so3.step(r, omega, dt) == expected
+            r = so3.step(r, omega, 50.0 * dt)
+    assert so3.step(so3.IDENTITY, (0.0, 0.0, 0.0), 0.005) == so3.IDENTITY

@@ -94,8 +94,30 @@ def orthonormalize(r: Mat) -> Mat:
 
 
 def step(r: Mat, omega_body: Vec, dt: float) -> Mat:
-    """R exp([omega dt]x): integrate a body rate over dt on SO(3)."""
-    return matmul(r, exp_rotation((omega_body[0] * dt, omega_body[1] * dt, omega_body[2] * dt)))
+    """R exp([omega dt]x): integrate a body rate over dt on SO(3).
+
+    ``matmul(r, exp_rotation(omega_body * dt))`` written out in one function, with
+    the same operations in the same order (bit-identical; a test checks): it runs
+    twice per estimator step, where the two calls cost about 1 us.
+    """
+    x, y, z = omega_body[0] * dt, omega_body[1] * dt, omega_body[2] * dt
+    theta2 = x * x + y * y + z * z
+    if theta2 < 1e-4:
+        a = 1.0 - theta2 / 6.0 * (1.0 - theta2 / 20.0)
+        b = 0.5 - theta2 / 24.0 * (1.0 - theta2 / 30.0)
+    else:
+        theta = math.sqrt(theta2)
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta2
+    e0, e1, e2 = 1.0 - b * (y * y + z * z), -a * z + b * x * y, a * y + b * x * z
+    e3, e4, e5 = a * z + b * x * y, 1.0 - b * (x * x + z * z), -a * x + b * y * z
+    e6, e7, e8 = -a * y + b * x * z, a * x + b * y * z, 1.0 - b * (x * x + y * y)
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = r
+    return (r0 * e0 + r1 * e3 + r2 * e6, r0 * e1 + r1 * e4 + r2 * e7,
+            r0 * e2 + r1 * e5 + r2 * e8,
+            r3 * e0 + r4 * e3 + r5 * e6, r3 * e1 + r4 * e4 + r5 * e7,
+            r3 * e2 + r4 * e5 + r5 * e8,
+            r6 * e0 + r7 * e3 + r8 * e6, r6 * e1 + r7 * e4 + r8 * e7,
+            r6 * e2 + r7 * e5 + r8 * e8)
 
 
 def vee_pa_product_t(a: Mat, b: Mat) -> Vec:

@@ -629,7 +629,8 @@ class AvEstimator:
         else:   # no V_z measurement: the air-relative climb rate (R1 V1)_z relaxes to 0
             leak_z = p.vz_leak * (r1[6] * v1[0] + r1[7] * v1[1] + r1[8] * v1[2])
         g_times_u1 = GRAVITY * self.u1
-        wxv = so3.cross(w1_frd, v1)
+        wx, wy, wz = w1_frd
+        wxv = (wy * v1[2] - wz * v1[1], wz * v1[0] - wx * v1[2], wx * v1[1] - wy * v1[0])  # x
         k1v = p.k1_v
         k1vc = p.k1_vc_ground if self.on_ground else (p.k1_vc if aiding else 0.0)
         if k1vc:
@@ -667,9 +668,10 @@ class AvEstimator:
             cx -= k1rc * pa[0]
             cy -= k1rc * pa[1]
             cz -= k1rc * pa[2]
-        corr1_frd = so3.mul_t_vec(r1, (cx + tilt_ned[0], cy + tilt_ned[1],
-                                       cz + self._yaw_rate_held))
-        return (w1_frd[0] + corr1_frd[0], w1_frd[1] + corr1_frd[1], w1_frd[2] + corr1_frd[2])
+        c0, c1, c2 = cx + tilt_ned[0], cy + tilt_ned[1], cz + self._yaw_rate_held
+        return (w1_frd[0] + (r1[0] * c0 + r1[3] * c1 + r1[6] * c2),       # + R1^T c1
+                w1_frd[1] + (r1[1] * c0 + r1[4] * c1 + r1[7] * c2),
+                w1_frd[2] + (r1[2] * c0 + r1[5] * c1 + r1[8] * c2))
 
     def _inertial_velocity_rate(self, r2a_ned: Vec, r1v1_ned: Vec, v_err: Vec | None,
                                 v2: Vec, wind: Vec) -> Vec:
@@ -715,11 +717,12 @@ class AvEstimator:
         pa = self._pa_held
         pa2 = (-pa[0], -pa[1], -pa[2]) if k2rc else _ZERO                 # vee Pa(R2 R1^T)
         k2r = p.k2_r
-        corr2_ned = (-k2r * d2r[0] - k2rc * pa2[0] + tilt_ned[0],
-                     -k2r * d2r[1] - k2rc * pa2[1] + tilt_ned[1],
-                     -k2rc * pa2[2] + (self._yaw_rate_held if aiding else 0.0))
-        corr2_frd = so3.mul_t_vec(r2, corr2_ned)
-        return (w2_frd[0] + corr2_frd[0], w2_frd[1] + corr2_frd[1], w2_frd[2] + corr2_frd[2])
+        c0 = -k2r * d2r[0] - k2rc * pa2[0] + tilt_ned[0]                  # c2, world frame
+        c1 = -k2r * d2r[1] - k2rc * pa2[1] + tilt_ned[1]
+        c2 = -k2rc * pa2[2] + (self._yaw_rate_held if aiding else 0.0)
+        return (w2_frd[0] + (r2[0] * c0 + r2[3] * c1 + r2[6] * c2),       # + R2^T c2
+                w2_frd[1] + (r2[1] * c0 + r2[4] * c1 + r2[7] * c2),
+                w2_frd[2] + (r2[2] * c0 + r2[5] * c1 + r2[8] * c2))
 
     def _add_to_slow_window(self, dt: float, e1_frd: Vec, tilt_bias_rate_ned: Vec,
                             v_err: Vec | None, v2: Vec, r1v1_ned: Vec, a1_frd: Vec,
