@@ -15,6 +15,7 @@ from __future__ import annotations
 import signal
 import sys
 import time
+from pathlib import Path
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
@@ -43,8 +44,7 @@ class GroundStationFsmNode(Node):
         self.console = Console(self._now, use_terminal and sys.stdin is not None
                                and sys.stdin.isatty())
         # a bad parameter or waypoint file: ValueError, exit 2 (run_node)
-        self.station = Station.from_parameters(machine_values, own, self.console.say)
-        self.machine = self.station.machine
+        self.station = Station.from_parameters(machine_values, own, self.console.say, _read_text)
 
         pub = self.create_publisher
         self.setpoint_pub = pub(vm.TrajectorySetpoint, '/gs/setpoint', CONTROL)
@@ -121,8 +121,9 @@ class GroundStationFsmNode(Node):
         """The FSM step: inputs, setpoint, commands, state, then the quit policy."""
         now = self._now()
         out = self.station.step(now, self.console.drain(), self._take_pose())
-        self.console.snapshot = Snapshot(out.state, out.name, self.machine.vehicle_airborne(),
-                                         self.machine.takeoff_ready(now),
+        machine = self.station.machine
+        self.console.snapshot = Snapshot(out.state, out.name, machine.vehicle_airborne(),
+                                         machine.takeoff_ready(now),
                                          self.console.snapshot.steps + 1)
         stamp_ns = self.get_clock().now().nanoseconds
         for command in out.commands:
@@ -155,6 +156,11 @@ class GroundStationFsmNode(Node):
     def _publish_state(self, out: fsm.FsmOutput) -> None:
         self.state_pub.publish(cv.fsm_state_msg(out, self.station.time_in_state(self._now()),
                                                 self.get_clock().now().to_msg()))
+
+
+def _read_text(path: str) -> str:
+    """The text of the file ``path`` (``~`` expanded): the waypoint file."""
+    return Path(path).expanduser().read_text(encoding='utf-8')
 
 
 NODE_CLASS = GroundStationFsmNode  # the class a process group (vaa_launch.ros_container) builds

@@ -20,6 +20,7 @@ import secrets
 import ssl
 import threading
 import time
+from collections.abc import Callable, Mapping
 from http import HTTPStatus
 from pathlib import Path
 from typing import Any, Protocol
@@ -105,8 +106,8 @@ class Bridge:
     config: ServerConfig
 
 
-def configure(values: dict[str, Any], allowed_origins: list[str],
-              installed_web_root: Any) -> Bridge:
+def configure(values: Mapping[str, Any], allowed_origins: list[str],
+              installed_web_root: Callable[[], Path]) -> Bridge:
     """The bridge of the parameter values by name.
 
     ``values``: :data:`SERVER_PARAMETERS` and ``phone_core.PARAMETERS``;

@@ -32,7 +32,7 @@ from ground_station_fsm.machine import (
     estimator_ready_for_takeoff,
     params_from_values,
 )
-from ground_station_fsm.trajectories import Setpoint, read_waypoint_file
+from ground_station_fsm.trajectories import Setpoint, WaypointError, parse_waypoints
 
 #: (NED velocity [m/s], yaw [rad], attitude FRD->NED (w, x, y, z)) of an estimate, or None
 Estimate = tuple[Any, float, tuple[float, ...]] | None
@@ -70,22 +70,25 @@ class Station:
 
     @classmethod
     def from_parameters(cls, machine_values: Mapping[str, Any], node_values: Mapping[str, Any],
-                        say: Callable[[str], None]) -> Station:
+                        say: Callable[[str], None],
+                        read_text: Callable[[str], str]) -> Station:
         """The station of the node's parameters, the machine's and the node's own.
 
         ``machine_values``: :data:`~ground_station_fsm.machine.PARAMETERS` by name;
-        ``node_values``: :data:`~ground_station_fsm.usage.NODE_PARAMETERS` by name.
+        ``node_values``: :data:`~ground_station_fsm.usage.NODE_PARAMETERS` by name;
+        ``read_text(path)``: the text of a file (OSError when it cannot be read), for
+        the ``waypoint_file``.
 
         Raises:
             ValueError: a parameter or the waypoint file is not usable (the node exits 2).
         """
         machine = GroundStationFsm(params_from_values(machine_values))
-        waypoint_file = str(node_values['waypoint_file'])
+        path = str(node_values['waypoint_file'])
         return cls(machine, say, pose_timeout_s=float(machine_values['pose_timeout']),
                    phone_timeout_s=float(node_values['phone_disconnect_timeout']),
                    require_sim_at_speed=bool(node_values['require_sim_at_speed']),
-                   load_waypoints=(lambda: read_waypoint_file(waypoint_file))
-                   if waypoint_file else None)
+                   load_waypoints=(lambda: waypoints_of_file(path, read_text)) if path
+                   else None)
 
     def say(self, text: str | None) -> None:
         """Print ``text`` unless it is empty or None."""
@@ -103,7 +106,7 @@ class Station:
                 self.machine.message = f'refused 5 waypoints ({source}): {error}'
                 self.say(self.machine.message)
                 return
-        self._say(self.machine.request(code, source, now)[1])
+        self.say(self.machine.request(code, source, now)[1])
 
     def on_external_setpoint(self, now: float, setpoint: Setpoint, wall: float) -> None:
         """An external setpoint (state 20); refusals said, the same one every 2 s."""
@@ -170,9 +173,9 @@ class Station:
             if isinstance(item, ses.Mark):
                 item.event.set()
             elif isinstance(item, ses.Say):
-                self._say(item.text)
+                self.say(item.text)
             elif isinstance(item, ses.Closed):
-                self._say(ses.closed_text(self.machine.state))
+                self.say(ses.closed_text(self.machine.state))
             elif isinstance(item, ses.RequestState):
                 self.request(item.code, 'terminal', now)
             elif isinstance(item, ses.LandThenQuit):
@@ -203,3 +206,18 @@ class Station:
         """[s] in the last step's state as of node time ``now``."""
         assert self.last is not None
         return self.last.time_in_state + now - self._last_step_now
+
+
+def waypoints_of_file(path: str, read_text: Callable[[str], str]
+                      ) -> tuple[Any, float | None, float | None]:
+    """The waypoints of the file ``path`` (:func:`trajectories.parse_waypoints`).
+
+    Raises:
+        ValueError: the file cannot be read or used; the message starts with its path.
+    """
+    try:
+        return parse_waypoints(read_text(path))
+    except OSError as error:
+        raise ValueError(f'waypoint_file {path}: {error.strerror}') from None
+    except WaypointError as error:
+        raise ValueError(f'waypoint_file {path}: {error}') from None

@@ -49,9 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from collections.abc import Iterable, Sequence
-from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -627,21 +625,6 @@ def parse_waypoints(text: str) -> tuple[tuple[Waypoint, ...], float | None, floa
             raise WaypointError(f'{where}.speed must be positive')
         out.append(Waypoint(position, yaw, wp_dwell, wp_speed))  # type: ignore[arg-type]
     return tuple(out), speed, dwell
-
-
-def read_waypoint_file(path: str) -> tuple[tuple[Waypoint, ...], float | None, float | None]:
-    """:func:`parse_waypoints` of the file ``path`` (``~`` expanded).
-
-    Raises:
-        ValueError: the file cannot be read or used; the message starts with its path.
-    """
-    where = Path(os.path.expanduser(path))
-    try:
-        return parse_waypoints(where.read_text(encoding='utf-8'))
-    except OSError as error:
-        raise ValueError(f'waypoint_file {where}: {error.strerror}') from None
-    except WaypointError as error:
-        raise ValueError(f'waypoint_file {where}: {error}') from None
 
 
 def _clamp_into(p: ArrayLike, box: Box, margin: float) -> FloatArray:

@@ -50,7 +50,7 @@ from __future__ import annotations
 from typing import Any
 
 from ground_station_fsm import states as st
-from ground_station_fsm.machine import PARAMETERS, default_value
+from ground_station_fsm.machine import parameter_rows
 
 NODE_NAME = 'ground_station_fsm'
 
@@ -68,16 +68,20 @@ NODE_PARAMETERS: tuple[tuple[str, Any, str, float | None, float | None], ...] = 
 )
 
 
+def _yaml_text(value: Any) -> str:
+    """A default as it is written in a parameter file: true/false, "" for empty text."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return '""' if value == '' else str(value)
+
+
 def usage_text() -> str:
     """What ``ground_station_fsm --help`` prints: this module's text, parameters, states."""
     lines = [(__doc__ or '').strip(), '', 'Parameters:']
-    for spec in PARAMETERS:
-        lines.append(f'  {spec.name} (default {default_value(spec)}, range '
-                     f'{spec.low:g}..{spec.high:g}): {spec.description}')
+    for name, default, text, low, high in parameter_rows():
+        lines.append(f'  {name} (default {default}, range {low:g}..{high:g}): {text}')
     for name, default, text, low, high in NODE_PARAMETERS:
-        shown = {'': '""', True: 'true', False: 'false'}.get(default, default) \
-            if isinstance(default, str | bool) else default
         span = f', {low:g}..{high:g}' if low is not None and high is not None else ''
-        lines.append(f'  {name} (default {shown}{span}): {text}')
+        lines.append(f'  {name} (default {_yaml_text(default)}{span}): {text}')
     lines += ['', 'States:', st.table_text()]
     return '\n'.join(lines)

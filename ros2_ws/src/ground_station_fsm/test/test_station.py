@@ -1,6 +1,7 @@
 """The ground station's session on plain values: what each input and each step does."""
 
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,9 +30,14 @@ class Lines(list):
         self.append(text)
 
 
+def read_text(path):
+    return Path(path).read_text(encoding='utf-8')
+
+
 def station(**node_changes):
     said = Lines()
-    return Station.from_parameters(machine_values(), node_values(**node_changes), said), said
+    return Station.from_parameters(machine_values(), node_values(**node_changes), said,
+                                   read_text), said
 
 
 def ready(s: Station, now: float) -> None:
@@ -138,7 +144,8 @@ def test_a_bad_waypoint_file_at_start_is_a_value_error_naming_the_file(tmp_path)
 
 def test_a_bad_machine_parameter_is_a_value_error():
     with pytest.raises(ValueError):
-        Station.from_parameters(machine_values(nonexistent=1.0), node_values(), Lines())
+        Station.from_parameters(machine_values(nonexistent=1.0), node_values(), Lines(),
+                                read_text)
 
 
 def test_with_require_sim_at_speed_take_off_waits_for_a_fresh_sim_status_at_speed():
@@ -160,16 +167,30 @@ def test_with_require_sim_at_speed_take_off_waits_for_a_fresh_sim_status_at_spee
     assert said[-1] == 'graph: not at speed yet (no /sim/status): take-off waits'
 
 
-def test_a_silent_phone_is_said_gone_and_a_refused_external_setpoint_every_2_s():
-    from ground_station_fsm.machine import PhoneInput
+def test_a_phone_silent_past_the_timeout_in_17_makes_the_vehicle_hover():
+    from ground_station_fsm.machine import PHONE_VELOCITY, PhoneInput
+
+    s, said = station()
+    ready(s, 0.0)
+    s.request(st.TAKEOFF, 'test', 0.1)
+    airborne(s, 0.2)
+    s.step(0.2, [], (np.zeros(3), 0.0, 0.2))
+    stick = PhoneInput(PHONE_VELOCITY, (0.0, 0.0, 0.0), 0.0, 0.0, False, 'phone-1', 1)
+    s.on_phone(0.3, stick)
+    s.request(st.PHONE, 'phone', 0.3)
+    assert s.machine.state == st.PHONE
+    silent_until = 0.3 + node_values()['phone_disconnect_timeout']
+    s.step(silent_until - 0.05, [], (np.zeros(3), 0.0, silent_until - 0.05))
+    assert s.machine.state == st.PHONE
+    s.step(silent_until + 0.05, [], (np.zeros(3), 0.0, silent_until + 0.05))
+    assert s.machine.state == st.HOVER
+    assert said[-1].endswith('phone disconnected: hovering (2) until told otherwise')
+
+
+def test_a_refused_external_setpoint_is_said_when_new_and_then_every_2_s():
     from ground_station_fsm.trajectories import Setpoint
 
     s, said = station()
-    s.on_phone(0.0, PhoneInput(0, (0.0, 0.0, 0.0), 0.0, 0.0, False, 'phone-1', 1))
-    s.step(1.0, [])
-    assert 'phone-1' in s.watch._phones
-    s.step(1.0 + node_values()['phone_disconnect_timeout'] + 0.1, [])
-    assert 'phone-1' not in s.watch._phones
     bad = Setpoint(0, 0, (float('nan'),) * 3, (0.0,) * 3, (0.0,) * 3, 0, 0.0, 0.0)
     for wall in (10.0, 10.5, 12.1):
         s.on_external_setpoint(3.0, bad, wall)

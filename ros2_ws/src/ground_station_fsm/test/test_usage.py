@@ -12,7 +12,7 @@ def test_the_usage_lists_the_parameters_and_the_states():
     assert 'States:' in text and 'hover_height' in text
 
 
-def test_every_parameter_the_node_declares_itself_is_in_the_usage():
+def test_every_row_of_the_nodes_own_parameter_table_is_in_the_usage():
     text = usage_text()
     for name, *_ in NODE_PARAMETERS:
         assert f'\n  {name} (default ' in text

@@ -15,6 +15,7 @@ may change while flying). A range is integer when both bounds and the default ar
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -59,7 +60,7 @@ def declare(node: Any, name: str, default: Any, description: str,
 ParameterRow = tuple[str, Any, str, 'float | None', 'float | None']
 
 
-def declare_table(node: Any, rows: Any, *, read_only: bool = True,
+def declare_table(node: Any, rows: Iterable[ParameterRow], *, read_only: bool = True,
                   integer_step: int = 0) -> dict[str, Any]:
     """Declare every :data:`ParameterRow` of ``rows`` on ``node``; their values by name.
 

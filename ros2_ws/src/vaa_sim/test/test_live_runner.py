@@ -86,11 +86,15 @@ def test_the_thread_stops_when_the_context_is_no_longer_ok():
     ok = [True]
     thread = PhysicsThread(core, Controller(core), lambda: ok[0], Log())
     thread.start()
-    time.sleep(0.1)
+    while core.imu_count < 10:
+        time.sleep(0.01)
     ok[0] = False
-    time.sleep(0.1)
+    deadline = time.monotonic() + 10.0
+    while thread.alive and time.monotonic() < deadline:   # ends by itself, without stop()
+        time.sleep(0.01)
+    assert not thread.alive
     t_stopped = core.sim.t
-    time.sleep(0.1)
+    time.sleep(0.05)
     assert core.sim.t == t_stopped and thread.stop()
 
 

@@ -62,6 +62,11 @@ class PhysicsThread:
         """Start stepping."""
         self._thread.start()
 
+    @property
+    def alive(self) -> bool:
+        """Whether the thread is still stepping."""
+        return self._thread.is_alive()
+
     def answer(self) -> None:
         """A command arrived: wake a lockstep wait at once."""
         self._answer.set()
