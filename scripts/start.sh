@@ -161,7 +161,8 @@ if [[ $foxglove == 1 ]] && ! [[ "$foxglove_port" =~ ^[0-9]+$ && "$foxglove_port"
 fi
 # the scenario reaches the sim node as a parameter; a user's --params file is merged over it
 python - "$scenario" "$params" "$tmp/start.yaml" "$realtime" "$phone" "$phone_host" \
-    "$phone_port" "$tmp/phone_token" "$phone_cert" "$phone_key" "$foxglove_port" <<'PY'
+    "$phone_port" "$tmp/phone_token" "$phone_cert" "$phone_key" "$foxglove_port" \
+    "$record" <<'PY'
 import os, sys, yaml
 scenario, user, out, realtime = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4] == '1'
 phone, host, port, token_file, cert, key = sys.argv[5:11]
@@ -172,6 +173,8 @@ if phone == '1':
         'host': host, 'port': int(port), 'token_file': token_file,
         'tls_cert': os.path.abspath(cert) if cert else '',
         'tls_key': os.path.abspath(key) if key else ''}}
+if sys.argv[12]:   # --record: the take-off waits until the recorder hears the FSM and vehicle
+    merged['ground_station_fsm'] = {'ros__parameters': {'wait_for_recorder': 'rosbag2_recorder'}}
 if realtime:   # free-running: the wall clock for every node, no /clock, no lockstep
     merged['sim']['ros__parameters'].update(lockstep=False, publish_clock=False)
     merged['/**'] = {'ros__parameters': {'use_sim_time': False}}

@@ -1,12 +1,8 @@
 """The ``ground_station_fsm`` node: the integer-state machine on topics, with a terminal.
 
-Wiring only. The topics, the terminal's commands and the parameters are in
-:mod:`ground_station_fsm.usage` (the ``--help`` text); the rules are in the pure
-:mod:`~ground_station_fsm.station` (what each input and step does),
-:mod:`~ground_station_fsm.machine` (states, setpoints, commands) and
-:mod:`~ground_station_fsm.session` (terminal items, waits, quitting, vehicle
-inputs); the terminal's I/O is :mod:`~ground_station_fsm.console`; messages are
-converted in :mod:`~ground_station_fsm.conversions`. Time is the node clock
+Wiring only: topics, terminal and parameters are in :mod:`.usage` (the ``--help``);
+the rules in the pure :mod:`.station`, :mod:`.machine` and :mod:`.session`; the
+terminal's I/O in :mod:`.console`; messages in :mod:`.conversions`. Node clock
 (``use_sim_time`` honoured).
 """
 
@@ -18,6 +14,7 @@ import time
 from pathlib import Path
 
 from geometry_msgs.msg import PoseStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from ground_station_fsm import conversions as cv
@@ -45,7 +42,6 @@ class GroundStationFsmNode(Node):
                                and sys.stdin.isatty())
         # a bad parameter or waypoint file: ValueError, exit 2 (run_node)
         self.station = Station.from_parameters(machine_values, own, self.console.say, _read_text)
-
         pub = self.create_publisher
         self.setpoint_pub = pub(vm.TrajectorySetpoint, '/gs/setpoint', CONTROL)
         self._setpoint_encoder = cv.SetpointEncoder()   # publishes bytes: no message build
@@ -58,13 +54,15 @@ class GroundStationFsmNode(Node):
         sub(vm.EstimatorState, '/uav/estimator/state', self.estimator_callback, CONTROL)
         # 100 Hz Vicon: kept raw with its arrival time, the latest decoded at each step
         self._pose_raw: tuple[bytes, float] | None = None
-        sub(PoseStamped, '/gs/mocap/pose', self.pose_callback, SENSOR, raw=True)
+        pose_sub = sub(PoseStamped, '/gs/mocap/pose', self.pose_callback, SENSOR, raw=True)
+        # wait_for_recorder: the recorder hears the FSM (its state) and the vehicle (the pose)
+        self._recorder = (str(own['wait_for_recorder']),
+                          (self.state_pub.topic_name, pose_sub.topic_name))
         sub(vm.ControllerStatus, '/uav/control/status', self.status_callback, CONTROL)
         if self.station.require_sim_at_speed:
             sub(vm.SimStatus, '/sim/status', self.sim_status_callback, CONTROL)
         self.create_timer(1.0 / own['setpoint_rate'], self.step_callback)
         self.create_timer(1.0 / own['state_rate'], self.state_callback)
-
         signal.signal(signal.SIGINT, self._on_sigint)
         self.console.say(f'{NODE_NAME}: state 0 idle; ' + (
             'type help for the states' if use_terminal else 'terminal off'))
@@ -120,6 +118,11 @@ class GroundStationFsmNode(Node):
     def step_callback(self) -> None:
         """The FSM step: inputs, setpoint, commands, state, then the quit policy."""
         now = self._now()
+        if self.station.waits_for_recorder:
+            name, topics = self._recorder
+            self.station.on_recorder(all(any(name in info.node_name for info in
+                                             self.get_subscriptions_info_by_topic(topic))
+                                         for topic in topics))
         out = self.station.step(now, self.console.drain(), self._take_pose())
         machine = self.station.machine
         self.console.snapshot = Snapshot(out.state, out.name, machine.vehicle_airborne(),
@@ -137,7 +140,8 @@ class GroundStationFsmNode(Node):
             self._publish_state(out)
         self.console.redraw_prompt()
         if self.station.after_step(out, now):
-            self._publish_state(out)
+            self._publish_state(out)     # the last state reaches its readers (a recorder) first
+            self.state_pub.wait_for_all_acked(Duration(seconds=1.0))
             # Stop the node from here: run_node exits with exit_code after a clean
             # teardown (raising SystemExit in a callback would be logged as an error).
             self.exit_code = 1 if self.console.wait_failed else 0

@@ -345,6 +345,9 @@ class _Vehicle:
     #: the graph runs at speed (simulator: every control period of the last 2 s complete);
     #: None = not required (no simulator, or the node does not ask for it)
     graph_at_speed: bool | None = None
+    #: the bag recorder hears the FSM and the vehicle (``start.sh --record``: the take-off is
+    #: in the bag); None = not required
+    recording: bool | None = None
 
 
 class GroundStationFsm:
@@ -539,6 +542,10 @@ class GroundStationFsm:
                 return self._refuse(f'refused {label} ({source}): the graph is not running '
                                     'at speed yet (the simulator has not had 2 s of complete '
                                     'control periods; /sim/status)')
+            if self.vehicle.recording is False:
+                return self._refuse(f'refused {label} ({source}): the bag recorder does not '
+                                    'hear the FSM and the vehicle yet (the take-off would be '
+                                    'missing from the bag)')
             self._enter(code, source, now, f'accepted {label} ({source}): {row.description}')
             return True, self.message
         if code == st.EXTERNAL and not self._external_fresh(now):
@@ -563,11 +570,16 @@ class GroundStationFsm:
         """Whether 1 (take off) would be accepted now (pose, estimator, idle on the ground)."""
         return (not self.vehicle_airborne() and self._pose_fresh(now)
                 and self._estimator_fresh(now) and self.vehicle.graph_at_speed is not False
+                and self.vehicle.recording is not False
                 and self._state in (st.IDLE,))
 
     def on_graph_speed(self, at_speed: bool | None) -> None:
         """Whether the graph runs at speed (None: not required); take-off waits for True."""
         self.vehicle.graph_at_speed = None if at_speed is None else bool(at_speed)
+
+    def on_recording(self, recording: bool | None) -> None:
+        """Whether the bag recorder hears the graph (None: not required); take-off waits."""
+        self.vehicle.recording = None if recording is None else bool(recording)
 
     def _pose_fresh(self, now: float) -> bool:
         vehicle = self.vehicle

@@ -47,7 +47,7 @@ class Station:
 
     def __init__(self, machine: GroundStationFsm, say: Callable[[str], None], *,
                  pose_timeout_s: float, phone_timeout_s: float,
-                 require_sim_at_speed: bool = False,
+                 require_sim_at_speed: bool = False, require_recorder: bool = False,
                  load_waypoints: WaypointLoader | None = None) -> None:
         """Wrap ``machine``; ``load_waypoints`` (if any) is read now and at each request of 5.
 
@@ -67,6 +67,9 @@ class Station:
             machine.set_waypoints(*load_waypoints())
         if require_sim_at_speed:
             machine.on_graph_speed(False)
+        self.require_recorder = require_recorder
+        if require_recorder:
+            machine.on_recording(False)
 
     @classmethod
     def from_parameters(cls, machine_values: Mapping[str, Any], node_values: Mapping[str, Any],
@@ -87,6 +90,7 @@ class Station:
         return cls(machine, say, pose_timeout_s=float(machine_values['pose_timeout']),
                    phone_timeout_s=float(node_values['phone_disconnect_timeout']),
                    require_sim_at_speed=bool(node_values['require_sim_at_speed']),
+                   require_recorder=bool(node_values['wait_for_recorder']),
                    load_waypoints=(lambda: waypoints_of_file(path, read_text)) if path
                    else None)
 
@@ -122,6 +126,17 @@ class Station:
     def on_sim_status(self, now: float, at_speed: bool, real_time_factor: float) -> None:
         """The simulator's speed (``require_sim_at_speed``), used at the next step."""
         self._sim_status = (now, at_speed, real_time_factor)
+
+    def on_recorder(self, hears: bool) -> None:
+        """Whether the bag recorder now hears the FSM and the vehicle (said when it starts)."""
+        if hears and self.machine.vehicle.recording is False:
+            self.say('recording: the bag recorder hears the FSM and the vehicle')
+        self.machine.on_recording(hears or self.machine.vehicle.recording is True)
+
+    @property
+    def waits_for_recorder(self) -> bool:
+        """Whether take-off still waits for the bag recorder (the node asks the graph)."""
+        return self.require_recorder and self.machine.vehicle.recording is False
 
     def on_estimator(self, now: float, initialized: bool, status: int,
                      estimate: Callable[[], Estimate]) -> None:

@@ -65,6 +65,9 @@ NODE_PARAMETERS: tuple[tuple[str, Any, str, float | None, float | None], ...] = 
     ('terminal', True, 'read commands from stdin', None, None),
     ('require_sim_at_speed', False, 'take-off waits for /sim/status at_speed (a simulated graph '
      'whose last 2 s of control periods were all complete)', None, None),
+    ('wait_for_recorder', '', 'a bag recorder node name (start.sh --record: rosbag2_recorder); '
+     'take-off waits until a node whose name contains it subscribes /gs/fsm/state and '
+     '/gs/mocap/pose, so the FSM and the vehicle are heard; empty: no wait', None, None),
 )
 
 

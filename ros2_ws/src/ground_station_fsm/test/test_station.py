@@ -208,3 +208,26 @@ def test_ctrl_c_before_the_first_step_stops_at_once_and_time_in_state_runs_on():
 def test_a_station_built_directly_has_no_waypoint_loader_and_starts_idle():
     s = Station(GroundStationFsm(), Lines(), pose_timeout_s=0.5, phone_timeout_s=2.0)
     assert s.step(0.0, []).state == st.IDLE and s.last is not None
+
+
+def test_with_wait_for_recorder_take_off_waits_until_the_recorder_hears_the_graph():
+    s, said = station(wait_for_recorder='rosbag2_recorder')
+    assert s.waits_for_recorder
+    ready(s, 0.0)
+    assert not s.machine.takeoff_ready(0.0)
+    s.request(st.TAKEOFF, 'terminal', 0.0)
+    assert said[-1].startswith('refused 1 takeoff (terminal): the bag recorder does not hear')
+    assert s.machine.state == st.IDLE
+    s.on_recorder(True)
+    assert said[-1] == 'recording: the bag recorder hears the FSM and the vehicle'
+    assert not s.waits_for_recorder
+    s.on_recorder(False)                      # once heard, it stays heard (no more queries)
+    ready(s, 0.1)
+    assert s.machine.takeoff_ready(0.1)
+    s.request(st.TAKEOFF, 'terminal', 0.1)
+    assert s.machine.state == st.TAKEOFF
+
+
+def test_without_wait_for_recorder_the_recorder_is_never_asked_about():
+    s, said = station()
+    assert not s.waits_for_recorder and s.machine.vehicle.recording is None
