@@ -13,6 +13,8 @@ av_estimator:
     k1_rc: 2.0  # 1/s, Filter 1 attitude coupling; range [0, 100]
     k2_v: 6.0  # 1/s, Filter 2 velocity gain; range [0, 100]
     k2_r: 0.042  # Filter 2 attitude-from-velocity gain; range [0, 10]
+    k2_r_yaw: 0.0  # Filter 2 heading-from-velocity gain (vertical part of D2r); range [0, 100]
+    specific_force_time: 0.1  # s, low-pass of the specific force in D2r; range [0.001, 10]
     k2_u: 0.02  # Filter 2 gravity-scale gain; range [0, 10]
     k2_ba: 0.05  # Filter 2 accelerometer-bias gain; range [0, 10]
     k2_ba_pinned: 2.0  # Filter 2 accelerometer-bias gain, tilt pinned by mocap; range [0, 10]

@@ -14,7 +14,13 @@ from vaa_common import so3
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
 from vaa_estimator.drag import DragEstimator
 from vaa_estimator.mag_online import OnlineMagCalibration
-from vaa_estimator.params import GRAVITY, EstimatorParams, ros_parameter_yaml
+from vaa_estimator.params import (
+    GPS_PROFILE,
+    GRAVITY,
+    EstimatorParams,
+    gps_parameter_yaml,
+    ros_parameter_yaml,
+)
 
 DT = 0.005
 FIELD = (22.6e-6, 5.0e-6, -52.6e-6)
@@ -32,6 +38,13 @@ def test_the_shipped_parameter_file_is_the_one_generated_from_the_defaults():
     shipped = Path(__file__).resolve().parents[1] / 'config' / 'av_estimator.yaml'
     assert shipped.read_text(encoding='utf-8') == ros_parameter_yaml(), (
         'regenerate it: python -m vaa_estimator.params > config/av_estimator.yaml')
+
+
+def test_the_shipped_gnss_overlay_is_the_one_generated_from_the_gps_profile():
+    shipped = Path(__file__).resolve().parents[1] / 'config' / 'av_estimator_gps.yaml'
+    assert shipped.read_text(encoding='utf-8') == gps_parameter_yaml(), (
+        'regenerate it: python -m vaa_estimator.params --gps > config/av_estimator_gps.yaml')
+    EstimatorParams(**GPS_PROFILE).validate()      # every overlay value is in its range
 
 
 def test_in_steady_flight_it_starts_at_once_on_the_first_mocap_attitude_and_velocity():

@@ -203,7 +203,9 @@ class AvEstimator:
         self._reset_slow_sums()              # the 50 Hz window of the slow states
         self._yaw_rate_held = 0.0            # [rad/s] world vertical, this slow window's
         self._pa_held: Vec = _ZERO           # vee(Pa(R1 R2^T)) [-], this slow window's
-        self._past_cache: tuple[Vec, float, Mat] | None = None
+        self._past_cache: tuple[Vec, float, Mat, Vec] | None = None
+        self._corr: Vec = _ZERO              # [m/s] sum of the velocity corrections k2v ~v2 dt
+        self._f_lp: Vec = (0.0, 0.0, -GRAVITY)   # [m/s^2] low-passed R2 (a - b2a), NED
         self._mocap_yaw: float | None = None
         self._mocap_r: Mat | None = None     # the mocap attitude of the last measurement
         self._tilt_cache: tuple[Vec, Vec] | None = None   # its tilt and bias rates (world)
@@ -213,7 +215,8 @@ class AvEstimator:
         self._fine_pending = False           # collecting a still window for the fine alignment
         self._ground_z: float | None = None      # [m] NED height of the ground, from start-up
         self.on_ground = False
-        self._history: deque[tuple[float, Vec, Mat]] = deque(maxlen=_HISTORY)  # (t, v2, R1)
+        self._history: deque[tuple[float, Vec, Mat, Vec]] = deque(maxlen=_HISTORY)
+        #                                      (t, v2, R1, the correction sum at t)
         self._innov_body = 0.0
         self._saturated = False              # this step's ~v2 was saturated at velocity_gate
         self._innov_world = math.nan
@@ -458,7 +461,7 @@ class AvEstimator:
                 return self._output(t)
             dt = None
         if dt is None or dt > p.imu_dt_max:
-            self._history.append((t, self.v2, self.r1))
+            self._history.append((t, self.v2, self.r1, self._corr))
             return self._output(t)
         self._step(t, dt, gyro, accel)
         if self._fine_pending:
@@ -514,7 +517,14 @@ class AvEstimator:
                                    accel[2] - b2a[2]))                   # R2 (a - b2a)
         r1v1_ned = so3.mul_vec(r1, v1)                                   # R1 V1 (wind, 11a)
         dv2 = self._inertial_velocity_rate(r2a_ned, r1v1_ned, v_err, v2, wind)
+        f = self._f_lp                      # the specific force of D2r, low-passed (vibration)
+        k_f = min(1.0, dt / p.specific_force_time)
+        self._f_lp = f = (f[0] + k_f * (r2a_ned[0] - f[0]), f[1] + k_f * (r2a_ned[1] - f[1]),
+                          f[2] + k_f * (r2a_ned[2] - f[2]))
         omega2_frd = self._inertial_attitude_rate(gyro, v_err, tilt_ned, r2)
+        if v_err is not None:               # the corrections the propagated innovation removes
+            c, k = self._corr, dt * p.k2_v
+            self._corr = (c[0] + k * v_err[0], c[1] + k * v_err[1], c[2] + k * v_err[2])
 
         # ---------------------------------------------------- biases, scales, wind
         self._add_to_slow_window(dt, e1_frd, tilt_bias_rate_ned, v_err, v2, r1v1_ned, a1_frd,
@@ -532,7 +542,11 @@ class AvEstimator:
         """``~v2 = v2_hat(t_meas) - v_meas`` [m/s, NED], Filter 2's innovation (10a-b), or None.
 
         None without a fresh mocap/GPS velocity (no aiding). The estimate is taken
-        at the measurement's own stamp (the history), so latency does not bias it.
+        at the measurement's own stamp (the history), so latency does not bias it,
+        and the velocity corrections ``k2_v ~v2 dt`` applied since that stamp are
+        taken off: the innovation is the error at the stamp propagated to now by the
+        IMU, so a measurement held for many IMU steps (a 2-10 Hz GNSS receiver) is
+        corrected once, not once per step (as a delayed-state filter fuses it once).
         When aiding is (re)gained, and when the estimate has stayed beyond
         ``5 velocity_gate`` for ``gate_reset_time``, v2 restarts from the measurement:
         ``self.v2`` is overwritten (counted in ``aiding_resets``). Beyond
@@ -557,10 +571,14 @@ class AvEstimator:
                 self._history.clear()
                 self._past_cache = None
                 self._tilt_cache = None
-            past_v2 = self._past_values(meas)[0]  # after a restart: still the v2 before it
+            past = self._past_values(meas)       # after a restart: still the v2 before it
+            past_v2, past_corr, corr = past[0], past[3], self._corr
             if restart:
                 self.v2 = (vm[0], vm[1], vm[2])
-            e = (past_v2[0] - vm[0], past_v2[1] - vm[1], past_v2[2] - vm[2])
+            # the error at the stamp, less the corrections applied since (propagated)
+            e = (past_v2[0] - vm[0] - (corr[0] - past_corr[0]),
+                 past_v2[1] - vm[1] - (corr[1] - past_corr[1]),
+                 past_v2[2] - vm[2] - (corr[2] - past_corr[2]))
             norm = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
             if norm > p.velocity_gate:
                 if self._gate_since is None:
@@ -711,18 +729,36 @@ class AvEstimator:
         b2w = self.b2w
         w2_frd = (gyro[0] - b2w[0], gyro[1] - b2w[1], gyro[2] - b2w[2])    # Omega - b2w
         e2 = v_err if v_err is not None else _ZERO
-        g_over_u2 = GRAVITY / self.u2
-        d2r = (g_over_u2 * e2[1], -g_over_u2 * e2[0], 0.0)                # (g/u2) ~v2 x e3
+        d2r = self._d2r(e2)
         k2rc = p.k2_rc if aiding else p.coupling_dropout
         pa = self._pa_held
         pa2 = (-pa[0], -pa[1], -pa[2]) if k2rc else _ZERO                 # vee Pa(R2 R1^T)
         k2r = p.k2_r
         c0 = -k2r * d2r[0] - k2rc * pa2[0] + tilt_ned[0]                  # c2, world frame
         c1 = -k2r * d2r[1] - k2rc * pa2[1] + tilt_ned[1]
-        c2 = -k2rc * pa2[2] + (self._yaw_rate_held if aiding else 0.0)
+        c2 = (-p.k2_r_yaw * d2r[2] - k2rc * pa2[2]
+              + (self._yaw_rate_held if aiding else 0.0))
         return (w2_frd[0] + (r2[0] * c0 + r2[3] * c1 + r2[6] * c2),       # + R2^T c2
                 w2_frd[1] + (r2[1] * c0 + r2[4] * c1 + r2[7] * c2),
                 w2_frd[2] + (r2[2] * c0 + r2[5] * c1 + r2[8] * c2))
+
+    def _d2r(self, e2: Vec) -> Vec:
+        """``D2r = (f x ~v2) / u2`` [m^2/s^3, NED], Filter 2's attitude innovation (10a, general).
+
+        ``f`` is the specific force in the world frame, ``R2 (a - b2a)`` low-passed
+        over ``specific_force_time`` (vibration). In a hover ``f = -g e3`` and this
+        is the paper's ``(g/u2) ~v2 x e3``: a tilt error. Accelerating, ``f`` leans
+        and a heading error shows in the velocity too (``~v2 = theta x f / k2_v``
+        for an attitude error theta): the vertical part of ``f x ~v2`` is the
+        heading's innovation, used with ``k2_r_yaw`` (0 = the paper's tilt-only
+        correction). It is what lets GNSS velocity hold the yaw of a vehicle whose
+        magnetometer is disturbed, as EKF2's GPS yaw estimator does.
+        """
+        f = self._f_lp
+        inv_u2 = 1.0 / self.u2
+        return ((f[1] * e2[2] - f[2] * e2[1]) * inv_u2,
+                (f[2] * e2[0] - f[0] * e2[2]) * inv_u2,
+                (f[0] * e2[1] - f[1] * e2[0]) * inv_u2)
 
     def _add_to_slow_window(self, dt: float, e1_frd: Vec, tilt_bias_rate_ned: Vec,
                             v_err: Vec | None, v2: Vec, r1v1_ned: Vec, a1_frd: Vec,
@@ -783,7 +819,7 @@ class AvEstimator:
         if self._steps % 200 == 0:
             self.r1 = so3.orthonormalize(self.r1)
             self.r2 = so3.orthonormalize(self.r2)
-        self._history.append((t, self.v2, self.r1))
+        self._history.append((t, self.v2, self.r1, self._corr))
 
     def _reset_slow_sums(self) -> None:
         """Start a slow window: no step yet, the sums of its faster inputs at zero."""
@@ -916,12 +952,10 @@ class AvEstimator:
         e2_ned = (s[0] * inv_aided, s[1] * inv_aided, s[2] * inv_aided)        # mean ~v2
         s = self._sum_wind_target
         target_ned = (s[0] * inv_aided, s[1] * inv_aided)                # mean v2 - R1 V1
-        g_over_u2 = GRAVITY / self.u2
-        e = e2_ned
         e2_frd = so3.mul_t_vec(r2, e2_ned)
-        d2r_frd = (g_over_u2 * (r2[0] * e[1] - r2[3] * e[0]),                # R2^T D2r
-                   g_over_u2 * (r2[1] * e[1] - r2[4] * e[0]),
-                   g_over_u2 * (r2[2] * e[1] - r2[5] * e[0]))
+        d2r = self._d2r(e2_ned)       # the heading part weighted as its correction (k2_r_yaw)
+        yaw_weight = p.k2_r_yaw / p.k2_r if p.k2_r > 0.0 else 0.0
+        d2r_frd = so3.mul_t_vec(r2, (d2r[0], d2r[1], d2r[2] * yaw_weight))   # R2^T D2r
         if observable:
             step_2ba = dt * (p.k2_ba_pinned if pinned else p.k2_ba)
             b2a = self.b2a
@@ -984,26 +1018,29 @@ class AvEstimator:
                     and math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) < 0.1)
         return False
 
-    def _past_values(self, meas: VelocityInput) -> tuple[Vec, float, Mat]:
-        """(v2 at the velocity's stamp, yaw1 and R1 at the pose's stamp), looked up once."""
+    def _past_values(self, meas: VelocityInput) -> tuple[Vec, float, Mat, Vec]:
+        """(v2 and the correction sum at the velocity's stamp, yaw1 and R1 at the pose's), once.
+
+        In the order (v2, yaw1, R1, correction sum).
+        """
         if self._past_cache is None:
-            v2 = self._past(meas.t)[0]
+            v2, _, corr = self._past(meas.t)
             r1 = self._past(meas.t if meas.t_pose is None else meas.t_pose)[1]
-            self._past_cache = (v2, so3.yaw_of(r1), r1)
+            self._past_cache = (v2, so3.yaw_of(r1), r1, corr)
         return self._past_cache
 
-    def _past(self, t_meas: float) -> tuple[Vec, Mat]:
-        """(v2, R1) of the estimate at the history entry closest to t_meas."""
+    def _past(self, t_meas: float) -> tuple[Vec, Mat, Vec]:
+        """(v2, R1, correction sum) of the estimate at the history entry closest to t_meas."""
         hist = self._history
         if not hist or t_meas >= hist[-1][0]:
-            return self.v2, self.r1
+            return self.v2, self.r1, self._corr
         best = hist[-1]
         for entry in reversed(hist):
             if entry[0] <= t_meas:
                 best = entry
                 break
             best = entry
-        return best[1], best[2]
+        return best[1], best[2], best[3]
 
     def _mocap_fresh(self, t: float) -> bool:
         meas = self._vel
@@ -1059,6 +1096,8 @@ class AvEstimator:
         norm_ref = math.sqrt(ref[0] ** 2 + ref[1] ** 2 + ref[2] ** 2)
         if norm_ref <= 0.0 or abs(norm_m / norm_ref - 1.0) > p.mag_norm_tolerance:
             return 0.0                              # disturbed field: do not steer yaw with it
+        if t - self._mag[0] > 0.011:    # a slow magnetometer: R1 at its stamp (the history)
+            r1 = self._past(self._mag[0])[1]
         mw = so3.mul_vec(r1, m)
         err = _wrap(math.atan2(ref[1], ref[0]) - math.atan2(mw[1], mw[0]))
         self._mag_innov = err

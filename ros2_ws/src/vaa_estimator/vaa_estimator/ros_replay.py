@@ -1,18 +1,29 @@
 """``vaa replay``: mc_quat_pos_control and av_estimator offline on a recorded bag.
 
 Reads a rosbag2 bag (MCAP, metadata v8 or v9: from ``ros2 bag``, this
-project or the ``rosbags`` library) with sensor_msgs/Imu (FLU, specific
-force), sensor_msgs/MagneticField (FLU, T), geometry_msgs/PoseStamped (map
-ENU) and optionally vaa_msgs/EscStatus, runs the same cores as the nodes on
-the messages' header stamps (sorted by stamp: deterministic, and free of the
-recording's delivery jitter), and writes a bag with /uav/velocity/measured,
-/uav/estimator/state and /uav/estimator/odom, stamped and logged at the
-input stamps. Nothing here depends on the vehicle that was recorded.
+project, the ``rosbags`` library or ``vaa import`` of a PX4 / ArduPilot log)
+with sensor_msgs/Imu (FLU, specific force), sensor_msgs/MagneticField (FLU,
+T) and the velocity aiding: motion capture (geometry_msgs/PoseStamped, map
+ENU) or GNSS (geometry_msgs/TwistStamped or TwistWithCovarianceStamped, map
+ENU, with sensor_msgs/NavSatFix), optionally vaa_msgs/EscStatus. It runs the
+same cores as the nodes on the messages' header stamps (sorted by stamp:
+deterministic, and free of the recording's delivery jitter), and writes a
+bag with /uav/velocity/measured, /uav/estimator/state and
+/uav/estimator/odom, stamped and logged at the input stamps.
+
+Aiding (``aiding``): ``mocap`` (the pose through mc_quat_pos_control's core),
+``gps`` (the GNSS velocity through :mod:`vaa_estimator.gps_velocity`, with
+the receiver latency and the GPS parameter profile ``GPS_PROFILE``, the
+declination from the World Magnetic Model at the first fix), ``none``
+(attitude from the IMU, magnetometer and drag model only) or ``auto``: mocap
+when the bag has it, else GPS, else none. Nothing here depends on the vehicle
+that was recorded.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -29,21 +40,35 @@ from vaa_common.ros_cdr import CdrUnpacker, indices
 from vaa_common.ros_raw import ImuDecoder, MagDecoder
 from vaa_estimator import conversions
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
+from vaa_estimator.declination import DeclinationError, decimal_year, declination_rad
+from vaa_estimator.gps_velocity import GpsFix, GpsVelocity, GpsVelocityParams
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
-from vaa_estimator.params import EstimatorParameterError, EstimatorParams
+from vaa_estimator.params import GPS_PROFILE, EstimatorParameterError, EstimatorParams
 
-EXPECTED = {
-    'imu': 'sensor_msgs/msg/Imu',
-    'mag': 'sensor_msgs/msg/MagneticField',
-    'mocap': 'geometry_msgs/msg/PoseStamped',
-    'esc': 'vaa_msgs/msg/EscStatus',
+#: kind -> the message types accepted for it.
+EXPECTED: dict[str, tuple[str, ...]] = {
+    'imu': ('sensor_msgs/msg/Imu',),
+    'mag': ('sensor_msgs/msg/MagneticField',),
+    'mocap': ('geometry_msgs/msg/PoseStamped',),
+    'esc': ('vaa_msgs/msg/EscStatus',),
+    'gps': ('geometry_msgs/msg/TwistWithCovarianceStamped', 'geometry_msgs/msg/TwistStamped'),
+    'gps_fix': ('sensor_msgs/msg/NavSatFix',),
 }
-REQUIRED = ('imu', 'mag', 'mocap')
+#: The default topic of each input kind (``vaa import`` writes these).
+DEFAULT_TOPICS: dict[str, str] = {
+    'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose', 'esc': '/uav/esc',
+    'gps': '/uav/gps/velocity', 'gps_fix': '/uav/gps/fix',
+}
+AIDING_MODES = ('auto', 'mocap', 'gps', 'none')
 OUTPUTS = {
     '/uav/velocity/measured': 'vaa_msgs/msg/VelocityMeasurement',
     '/uav/estimator/state': 'vaa_msgs/msg/EstimatorState',
     '/uav/estimator/odom': 'nav_msgs/msg/Odometry',
 }
+#: metadata.yaml custom_data keys written by ``vaa import`` that the replay uses.
+CUSTOM_GPS_DELAY = 'vaa.import.gps_delay_s'
+CUSTOM_DECLINATION = 'vaa.import.mag_declination_rad'
+CUSTOM_UTC_START = 'vaa.import.utc_start_s'
 
 
 class ReplayError(Exception):
@@ -64,76 +89,149 @@ class ReplayResult:
     split: dict[str, float] = dataclasses.field(default_factory=dict)
     """[s] where the wall time went: ``read`` (bag reading and decoding, sorting),
     ``filters`` (AvEstimator.imu, .mag, .esc, .velocity), ``mocap velocity``
-    (MocapVelocity.update), ``write`` (encoding and writing the output bag)."""
+    (MocapVelocity.update or GpsVelocity.update), ``write`` (encoding and writing)."""
+    aiding: str = 'mocap'           # the aiding used: mocap, gps or none
+    notes: list[str] = dataclasses.field(default_factory=list)
+    """What the replay chose for the user (aiding, declination, GPS delay), one line each."""
+    rejected_gps: dict[str, int] = dataclasses.field(default_factory=dict)
+    """GNSS samples refused, by reason (``gps`` aiding)."""
+
+
+def _param_sections(path: str | Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The (av_estimator, mc_quat_pos_control) values of a ROS parameter file."""
+    est: dict[str, Any] = {}
+    moc: dict[str, Any] = {}
+    if path is None:
+        return est, moc
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding='utf-8')) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ReplayError(f'cannot read parameters {path}: {exc}') from None
+    if not isinstance(data, dict):
+        raise ReplayError(f'{path}: not a ROS parameter file (no node sections)')
+    for node, section in data.items():
+        values = (section or {}).get('ros__parameters', {}) if isinstance(section, dict) else {}
+        if node in ('av_estimator', '/**'):
+            est.update(values)
+        if node in ('mc_quat_pos_control', '/**'):
+            moc.update(values)
+    return est, moc
+
+
+def _estimator_params(values: dict[str, Any]) -> EstimatorParams:
+    names = {f.name for f in dataclasses.fields(EstimatorParams)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ReplayError(f'unknown av_estimator parameter(s): {", ".join(unknown)}')
+    values = {k: (tuple(float(x) for x in v) if isinstance(v, list) else v)
+              for k, v in values.items()}
+    try:
+        return EstimatorParams(**values).validate()
+    except (EstimatorParameterError, ValueError, TypeError) as exc:
+        raise ReplayError(f'bad parameter: {exc}') from None
 
 
 def load_params(path: str | Path | None) -> tuple[EstimatorParams, MocapVelocityParams]:
     """Read a ROS parameter file (``av_estimator:`` / ``mc_quat_pos_control:`` / ``/**:``)."""
-    est: dict[str, Any] = {}
-    moc: dict[str, Any] = {}
-    if path is not None:
-        try:
-            data = yaml.safe_load(Path(path).read_text(encoding='utf-8')) or {}
-        except (OSError, yaml.YAMLError) as exc:
-            raise ReplayError(f'cannot read parameters {path}: {exc}') from None
-        for node, section in data.items():
-            values = (section or {}).get('ros__parameters', {})
-            if node in ('av_estimator', '/**'):
-                est.update(values)
-            if node in ('mc_quat_pos_control', '/**'):
-                moc.update(values)
-    names = {f.name for f in dataclasses.fields(EstimatorParams)}
-    unknown = sorted(set(est) - names)
-    if unknown:
-        raise ReplayError(f'unknown av_estimator parameter(s): {", ".join(unknown)}')
-    for key, value in list(est.items()):
-        if isinstance(value, list):
-            est[key] = tuple(float(v) for v in value)
+    est, moc = _param_sections(path)
+    params = _estimator_params(est)
     try:
-        params = EstimatorParams(**est).validate()
         moc_names = {f.name for f in dataclasses.fields(MocapVelocityParams)}
         mocap = MocapVelocityParams(**{k: v for k, v in moc.items() if k in moc_names})
-    except (EstimatorParameterError, ValueError, TypeError) as exc:
+    except (ValueError, TypeError) as exc:
         raise ReplayError(f'bad parameter: {exc}') from None
     return params, mocap
 
 
-def _topic_types(bag: Path) -> dict[str, str]:
+def _bag_metadata(bag: Path) -> tuple[dict[str, str], dict[str, str]]:
+    """(topic -> type, custom_data) of a bag's metadata.yaml."""
     try:
         meta = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
         info = meta['rosbag2_bagfile_information']
-        return {t['topic_metadata']['name']: t['topic_metadata']['type']
-                for t in info['topics_with_message_count']}
+        types = {t['topic_metadata']['name']: t['topic_metadata']['type']
+                 for t in info['topics_with_message_count']}
+        custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
+        return types, custom
     except FileNotFoundError:
         raise ReplayError(f'{bag} is not a rosbag2 bag (no metadata.yaml)') from None
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as exc:
         raise ReplayError(f'{bag}/metadata.yaml is not valid: {exc}') from None
+
+
+def _topic_types(bag: Path) -> dict[str, str]:
+    return _bag_metadata(bag)[0]
+
+
+def choose_aiding(aiding: str, types: dict[str, str], topics: dict[str, str]) -> str:
+    """The aiding to use: ``auto`` is mocap if its topic is there, else gps, else none."""
+    if aiding not in AIDING_MODES:
+        raise ReplayError(f'aiding {aiding!r} is not one of {", ".join(AIDING_MODES)}')
+    if aiding != 'auto':
+        return aiding
+    if topics.get('mocap') in types:
+        return 'mocap'
+    if topics.get('gps') in types:
+        return 'gps'
+    return 'none'
 
 
 def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
            params_file: str | Path | None = None,
            progress: Callable[[float], None] | None = None,
-           perturb: Callable[[float, AvEstimator], None] | None = None) -> ReplayResult:
-    """Replay ``in_bag`` into a new bag ``out_bag``; ``topics`` maps imu/mag/mocap/esc to names.
+           perturb: Callable[[float, AvEstimator], None] | None = None,
+           aiding: str = 'auto', gps_delay: float | None = None) -> ReplayResult:
+    """Replay ``in_bag`` into a new bag ``out_bag``; ``topics`` maps input kinds to names.
 
-    The steps: check the bags (:func:`_check_bags`), read the parameters and the
-    wanted topics, read and sort the input messages (:func:`_read_events`), run
-    every message through its core into the output bag (:class:`_ReplayLoop`),
-    and sum up where the time went.
+    The kinds are those of ``DEFAULT_TOPICS`` (missing ones take their default).
+    The steps: check the bags (:func:`_check_bags`), choose the aiding
+    (:func:`choose_aiding`), read the parameters (for ``gps``: ``GPS_PROFILE``
+    under the file's values, the declination from the bag or the World
+    Magnetic Model unless the file sets it), read and sort the input messages
+    (:func:`_read_events`), run every message through its core into the output
+    bag (:class:`_ReplayLoop`), and sum up where the time went.
 
+    ``gps_delay`` [s] overrides the receiver latency (default: the log's
+    EKF2_GPS_DELAY / GPS_DELAY_MS as ``vaa import`` stored it, else 0.11 s).
     ``perturb(t, core)``, if given, is called before every IMU step (tests use it to
     start the filters from a bad attitude mid-flight).
     """
     in_bag, out_bag = _check_bags(in_bag, out_bag)
-    params, mocap_params = load_params(params_file)
-    wanted = _wanted(in_bag, topics)
+    topics = {**DEFAULT_TOPICS, **topics}
+    types, custom = _bag_metadata(in_bag)
+    mode = choose_aiding(aiding, types, topics)
+    wanted = _wanted(types, in_bag, topics, mode)
+    est_values, moc_values = _param_sections(params_file)
+    _, mocap_params = load_params(params_file)
+    notes = [f'aiding: {mode}' + {'mocap': ' (motion capture pose)',
+                                  'gps': ' (GNSS velocity)',
+                                  'none': ' (none: attitude from IMU, magnetometer and drag '
+                                          'model only)'}[mode]]
     wall0 = time.perf_counter()
-    events = _read_events(in_bag, wanted)
+    events = _read_events(in_bag, wanted, types)
     if not any(kind == 'imu' for _, _, kind, _ in events):
         raise ReplayError(f'{in_bag}: no IMU messages on {topics["imu"]}')
     read_time = time.perf_counter() - wall0
 
-    loop = _ReplayLoop(AvEstimator(params), MocapVelocity(mocap_params), perturb)
+    gps_core = None
+    values = dict(est_values)
+    if mode == 'gps':
+        values = {**GPS_PROFILE, **est_values}
+        delay = gps_delay
+        if delay is None and CUSTOM_GPS_DELAY in custom:
+            delay = _float(custom[CUSTOM_GPS_DELAY])
+        delay = GpsVelocityParams().delay_s if delay is None else delay
+        try:
+            gps_core = GpsVelocity(GpsVelocityParams(delay_s=delay))
+        except ValueError as exc:
+            raise ReplayError(f'bad GPS delay: {exc}') from None
+        notes.append(f'GPS latency: {delay * 1000:.0f} ms')
+        if 'mag_declination' not in est_values:
+            decl, source = _declination(custom, events)
+            if decl is not None:
+                values['mag_declination'] = decl
+            notes.append(f'declination: {source}')
+    params = _estimator_params(values)
+    loop = _ReplayLoop(AvEstimator(params), MocapVelocity(mocap_params), perturb, gps_core)
     with BagWriter(out_bag) as bag:
         for topic, type_name in OUTPUTS.items():
             bag.add_topic(topic, type_name, bag_profile(CONTROL))
@@ -141,7 +239,40 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
     if progress is not None:
         progress(1.0)
     wall = time.perf_counter() - wall0
-    return loop.result(wall, read_time)
+    result = loop.result(wall, read_time)
+    result.aiding = mode
+    result.notes = notes
+    return result
+
+
+def _float(text: str) -> float | None:
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _declination(custom: dict[str, str], events: list[tuple[float, int, str, Any]]
+                 ) -> tuple[float | None, str]:
+    """(declination [rad] or None, its origin): the log's, else the WMM's at the first fix."""
+    if CUSTOM_DECLINATION in custom and _float(custom[CUSTOM_DECLINATION]) is not None:
+        value = float(custom[CUSTOM_DECLINATION])
+        return value, f'{math.degrees(value):.2f} deg (the log\'s parameter)'
+    fix = next((s for _, _, kind, s in events if kind == 'gps_fix' and s.valid), None)
+    if fix is None:
+        configured = math.degrees(EstimatorParams().mag_declination)
+        return None, f'no GPS fix: the configured {configured:.2f} deg'
+
+    utc = _float(custom.get(CUSTOM_UTC_START, ''))
+    year = decimal_year(utc) if utc is not None else decimal_year(time.time())
+    try:
+        value = declination_rad(fix.lat_deg, fix.lon_deg, fix.alt_m, year)
+    except DeclinationError as exc:
+        return None, f'not computed ({exc})'
+    when = f'{year:.1f}' if utc is not None else f'{year:.1f} (today: the log has no date)'
+    return value, (f'{math.degrees(value):.2f} deg (World Magnetic Model at '
+                   f'{fix.lat_deg:.4f}, {fix.lon_deg:.4f}, {when})')
 
 
 def _check_bags(in_bag: str | Path, out_bag: str | Path) -> tuple[Path, Path]:
@@ -166,10 +297,13 @@ class _ReplayLoop:
     """
 
     def __init__(self, core: AvEstimator, mocap: MocapVelocity,
-                 perturb: Callable[[float, AvEstimator], None] | None):
+                 perturb: Callable[[float, AvEstimator], None] | None,
+                 gps: GpsVelocity | None = None):
         """Start with empty counts and timers."""
         self.core = core
         self.mocap = mocap
+        self.gps = gps
+        self.gps_rejected: dict[str, int] = {}
         self.perturb = perturb
         self.state_enc = conversions.EstimatorEncoder()
         self.vel_enc = conversions.VelocityEncoder()
@@ -193,6 +327,11 @@ class _ReplayLoop:
                 self._sensor(self.core.mag, sample)
             elif kind == 'esc':
                 self._sensor(self.core.esc, sample)
+            elif kind == 'gps':
+                self._gps(t, ns, sample, bag)
+            elif kind == 'gps_fix':
+                if self.gps is not None:
+                    self.gps.add_fix(sample)
             else:
                 self._pose(t, ns, sample, bag)
             if progress is not None and n % 2000 == 0:
@@ -235,6 +374,26 @@ class _ReplayLoop:
             self.core.velocity(_velocity_input(t, res))
             self.filter_time += time.perf_counter() - c0
 
+    def _gps(self, t: float, ns: int, sample: Any, bag: BagWriter) -> None:
+        """A GNSS velocity: checked and dated by GpsVelocity; if accepted, out and in."""
+        if self.gps is None:
+            return
+        v_ned, accuracy = sample
+        c0 = time.perf_counter()
+        res = self.gps.update(t, v_ned, accuracy)
+        self.mocap_time += time.perf_counter() - c0
+        if not res.accepted:
+            key = res.reason.split(' ')[0] if res.reason[:1].isalpha() else res.reason
+            self.gps_rejected[key] = self.gps_rejected.get(key, 0) + 1
+            return
+        bag.write('/uav/velocity/measured',
+                  self.vel_enc.gps(t, res.measurement, accuracy, self.gps.p.delay_s,
+                                   self.gps.rejected), ns)
+        self.counts['/uav/velocity/measured'] += 1
+        c0 = time.perf_counter()
+        self.core.velocity(res.measurement)
+        self.filter_time += time.perf_counter() - c0
+
     def result(self, wall: float, read_time: float) -> ReplayResult:
         """What the replay did, with the split of the wall time ``wall`` [s]."""
         steps = max(self.counts['/uav/estimator/state'], 1)
@@ -243,7 +402,8 @@ class _ReplayLoop:
                  'write': wall - read_time - filters - self.mocap_time}
         return ReplayResult(self.counts, wall, self.span, self.initialized_at,
                             self.core.rejected_imu, self.core.rejected_velocity,
-                            self.core_time / steps * 1e6, split)
+                            self.core_time / steps * 1e6, split,
+                            rejected_gps=dict(self.gps_rejected))
 
 
 def time_core(in_bag: str | Path, topics: dict[str, str],
@@ -260,12 +420,16 @@ def time_core(in_bag: str | Path, topics: dict[str, str],
     if not in_bag.is_dir():
         raise ReplayError(f'{in_bag}: no such bag directory')
     params, mocap_params = load_params(params_file)
-    events = _read_events(in_bag, _wanted(in_bag, topics))
+    topics = {**DEFAULT_TOPICS, **topics}
+    types = _topic_types(in_bag)
+    events = _read_events(in_bag, _wanted(types, in_bag, topics, 'mocap'), types)
     mocap = MocapVelocity(mocap_params)
     inputs: list[tuple[str, Any]] = []
     for t, _ns, kind, sample in events:
-        if kind != 'mocap':
+        if kind not in ('mocap', 'gps', 'gps_fix'):
             inputs.append((kind, sample))
+            continue
+        if kind != 'mocap':
             continue
         res = mocap.update(t, *sample)
         if res.accepted:
@@ -298,23 +462,69 @@ def _velocity_input(t: float, res: Any) -> VelocityInput:
                          t_pose=t)
 
 
-def _wanted(in_bag: Path, topics: dict[str, str]) -> dict[str, str]:
-    """Topic -> kind of the inputs present, after checking the required ones and the types."""
-    types = _topic_types(in_bag)
+#: The inputs each aiding needs; the rest are optional.
+REQUIRED: dict[str, tuple[str, ...]] = {
+    'mocap': ('imu', 'mag', 'mocap'), 'gps': ('imu', 'mag', 'gps'), 'none': ('imu', 'mag')}
+#: The inputs each aiding reads.
+USED: dict[str, tuple[str, ...]] = {
+    'mocap': ('imu', 'mag', 'mocap', 'esc'), 'gps': ('imu', 'mag', 'gps', 'gps_fix', 'esc'),
+    'none': ('imu', 'mag', 'esc')}
+
+
+def _wanted(types: dict[str, str], in_bag: Path, topics: dict[str, str],
+            mode: str) -> dict[str, str]:
+    """Topic -> kind of the inputs ``mode`` uses, after checking the required ones and types."""
     wanted: dict[str, str] = {}
-    for kind, topic in topics.items():
+    for kind in USED[mode]:
+        topic = topics[kind]
         if topic not in types:
-            if kind in REQUIRED:
+            if kind in REQUIRED[mode]:
                 raise ReplayError(f'topic {topic} ({kind}) is not in {in_bag}; '
                                   f'it has: {", ".join(sorted(types))}')
             continue
-        if types[topic] != EXPECTED[kind]:
-            raise ReplayError(f'topic {topic} has type {types[topic]}, expected {EXPECTED[kind]}')
+        if types[topic] not in EXPECTED[kind]:
+            raise ReplayError(f'topic {topic} has type {types[topic]}, expected '
+                              f'{" or ".join(EXPECTED[kind])}')
         wanted[topic] = kind
     return wanted
 
 
-def _read_events(in_bag: Path, wanted: dict[str, str]) -> list[tuple[float, int, str, Any]]:
+class _GpsDecoder:
+    """GNSS velocity (TwistStamped or TwistWithCovarianceStamped, map ENU) and fix messages."""
+
+    def __init__(self, velocity_type: str | None):
+        self.vel = CdrUnpacker(velocity_type) if velocity_type else None
+        if self.vel is not None:
+            base = 'twist.twist' if 'Covariance' in (velocity_type or '') else 'twist'
+            self.vel_stamp = indices(self.vel, 'header.stamp.sec', 'header.stamp.nanosec')
+            self.vel_xyz = indices(self.vel, *(f'{base}.linear.{a}' for a in 'xyz'))
+            self.vel_var = (indices(self.vel, 'twist.covariance[0]', 'twist.covariance[7]')
+                            if base == 'twist.twist' else None)
+        self.fix = CdrUnpacker('sensor_msgs/msg/NavSatFix')
+        self.fix_idx = indices(self.fix, 'header.stamp.sec', 'header.stamp.nanosec',
+                               'status.status', 'latitude', 'longitude', 'altitude')
+
+    def velocity(self, data: bytes) -> tuple[int, tuple[tuple[float, float, float], float]]:
+        """(stamp ns, (v NED [m/s], horizontal speed accuracy [m/s], 0 = unknown))."""
+        assert self.vel is not None
+        v = self.vel.unpack(data)
+        ns = v[self.vel_stamp[0]] * 1_000_000_000 + v[self.vel_stamp[1]]
+        accuracy = 0.0
+        if self.vel_var is not None:
+            var = max(v[self.vel_var[0]], v[self.vel_var[1]])
+            accuracy = math.sqrt(var) if var > 0.0 else 0.0
+        v_ned = enu_to_ned(tuple(v[i] for i in self.vel_xyz))
+        return ns, ((float(v_ned[0]), float(v_ned[1]), float(v_ned[2])), accuracy)
+
+    def navsat(self, data: bytes) -> tuple[int, GpsFix]:
+        """(stamp ns, the fix); ``valid`` when status >= STATUS_FIX (0)."""
+        sec, nsec, status, lat, lon, alt = (self.fix.unpack(data)[i] for i in self.fix_idx)
+        ns = sec * 1_000_000_000 + nsec
+        return ns, GpsFix(ns * 1e-9, float(lat), float(lon), float(alt), status >= 0)
+
+
+def _read_events(in_bag: Path, wanted: dict[str, str],
+                 types: dict[str, str] | None = None) -> list[tuple[float, int, str, Any]]:
     """The wanted messages as ``(t, stamp_ns, kind, sample)``, sorted by header stamp.
 
     The sensors are decoded from their bytes as the live estimator decodes
@@ -324,7 +534,9 @@ def _read_events(in_bag: Path, wanted: dict[str, str]) -> list[tuple[float, int,
     Equal stamps keep the bag's order.
     """
     imu, mag, esc = ImuDecoder(), MagDecoder(), conversions.EscDecoder()
-    pose = CdrUnpacker(EXPECTED['mocap'])
+    gps_topic = next((t for t, k in wanted.items() if k == 'gps'), None)
+    gps = _GpsDecoder((types or {}).get(gps_topic) if gps_topic else None)
+    pose = CdrUnpacker(EXPECTED['mocap'][0])
     sec, nsec = indices(pose, 'header.stamp.sec', 'header.stamp.nanosec')
     xyz = indices(pose, 'pose.position.x', 'pose.position.y', 'pose.position.z')
     wxyz = indices(pose, *(f'pose.orientation.{a}' for a in 'wxyz'))
@@ -344,6 +556,10 @@ def _read_events(in_bag: Path, wanted: dict[str, str]) -> list[tuple[float, int,
             elif kind == 'esc':
                 sample = esc(data)
                 ns = int(round(sample[0] * 1e9))
+            elif kind == 'gps':
+                ns, sample = gps.velocity(data)
+            elif kind == 'gps_fix':
+                ns, sample = gps.navsat(data)
             else:
                 v = pose.unpack(data)
                 ns = v[sec] * 1_000_000_000 + v[nsec]
@@ -353,7 +569,7 @@ def _read_events(in_bag: Path, wanted: dict[str, str]) -> list[tuple[float, int,
                     q = np.full(4, np.nan)
                 sample = (enu_to_ned(tuple(v[i] for i in xyz)), q)
             events.append((ns * 1e-9, ns, i, kind, sample))
-    except BagError as exc:
+    except (BagError, FrameError) as exc:
         raise ReplayError(str(exc)) from None
     events.sort(key=lambda e: (e[1], e[2]))
     return [(t, ns, kind, sample) for t, ns, _, kind, sample in events]
