@@ -573,8 +573,10 @@ class AvEstimator:
                 self._tilt_cache = None
             past = self._past_values(meas)       # after a restart: still the v2 before it
             past_v2, past_corr, corr = past[0], past[3], self._corr
-            if restart:
+            if restart:     # v2 jumps to the measurement: a correction of past_v2 - vm
                 self.v2 = (vm[0], vm[1], vm[2])
+                corr = self._corr = (corr[0] + past_v2[0] - vm[0], corr[1] + past_v2[1] - vm[1],
+                                     corr[2] + past_v2[2] - vm[2])
             # the error at the stamp, less the corrections applied since (propagated)
             e = (past_v2[0] - vm[0] - (corr[0] - past_corr[0]),
                  past_v2[1] - vm[1] - (corr[1] - past_corr[1]),

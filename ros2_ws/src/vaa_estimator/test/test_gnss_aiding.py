@@ -1,0 +1,161 @@
+"""GNSS aiding: the receiver, the declination, held measurements, heading from velocity."""
+
+import math
+
+import pytest
+
+from vaa_common import so3
+from vaa_estimator.av_estimator import AvEstimator, VelocityInput
+from vaa_estimator.declination import DeclinationError, decimal_year, declination_rad
+from vaa_estimator.gps_velocity import GpsFix, GpsVelocity, GpsVelocityParams
+from vaa_estimator.params import GPS_PROFILE, GRAVITY, EstimatorParams
+
+DT = 0.005
+FIELD = (22.6e-6, 5.0e-6, -52.6e-6)     # NED field of the default declination (12.5 deg)
+
+
+# ------------------------------------------------------------------ the receiver core
+def test_a_gnss_velocity_is_dated_back_by_the_receiver_latency():
+    gps = GpsVelocity(GpsVelocityParams(delay_s=0.11))
+    res = gps.update(10.0, (1.0, 2.0, -0.5), 0.1)
+    assert res.accepted and res.measurement.t == pytest.approx(9.89)
+    assert res.measurement.velocity_ned == (1.0, 2.0, -0.5)
+    assert res.measurement.q_ned_frd is None          # no attitude from a GNSS receiver
+
+
+@pytest.mark.parametrize(('v', 'accuracy', 'reason'), [
+    ((math.nan, 0.0, 0.0), 0.1, 'not finite'),
+    ((60.0, 0.0, 0.0), 0.1, 'speed'),
+    ((1.0, 0.0, 0.0), 3.0, 'speed accuracy'),
+])
+def test_implausible_gnss_samples_are_refused_and_counted(v, accuracy, reason):
+    gps = GpsVelocity()
+    res = gps.update(1.0, v, accuracy)
+    assert not res.accepted and res.reason.startswith(reason) and gps.rejected == 1
+
+
+def test_a_velocity_without_a_fix_is_refused():
+    gps = GpsVelocity()
+    gps.add_fix(GpsFix(1.0, 47.0, 8.0, 400.0, valid=False))
+    assert gps.update(1.05, (0.0, 0.0, 0.0)).reason == 'no fix'
+
+
+def test_a_multipath_jump_is_refused_until_the_third_sample_in_a_row_confirms_it():
+    gps = GpsVelocity()
+    assert gps.update(1.0, (0.0, 0.0, 0.0)).accepted
+    assert not gps.update(1.2, (20.0, 0.0, 0.0)).accepted      # 100 m/s^2 implied
+    assert not gps.update(1.4, (20.0, 0.0, 0.0)).accepted      # 50 m/s^2
+    assert gps.update(1.6, (20.0, 0.0, 0.0)).accepted          # the third: the motion is real
+
+
+def test_the_fix_becomes_a_local_ned_position_from_the_first_fix():
+    gps = GpsVelocity()
+    gps.add_fix(GpsFix(0.0, 48.0, 11.0, 500.0, valid=True))
+    gps.add_fix(GpsFix(1.0, 48.0 + 1e-4, 11.0 + 1e-4, 498.0, valid=True))
+    res = gps.update(1.0, (0.0, 0.0, 0.0))
+    north, east, down = res.measurement.position_ned
+    assert north == pytest.approx(11.13, abs=0.02)             # 1e-4 deg of latitude
+    assert east == pytest.approx(11.13 * math.cos(math.radians(48.0)), abs=0.02)
+    assert down == pytest.approx(2.0)
+
+
+# ------------------------------------------------------------------ declination
+@pytest.mark.parametrize(('lat', 'lon', 'year', 'expected_deg'), [
+    (-35.3, 149.1, 2015.0, 12.3),     # Canberra: the project's old default, 12.5
+    (47.4, 8.5, 2023.5, 3.2),         # Zurich
+    (47.6, -122.3, 2020.0, 15.3),     # Seattle
+    (40.7, -74.0, 2020.0, -12.9),     # New York: west is negative
+])
+def test_the_declination_is_the_world_magnetic_models_east_positive(lat, lon, year,
+                                                                     expected_deg):
+    assert math.degrees(declination_rad(lat, lon, 0.0, year)) == pytest.approx(
+        expected_deg, abs=1.0)
+
+
+def test_a_position_off_the_globe_is_refused_and_a_unix_time_becomes_a_decimal_year():
+    with pytest.raises(DeclinationError):
+        declination_rad(95.0, 0.0, 0.0, 2020.0)
+    assert decimal_year(1_688_169_600.0) == pytest.approx(2023.5, abs=0.01)   # 2023-07-01
+
+
+# ------------------------------------------------------------------ the estimator
+def _still_start(est: AvEstimator, seconds: float = 1.0) -> float:
+    t = 0.0
+    for _ in range(int(seconds / DT)):
+        est.mag(t, FIELD)
+        est.imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, -GRAVITY))
+        t += DT
+    assert est.initialized
+    return t
+
+
+def test_a_held_gnss_velocity_is_fused_once_not_once_per_imu_step():
+    # A 0.5 m/s innovation held for 1 s (a slow receiver): the estimate moves to the
+    # measurement and stops there. Re-applying the same innovation at every step of
+    # k2_v = 6 1/s would carry v2 about 6 times past it.
+    est = AvEstimator(EstimatorParams(**GPS_PROFILE))
+    t = _still_start(est)
+    est.velocity(VelocityInput(t, (0.5, 0.0, 0.0)))
+    peak = 0.0
+    for _ in range(int(1.0 / DT)):
+        est.mag(t, FIELD)
+        out = est.imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, -GRAVITY))
+        peak = max(peak, out.velocity_world_ned[0])
+        t += DT
+    assert out.inertial_aiding
+    assert 0.35 < out.velocity_world_ned[0] <= 0.55 and peak <= 0.55
+
+
+def _attitude(f_ned):
+    """Yaw-0 attitude whose thrust axis (body -z) is along the specific force ``f``."""
+    n = math.sqrt(sum(x * x for x in f_ned))
+    z = (-f_ned[0] / n, -f_ned[1] / n, -f_ned[2] / n)          # body z (down) in NED
+    x = (1.0 - z[0] * z[0], -z[0] * z[1], -z[0] * z[2])        # e1 less its z part
+    nx = math.sqrt(sum(c * c for c in x))
+    x = (x[0] / nx, x[1] / nx, x[2] / nx)
+    y = so3.cross(z, x)
+    return (x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
+
+
+def _circle_flight(est: AvEstimator, t0: float, seconds: float, heading_error_deg: float,
+                   gnss_rate: float = 5.0) -> float:
+    """A vehicle at yaw 0 flying a 6 m circle at 4 m/s; returns the final heading error [deg].
+
+    The IMU is made from the kinematics (the specific force R^T (a - g e3), the body rate
+    from R(t)); the estimate starts with the heading off by ``heading_error_deg``, and
+    the magnetometer is off (``k_mag = 0``): only the GNSS velocity can correct it.
+    """
+    radius, speed = 6.0, 4.0
+    w = speed / radius
+
+    def state(t):
+        c, s = math.cos(w * t), math.sin(w * t)
+        v = (-speed * s, speed * c, 0.0)
+        f = (-speed * w * c, -speed * w * s, -GRAVITY)         # a - g e3, NED
+        return v, f, _attitude(f)
+
+    v, f, r = state(0.0)
+    est.reset_attitude(so3.to_quaternion(so3.matmul(
+        so3.exp_rotation((0.0, 0.0, math.radians(heading_error_deg))), r)))
+    t, next_gps, r_prev = 0.0, 0.0, r
+    while t < seconds:
+        t += DT
+        v, f, r = state(t)
+        d = so3.matmul(tuple(r_prev[i] for i in (0, 3, 6, 1, 4, 7, 2, 5, 8)), r)  # R^T R'
+        omega = ((d[7] - d[5]) / (2 * DT), (d[2] - d[6]) / (2 * DT), (d[3] - d[1]) / (2 * DT))
+        r_prev = r
+        if t >= next_gps:
+            est.velocity(VelocityInput(t0 + t, v))
+            next_gps += 1.0 / gnss_rate
+        out = est.imu(t0 + t, omega, so3.mul_t_vec(r, f))
+    err = so3.yaw_of(so3.from_quaternion(out.q_ned_frd)) - so3.yaw_of(r)
+    return abs(math.degrees((err + math.pi) % (2 * math.pi) - math.pi))
+
+
+def test_gnss_velocity_corrects_a_heading_error_while_the_vehicle_accelerates():
+    params = {**GPS_PROFILE, 'k_mag': 0.0}
+    with_yaw = AvEstimator(EstimatorParams(**params))
+    without = AvEstimator(EstimatorParams(**{**params, 'k2_r_yaw': 0.0}))
+    errors = [_circle_flight(est, _still_start(est), 30.0, 30.0) for est in (with_yaw, without)]
+    assert errors[0] < 3.0
+    assert errors[1] > 15.0      # the paper's tilt-only D2r cannot see the heading
