@@ -8,6 +8,7 @@ Subcommands so far:
     vaa bench     benchmarks that print numbers (``vaa bench sim``)
     vaa bag       bag tools (``vaa bag repair DIR`` after a killed recorder)
     vaa calibrate drag coefficient and magnetometer calibration from a bag
+    vaa import    a PX4 ULog or ArduPilot DataFlash log as a bag
 
 A later issue adds ``plot``.
 """
@@ -23,6 +24,7 @@ from vaa_tools import (
     bench_cmd,
     calibrate_cmd,
     evaluate_cmd,
+    import_cmd,
     plot_cmd,
     replay_cmd,
     report_cmd,
@@ -50,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate_cmd.add_parser(sub)
     plot_cmd.add_parser(sub)
     report_cmd.add_parser(sub)
+    import_cmd.add_parser(sub)
     return parser
 
 
