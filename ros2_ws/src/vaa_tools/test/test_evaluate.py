@@ -485,3 +485,68 @@ def test_the_core_timing_runs_every_imu_step_and_names_a_missing_topic(sim_bag):
     assert 1.0 < us < 10_000.0                    # a time per step, not a total or zero
     with pytest.raises(ReplayError, match='/uav/nothing'):
         time_core(sim_bag, {**topics, 'mocap': '/uav/nothing'})
+
+
+# --------------------------------------------------------------------------- without the mag
+@pytest.mark.parametrize('run', [baseline.mahony_filter, baseline.madgwick_filter])
+def test_the_baselines_without_the_magnetometer_never_read_it_and_get_the_tilt(run):
+    q_true = _ypr(130.0, -6.0, 9.0)
+    samples = _synthetic_samples(q_true, 3.0, [0.0, 0.0, 0.0])
+    rng = np.random.default_rng(5)
+    garbage = baseline.ImuMagSamples(samples.stamp_ns, samples.gyro_flu, samples.accel_flu,
+                                     rng.normal(size=samples.mag_flu.shape) * 1e-4)
+    blind = baseline.ImuMagSamples(samples.stamp_ns, samples.gyro_flu, samples.accel_flu,
+                                   np.full(samples.mag_flu.shape, np.nan))
+    est, us = run(garbage, use_mag=False)
+    np.testing.assert_array_equal(est.q_ned_frd, run(blind, use_mag=False)[0].q_ned_frd)
+    assert est.initialized.all() and 0.0 < us < 10_000.0
+    tilt, _, _ = evaluate.attitude_errors(np.tile(q_true, (len(est), 1)), est.q_ned_frd,
+                                          heading_free_tilt=True)
+    assert tilt.max() < 1e-3                     # acc2q start, exact readings: it stays there
+    world_tilt, _, _ = evaluate.attitude_errors(q_true[None], est.q_ned_frd[:1])
+    assert world_tilt[0] > 5.0                   # the arbitrary heading turns the down axis
+    assert not run(blind)[0].initialized.any()   # with the magnetometer, a NaN field holds it
+
+
+def test_vaa_evaluate_baseline_without_the_magnetometer_scores_no_yaw(sim_bag, capsys):
+    assert cli.main(['evaluate', '--baseline', 'mahony', '--no-mag', '--truth', str(sim_bag),
+                     '--json']) == 0
+    values = json.loads(capsys.readouterr().out)
+    assert 'IMU only, no magnetometer' in values['estimate']
+    assert values['yaw_rms_deg'] is None and values['attitude_rms_deg'] is None
+    assert 0.0 < values['tilt_rms_deg'] < 1.0
+
+
+# --------------------------------------------------------------------------- declination
+def _fix_bag(path, fixes, custom=None):
+    from sensor_msgs.msg import NavSatFix
+
+    with BagWriter(path, custom_data=custom) as bag:
+        bag.add_topic('/uav/gps/fix', 'sensor_msgs/msg/NavSatFix')
+        for k, (status, lat, lon) in enumerate(fixes):
+            msg = NavSatFix()
+            msg.header.stamp.sec = 100 + k
+            msg.status.status = status
+            msg.latitude, msg.longitude, msg.altitude = lat, lon, 500.0
+            bag.write('/uav/gps/fix', serialize_message(msg), (100 + k) * 10**9)
+    return path
+
+
+def test_the_declination_of_a_flight_is_the_logs_else_the_wmm_at_the_first_fix(tmp_path,
+                                                                                sim_bag):
+    fixes = [(-1, 0.0, 0.0), (0, -35.3, 149.1), (0, 47.4, 8.5)]
+    value, source = baseline.bag_declination_deg(_fix_bag(tmp_path / 'canberra', fixes))
+    assert value == pytest.approx(12.6, abs=0.3) and 'WMM' in source   # Canberra: about 12.6 E
+    zurich = [(0, 47.4, 8.5)]
+    now, _ = baseline.bag_declination_deg(_fix_bag(tmp_path / 'z25', zurich))
+    then, source = baseline.bag_declination_deg(_fix_bag(
+        tmp_path / 'z19', zurich, {'vaa.import.utc_start_s': '1561939200'}))   # 2019-07-01
+    assert now == pytest.approx(3.4, abs=0.3) and then == pytest.approx(2.7, abs=0.3)
+    assert '2019.5' in source
+    logged, source = baseline.bag_declination_deg(_fix_bag(
+        tmp_path / 'param', zurich, {'vaa.import.mag_declination_rad': '-0.1'}))
+    assert logged == pytest.approx(math.degrees(-0.1)) and 'parameter' in source
+    assert baseline.bag_declination_deg(sim_bag) == (baseline.DEFAULT_DECLINATION_DEG,
+                                                     'the simulated site')
+    none, source = baseline.bag_declination_deg(_fix_bag(tmp_path / 'nofix', [(-1, 0, 0)]))
+    assert none == 0.0 and '0 used' in source

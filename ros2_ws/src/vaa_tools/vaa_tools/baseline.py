@@ -44,6 +44,19 @@ up: ``x_W = (cos D, sin D, 0)``, ``y_W = (sin D, -cos D, 0)``, ``z_W = (0, 0, -1
 in NED. It starts from the same TRIAD attitude, turned from M to W
 (``q_W_M``: -90 deg about up). ``test_madgwick_converts_a_known_constant_attitude_to_q_ned_frd``
 checks it.
+
+Without the magnetometer (``use_mag=False``, ``vaa evaluate --no-mag``) the
+filters run ``updateIMU`` on the gyro and accelerometer alone and start from
+``ahrs.common.orientation.acc2q`` (roll and pitch of the specific force, yaw
+0): the tilt is observable, the heading is not (it is the gyro integral from
+an arbitrary start), so tables do not score their yaw.
+
+The declination of a flight bag (:func:`bag_declination_deg`) is the log's
+own declination parameter (``vaa.import.mag_declination_rad`` in the import
+metadata), else the World Magnetic Model (pygeomag) at the first
+``/uav/gps/fix`` with a fix, on the flight's date (``vaa.import.utc_start_s``)
+or, without one, at 2025.0 (the secular change is about 0.1 deg per year),
+else the simulator's site for a bag with ``/sim/truth``, else 0.
 """
 
 from __future__ import annotations
@@ -55,13 +68,27 @@ from pathlib import Path
 
 import numpy as np
 import transforms3d.quaternions as t3q
-from ahrs.common.orientation import am2q
+from ahrs.common.orientation import acc2q, am2q
 from ahrs.filters import Madgwick, Mahony
 
-from vaa_tools.evaluate import Estimates, quat_multiply, quat_normalize, read_messages
+from vaa_tools.evaluate import (
+    Estimates,
+    EvaluationError,
+    quat_multiply,
+    quat_normalize,
+    read_messages,
+)
 
 IMU_TOPIC = '/uav/imu'
 MAG_TOPIC = '/uav/mag'
+GPS_FIX_TOPIC = '/uav/gps/fix'
+TRUTH_TOPIC = '/sim/truth'
+#: Import metadata key of the log's declination parameter [rad] (docs: IMPORT_CONTRACT).
+DECLINATION_KEY = 'vaa.import.mag_declination_rad'
+#: Import metadata key of the flight's UTC start [s since the Unix epoch], when the log has it.
+UTC_START_KEY = 'vaa.import.utc_start_s'
+#: The WMM date used when the bag has no UTC start (its stamps are boot times, not dates).
+WMM_EPOCH = 2025.0
 
 #: ahrs' defaults, the gains of the original article (Mahony et al. 2008).
 DEFAULT_K_P = 1.0   # [rad/s] proportional gain on the vector-measurement error
@@ -102,13 +129,13 @@ class ImuMagSamples:
 
 
 def load_imu_mag(bag_dir: str | Path, imu_topic: str = IMU_TOPIC,
-                 mag_topic: str = MAG_TOPIC) -> ImuMagSamples:
+                 mag_topic: str | None = MAG_TOPIC) -> ImuMagSamples:
     """Read the IMU and magnetometer of a bag, holding the latest mag sample per IMU sample.
 
     Args:
         bag_dir: A bag with sensor_msgs/Imu and sensor_msgs/MagneticField topics.
         imu_topic: The IMU topic.
-        mag_topic: The magnetometer topic.
+        mag_topic: The magnetometer topic; ``None``: not read (``mag_flu`` all NaN).
 
     Returns:
         The samples, by IMU header stamp.
@@ -117,12 +144,14 @@ def load_imu_mag(bag_dir: str | Path, imu_topic: str = IMU_TOPIC,
         vaa_tools.evaluate.EvaluationError: If the bag or a topic is missing.
     """
     imu = read_messages(bag_dir, imu_topic, 'sensor_msgs/msg/Imu')
-    mag = read_messages(bag_dir, mag_topic, 'sensor_msgs/msg/MagneticField')
     stamp_ns = np.array([s for s, _ in imu], dtype=np.int64)
     gyro = np.array([(m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z)
                      for _, m in imu], dtype=float)
     accel = np.array([(m.linear_acceleration.x, m.linear_acceleration.y,
                        m.linear_acceleration.z) for _, m in imu], dtype=float)
+    if mag_topic is None:
+        return ImuMagSamples(stamp_ns, gyro, accel, np.full(gyro.shape, np.nan))
+    mag = read_messages(bag_dir, mag_topic, 'sensor_msgs/msg/MagneticField')
     mag_stamp = np.array([s for s, _ in mag], dtype=np.int64)
     field = np.array([(m.magnetic_field.x, m.magnetic_field.y, m.magnetic_field.z)
                       for _, m in mag], dtype=float)
@@ -179,9 +208,22 @@ Q_W_M = quat_normalize(t3q.mat2quat(np.array([[0.0, 1.0, 0.0],
 DEFAULT_MADGWICK_GAIN = 0.041
 
 
+def _imu_only_start(acc: np.ndarray, mag: np.ndarray) -> np.ndarray:
+    """Roll and pitch of the specific force, yaw 0 (no magnetometer): ``acc2q``."""
+    return quat_normalize(np.asarray(acc2q(acc), dtype=float))
+
+
+def _imu_only(update):
+    """``updateIMU(q, gyr, acc, dt)`` called as the loop calls ``updateMARG``."""
+    return lambda q, gyr, acc, mag, dt: update(q, gyr, acc, dt=dt)
+
+
 def madgwick_filter(samples: ImuMagSamples, gain: float = DEFAULT_MADGWICK_GAIN,
-                    declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+                    declination_deg: float = DEFAULT_DECLINATION_DEG,
+                    use_mag: bool = True) -> tuple[Estimates, float]:
     """Run ``ahrs.filters.Madgwick.updateMARG`` like :func:`mahony_filter` (no gyro bias).
+
+    With ``use_mag=False``, ``updateIMU`` from an ``acc2q`` start (heading arbitrary).
 
     Returns:
         ``(estimates, us_per_update)``: per IMU stamp ``q_ned_frd``, other fields NaN.
@@ -193,7 +235,11 @@ def madgwick_filter(samples: ImuMagSamples, gain: float = DEFAULT_MADGWICK_GAIN,
         q_m = np.asarray(am2q(acc, mag, frame='ENU'), dtype=float)
         return quat_normalize(quat_multiply(Q_W_M, q_m))
 
-    q_w_flu, _, initialized, us = _run(samples, start, filt.updateMARG, lambda: None)
+    if use_mag:
+        q_w_flu, _, initialized, us = _run(samples, start, filt.updateMARG, lambda: None)
+    else:
+        q_w_flu, _, initialized, us = _run(samples, _imu_only_start,
+                                           _imu_only(filt.updateIMU), lambda: None, False)
     q = quat_multiply(quat_multiply(q_ned_w_madgwick(math.radians(declination_deg)), q_w_flu),
                       Q_FLU_FRD)
     q = np.where(q[..., :1] < 0.0, -q, q)
@@ -205,13 +251,18 @@ def _rate(samples: ImuMagSamples) -> float:
     return 1.0 / float(np.median(dts)) if dts.size else 200.0
 
 
-def _run(samples: ImuMagSamples, start, update, bias) -> tuple[np.ndarray, np.ndarray,
-                                                                 np.ndarray, float]:
-    """The shared loop: start at the first finite sample, hold through bad ones, time updates."""
+def _run(samples: ImuMagSamples, start, update, bias, use_mag: bool = True
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The shared loop: start at the first finite sample, hold through bad ones, time updates.
+
+    Without ``use_mag`` the magnetometer is not read (its NaN does not hold the filter).
+    """
     n = len(samples.stamp_ns)
     mag_ut = samples.mag_flu * 1e6
     finite = (np.isfinite(samples.gyro_flu).all(axis=1)
-              & np.isfinite(samples.accel_flu).all(axis=1) & np.isfinite(mag_ut).all(axis=1))
+              & np.isfinite(samples.accel_flu).all(axis=1))
+    if use_mag:
+        finite &= np.isfinite(mag_ut).all(axis=1)
     q_out = np.full((n, 4), np.nan)
     bias_out = np.full((n, 3), np.nan)
     initialized = np.zeros(n, dtype=bool)
@@ -254,7 +305,8 @@ def _estimates(samples: ImuMagSamples, q_ned_frd: np.ndarray, gyro_bias_frd: np.
 
 
 def mahony_filter(samples: ImuMagSamples, k_p: float = DEFAULT_K_P, k_i: float = DEFAULT_K_I,
-                  declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+                  declination_deg: float = DEFAULT_DECLINATION_DEG,
+                  use_mag: bool = True) -> tuple[Estimates, float]:
     """Run ``ahrs.filters.Mahony.updateMARG`` over IMU + held magnetometer samples.
 
     The filter starts (``am2q`` TRIAD) at the first sample with a finite IMU
@@ -268,25 +320,34 @@ def mahony_filter(samples: ImuMagSamples, k_p: float = DEFAULT_K_P, k_i: float =
         k_i: Integral gain [rad/s^2].
         declination_deg: Magnetic declination [deg], east positive, to turn
             the filter's magnetic north into true north.
+        use_mag: ``False``: ``updateIMU`` on the gyro and accelerometer only,
+            from an ``acc2q`` start (yaw 0 in the filter's frame: the heading
+            is arbitrary); the magnetometer is not read.
 
     Returns:
         ``(estimates, us_per_update)``: per IMU stamp ``q_ned_frd`` and the
         gyro bias (FRD), other fields NaN; and the mean wall time of one
-        ``updateMARG`` call [us] (``time.perf_counter`` around the calls only).
+        update call [us] (``time.perf_counter`` around the calls only).
     """
     filt = Mahony(frequency=_rate(samples), k_P=k_p, k_I=k_i)
 
     def start(acc, mag):
         return np.asarray(am2q(acc, mag, frame='ENU'), dtype=float)
 
-    q_out, bias_flu, initialized, us = _run(samples, start, filt.updateMARG, lambda: filt.b)
+    if use_mag:
+        q_out, bias_flu, initialized, us = _run(samples, start, filt.updateMARG,
+                                                lambda: filt.b)
+    else:
+        q_out, bias_flu, initialized, us = _run(samples, _imu_only_start,
+                                                _imu_only(filt.updateIMU), lambda: filt.b, False)
     q_ned_frd = mahony_to_q_ned_frd(q_out, math.radians(declination_deg))
     return _estimates(samples, q_ned_frd, bias_flu * np.array([1.0, -1.0, -1.0]),
                       initialized), us
 
 
 def run_mahony(bag_dir: str | Path, k_p: float = DEFAULT_K_P, k_i: float = DEFAULT_K_I,
-               declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+               declination_deg: float = DEFAULT_DECLINATION_DEG,
+               use_mag: bool = True) -> tuple[Estimates, float]:
     """Run the Mahony baseline on the IMU and magnetometer of a bag.
 
     Args:
@@ -294,6 +355,7 @@ def run_mahony(bag_dir: str | Path, k_p: float = DEFAULT_K_P, k_i: float = DEFAU
         k_p: Proportional gain [rad/s].
         k_i: Integral gain [rad/s^2].
         declination_deg: Magnetic declination [deg], east positive.
+        use_mag: ``False``: the IMU alone (``/uav/mag`` is not read).
 
     Returns:
         ``(estimates, us_per_update)`` as :func:`mahony_filter`.
@@ -301,10 +363,98 @@ def run_mahony(bag_dir: str | Path, k_p: float = DEFAULT_K_P, k_i: float = DEFAU
     Raises:
         vaa_tools.evaluate.EvaluationError: If the bag or a topic is missing.
     """
-    return mahony_filter(load_imu_mag(bag_dir), k_p, k_i, declination_deg)
+    samples = load_imu_mag(bag_dir, mag_topic=MAG_TOPIC if use_mag else None)
+    return mahony_filter(samples, k_p, k_i, declination_deg, use_mag)
 
 
 def run_madgwick(bag_dir: str | Path, gain: float = DEFAULT_MADGWICK_GAIN,
-                 declination_deg: float = DEFAULT_DECLINATION_DEG) -> tuple[Estimates, float]:
+                 declination_deg: float = DEFAULT_DECLINATION_DEG,
+                 use_mag: bool = True) -> tuple[Estimates, float]:
     """Run the Madgwick baseline on the IMU and magnetometer of a bag (see :func:`run_mahony`)."""
-    return madgwick_filter(load_imu_mag(bag_dir), gain, declination_deg)
+    samples = load_imu_mag(bag_dir, mag_topic=MAG_TOPIC if use_mag else None)
+    return madgwick_filter(samples, gain, declination_deg, use_mag)
+
+
+def bag_declination_deg(bag_dir: str | Path) -> tuple[float, str]:
+    """The magnetic declination [deg, east positive] of a flight bag's site, and its source.
+
+    In this order: the log's declination parameter (import metadata
+    ``vaa.import.mag_declination_rad``); the World Magnetic Model at the first
+    ``/uav/gps/fix`` with a fix (status >= 0), on the date of
+    ``vaa.import.utc_start_s`` or else at 2025.0; the simulator's site for a
+    bag with ``/sim/truth``; else 0 (said so).
+
+    Args:
+        bag_dir: The bag directory.
+
+    Returns:
+        ``(declination_deg, source)``, the source a short phrase for tables.
+
+    Raises:
+        vaa_tools.evaluate.EvaluationError: If the bag's metadata cannot be read.
+    """
+    from vaa_bag import BagError, read_metadata
+
+    try:
+        info = read_metadata(bag_dir)
+    except BagError as exc:
+        raise EvaluationError(str(exc)) from None
+    custom = info.get('custom_data') or {}
+    if DECLINATION_KEY in custom:
+        try:
+            value = math.degrees(float(custom[DECLINATION_KEY]))
+        except ValueError:
+            raise EvaluationError(f'{bag_dir}: metadata {DECLINATION_KEY} is not a number: '
+                                  f'{custom[DECLINATION_KEY]!r}') from None
+        return value, 'the log\'s declination parameter'
+    topics = {t['topic_metadata']['name'] for t in info.get('topics_with_message_count', [])}
+    if GPS_FIX_TOPIC in topics:
+        for _, fix in read_messages(bag_dir, GPS_FIX_TOPIC, 'sensor_msgs/msg/NavSatFix'):
+            if fix.status.status >= 0 and math.isfinite(fix.latitude + fix.longitude):
+                year = _decimal_year(custom.get(UTC_START_KEY))
+                alt = fix.altitude if math.isfinite(fix.altitude) else 0.0
+                return wmm_declination_deg(fix.latitude, fix.longitude, alt, year), (
+                    f'WMM at the first fix ({fix.latitude:.5f}, {fix.longitude:.5f}), '
+                    f'{year:.1f}')
+    if TRUTH_TOPIC in topics:
+        return DEFAULT_DECLINATION_DEG, 'the simulated site'
+    return 0.0, 'unknown (no declination parameter, no GPS fix): 0 used'
+
+
+def _decimal_year(utc_start: str | None) -> float:
+    """The decimal year of a UTC start [s since the Unix epoch] as text; WMM_EPOCH without one."""
+    import datetime
+
+    try:
+        unix = float(utc_start) if utc_start is not None else math.nan
+    except ValueError:
+        unix = math.nan
+    if not math.isfinite(unix):
+        return WMM_EPOCH
+    t = datetime.datetime.fromtimestamp(unix, datetime.UTC)
+    start = datetime.datetime(t.year, 1, 1, tzinfo=datetime.UTC)
+    end = datetime.datetime(t.year + 1, 1, 1, tzinfo=datetime.UTC)
+    return t.year + (t - start) / (end - start)
+
+
+def wmm_declination_deg(latitude_deg: float, longitude_deg: float, altitude_m: float,
+                        year: float = WMM_EPOCH) -> float:
+    """Declination [deg, east positive] of the World Magnetic Model (pygeomag) on a date.
+
+    Args:
+        latitude_deg: WGS84 latitude [deg].
+        longitude_deg: Longitude [deg].
+        altitude_m: Height [m] (the model takes km; metres do not matter).
+        year: Decimal year; the epoch's model covering it is used (outside
+            every epoch, the nearest, extrapolated).
+
+    Returns:
+        The declination [deg].
+    """
+    from pygeomag import GeoMag
+
+    base = min(max(int(year) - int(year) % 5, 2010), 2025)
+    result = GeoMag(base_year=base).calculate(glat=latitude_deg, glon=longitude_deg,
+                                              alt=altitude_m / 1000.0, time=year,
+                                              allow_date_outside_lifespan=True)
+    return float(result.d)

@@ -5,6 +5,7 @@ Subcommands so far:
     vaa sim       batch-simulate a scenario into a rosbag2 MCAP bag
     vaa replay    run the estimator offline on a bag
     vaa evaluate  estimator accuracy against the simulator's truth
+    vaa compare   our estimator and the baselines against the autopilot, per flight phase
     vaa bench     benchmarks that print numbers (``vaa bench sim``)
     vaa bag       bag tools (``vaa bag repair DIR`` after a killed recorder)
     vaa calibrate drag coefficient and magnetometer calibration from a bag
@@ -23,6 +24,7 @@ from vaa_ros2cli import bag as cli_bag
 from vaa_tools import (
     bench_cmd,
     calibrate_cmd,
+    compare_cmd,
     evaluate_cmd,
     import_cmd,
     plot_cmd,
@@ -47,6 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim_cmd.add_parser(sub)
     replay_cmd.add_parser(sub)
     evaluate_cmd.add_parser(sub)
+    compare_cmd.add_parser(sub)
     bench_cmd.add_parser(sub)
     cli_bag.add_vaa_parser(sub)
     calibrate_cmd.add_parser(sub)

@@ -15,7 +15,11 @@ fields are ``(x, y, z, w)``; ``q_ned_frd`` rotates FRD vectors into NED,
 
 Errors, per aligned sample (``R`` = true, ``R^`` = estimated rotation):
 
-- tilt: the angle between the body down axes in the world, ``R^ e3`` and ``R e3``;
+- tilt: the angle between the body down axes in the world, ``R^ e3`` and ``R e3``
+  (a heading error turns a tilted body's down axis too: for a filter with no
+  heading reference, ``heading_free_tilt`` instead takes the angle between the
+  directions of gravity in body axes, ``R^T e3`` and ``R^^T e3``, which no
+  rotation about the vertical changes);
 - yaw: the heading of the body x axis projected on the horizontal plane,
   ``atan2((R^ e1)_y, (R^ e1)_x) - atan2((R e1)_y, (R e1)_x)``, wrapped to [-180, 180);
 - attitude: the rotation angle of ``q^-1 q_true``, ``2 atan2(|v|, |w|)``;
@@ -24,6 +28,13 @@ Errors, per aligned sample (``R`` = true, ``R^`` = estimated rotation):
 Every ``*_rms`` metric is the root mean square of one of these over the samples
 kept; a field the estimate does not have (NaN, as in the attitude-only
 baseline) gives NaN.
+
+A reference that is not truth (``/reference/odom``, nav_msgs/Odometry: the
+autopilot's own estimate in an imported flight log, map ENU / base_link FLU)
+is read by :func:`load_reference` into a :class:`Trajectory`; its REP 103
+frames are converted with ``vaa_common.frames`` (the project's one conversion
+module), and it is scored by :mod:`vaa_tools.compare`. The truth path above
+keeps its own rotation code.
 """
 
 from __future__ import annotations
@@ -39,11 +50,16 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 from rosbags.serde import SerdeError
 
+from vaa_common.frames import FrameError, enu_to_ned, flu_to_frd, q_enu_flu_to_q_ned_frd
+
 #: Topics and types read.
 TRUTH_TOPIC = '/sim/truth'
 TRUTH_TYPE = 'vaa_msgs/msg/SimTruth'
 ESTIMATE_TOPIC = '/uav/estimator/state'
 ESTIMATE_TYPE = 'vaa_msgs/msg/EstimatorState'
+#: The autopilot's own estimate in an imported flight bag (a reference, not truth).
+REFERENCE_TOPIC = '/reference/odom'
+REFERENCE_TYPE = 'nav_msgs/msg/Odometry'
 
 #: An estimate stamp within this of a truth stamp uses that truth sample as is [ns].
 MATCH_TOLERANCE_NS = 500_000
@@ -137,24 +153,31 @@ def quat_slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
     return quat_normalize(w0 * q0 + w1 * q1)
 
 
-def attitude_errors(q_true: np.ndarray, q_est: np.ndarray) -> tuple[np.ndarray, ...]:
+def attitude_errors(q_true: np.ndarray, q_est: np.ndarray, heading_free_tilt: bool = False
+                    ) -> tuple[np.ndarray, ...]:
     """Per-sample tilt, yaw and full attitude errors [deg] of ``q_ned_frd`` arrays ``(N, 4)``.
 
     Args:
         q_true: True attitudes ``(N, 4)``, ``(w, x, y, z)``.
         q_est: Estimated attitudes ``(N, 4)``.
+        heading_free_tilt: Tilt as the angle between the directions of
+            gravity in body axes (rows 3 of the matrices) instead of between
+            the body down axes in NED: unchanged by any heading error.
 
     Returns:
         ``(tilt, yaw, angle)``: tilt in [0, 180], the angle between the body
-        down axes in NED; yaw in [-180, 180), estimated minus true heading of
-        the body x axis projected horizontally; angle in [0, 180], of
-        ``q_est^-1 q_true``.
+        down axes in NED (or the gravity directions in body axes); yaw in
+        [-180, 180), estimated minus true heading of the body x axis projected
+        horizontally; angle in [0, 180], of ``q_est^-1 q_true``.
     """
     q_true = quat_normalize(q_true)
     q_est = quat_normalize(q_est)
     r_true = quat_to_matrix(q_true)
     r_est = quat_to_matrix(q_est)
-    down_true, down_est = r_true[..., :, 2], r_est[..., :, 2]
+    if heading_free_tilt:
+        down_true, down_est = r_true[..., 2, :], r_est[..., 2, :]
+    else:
+        down_true, down_est = r_true[..., :, 2], r_est[..., :, 2]
     tilt = np.arctan2(np.linalg.norm(np.cross(down_est, down_true), axis=-1),
                       np.sum(down_est * down_true, axis=-1))
     heading_true = np.arctan2(r_true[..., 1, 0], r_true[..., 0, 0])
@@ -240,6 +263,38 @@ class Estimates:
     def __len__(self) -> int:
         """Number of samples."""
         return len(self.stamp_ns)
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """A reference trajectory in NED/FRD: the autopilot's estimate, or the truth.
+
+    Attributes:
+        stamp_ns: Header stamps [ns], ascending, ``(N,)`` int64.
+        position_ned: Position [m] NED, ``(N, 3)``.
+        velocity_ned: Ground velocity [m/s] NED, ``(N, 3)``.
+        q_ned_frd: Attitude FRD -> NED, ``(w, x, y, z)``, unit, ``(N, 4)``.
+        is_truth: Whether this is the simulator's truth (else a reference, not truth).
+        dropped: Messages left out because a value was not finite or the
+            quaternion not a rotation.
+    """
+
+    stamp_ns: np.ndarray
+    position_ned: np.ndarray
+    velocity_ned: np.ndarray
+    q_ned_frd: np.ndarray
+    is_truth: bool = False
+    dropped: int = 0
+
+    def __len__(self) -> int:
+        """Number of samples."""
+        return len(self.stamp_ns)
+
+
+def trajectory_of_truth(truth: Truth) -> Trajectory:
+    """The truth's position, velocity and attitude as a :class:`Trajectory` (``is_truth``)."""
+    return Trajectory(truth.stamp_ns, truth.position_ned, truth.velocity_ned, truth.q_ned_frd,
+                      is_truth=True)
 
 
 # --------------------------------------------------------------------------- bag reading
@@ -367,6 +422,57 @@ def load_estimates(bag_dir: str | Path, topic: str = ESTIMATE_TOPIC) -> Estimate
     return Estimates(**cols)
 
 
+def _odometry_row(msg: Any) -> tuple[float, ...] | None:
+    """(p_ned, q_ned_frd, V_frd) of one nav_msgs/Odometry (ENU/FLU), or None if invalid."""
+    pose, twist = msg.pose.pose, msg.twist.twist
+    try:
+        p_ned = enu_to_ned(_vec(pose.position))
+        q_ned_frd = q_enu_flu_to_q_ned_frd(_quat(pose.orientation))
+        v_frd = flu_to_frd(_vec(twist.linear))
+    except FrameError:
+        return None
+    row = (*p_ned, *q_ned_frd, *v_frd)
+    return row if all(math.isfinite(x) for x in row) else None
+
+
+def load_reference(bag_dir: str | Path, topic: str = REFERENCE_TOPIC) -> Trajectory:
+    """Load the autopilot's estimate (nav_msgs/Odometry, map ENU / base_link FLU) as NED/FRD.
+
+    The pose is in ``map`` ENU, the twist in ``base_link`` FLU (the ground
+    velocity in body axes, the project's Odometry convention): the velocity
+    is rotated into NED with the message's own attitude,
+    ``v_ned = R(q_ned_frd) V_frd``. Messages with a non-finite value or a
+    quaternion that is not a rotation are dropped (counted in ``dropped``).
+
+    Args:
+        bag_dir: An imported flight bag (or any bag with such Odometry).
+        topic: The reference topic.
+
+    Returns:
+        The reference, sorted by stamp (``is_truth`` False).
+
+    Raises:
+        EvaluationError: If the bag or topic is missing, unreadable, of another
+            type, or has no valid message.
+    """
+    rows = read_messages(bag_dir, topic, REFERENCE_TYPE)
+    stamps: list[int] = []
+    values: list[tuple[float, ...]] = []
+    for stamp, msg in rows:
+        row = _odometry_row(msg)
+        if row is not None:
+            stamps.append(stamp)
+            values.append(row)
+    if not values:
+        raise EvaluationError(f'{bag_dir}: {topic} has no valid pose (all {len(rows)} '
+                              'messages have a non-finite value or no rotation)')
+    a = np.array(values, dtype=float)
+    q = quat_normalize(a[:, 3:7])
+    v_ned = np.einsum('nij,nj->ni', quat_to_matrix(q), a[:, 7:10])
+    return Trajectory(np.array(stamps, dtype=np.int64), a[:, 0:3], v_ned, q,
+                      is_truth=False, dropped=len(rows) - len(values))
+
+
 # --------------------------------------------------------------------------- alignment
 @dataclasses.dataclass(frozen=True)
 class Aligned:
@@ -458,7 +564,8 @@ def _in_windows(t: np.ndarray, windows: Iterable[tuple[float, float]] | None) ->
 
 
 def metrics(truth: Truth, est: Estimates, start: float = 10.0, end: float | None = None,
-            windows: Sequence[tuple[float, float]] | None = None) -> dict[str, float]:
+            windows: Sequence[tuple[float, float]] | None = None,
+            heading_free_tilt: bool = False) -> dict[str, float]:
     """Error statistics of the estimates against the truth.
 
     A sample counts if it is initialised, lies within the truth record, its
@@ -474,6 +581,8 @@ def metrics(truth: Truth, est: Estimates, start: float = 10.0, end: float | None
         end: Its end [s], exclusive; ``None`` = the end of the record.
         windows: Optional ``(start, end)`` intervals [s] (half-open) that
             further restrict the samples to their union.
+        heading_free_tilt: See :func:`attitude_errors` (for a filter without
+            a heading reference).
 
     Returns:
         ``samples`` (count), ``tilt_rms_deg``, ``max_tilt_deg``, ``yaw_rms_deg``,
@@ -493,7 +602,8 @@ def metrics(truth: Truth, est: Estimates, start: float = 10.0, end: float | None
     if n == 0:
         return out
     tr = al.truth
-    tilt, yaw, angle = attitude_errors(tr.q_ned_frd[keep], est.q_ned_frd[keep])
+    tilt, yaw, angle = attitude_errors(tr.q_ned_frd[keep], est.q_ned_frd[keep],
+                                       heading_free_tilt)
     out['tilt_rms_deg'] = _rms(tilt)
     out['max_tilt_deg'] = float(np.max(tilt))
     out['yaw_rms_deg'] = _rms(yaw)

@@ -7,10 +7,13 @@ line naming the topic. Figures (PNG, named after the paper's where it has one):
 - ``fig6_drag``: ``a_xy / a_z`` against the mocap body velocity with the
   fitted c and its 95 % band (the fit of ``vaa calibrate drag``); measured
   against drag-computed body velocity. Needs ``/uav/imu``, ``/uav/mocap/pose``.
-- ``fig7_attitude``: roll, pitch, yaw of the estimate, the motion capture and
-  the truth. Needs the estimator state.
+- ``fig7_attitude``: roll, pitch, yaw of the estimate, the motion capture,
+  the autopilot's own estimate (``/reference/odom`` of an imported flight,
+  dashed, "autopilot estimate (reference)": a reference, not truth) and the
+  truth. Needs the estimator state.
 - ``fig8_velocity``: the 200 Hz inertial velocity estimate against the 40 Hz
-  mocap velocity. Needs the estimator state and ``/uav/velocity/measured``.
+  mocap velocity and/or the autopilot's ground velocity (dashed). Needs the
+  estimator state and ``/uav/velocity/measured`` or ``/reference/odom``.
 - ``fig9_tracking``: desired (the controller's V_d) against estimated
   velocity, and yaw. Needs the estimator state and ``/uav/control/status``.
 - ``wind``, ``biases``, ``health`` (innovations, filter disagreement, status
@@ -23,8 +26,11 @@ line naming the topic. Figures (PNG, named after the paper's where it has one):
 Every time axis is seconds since the bag's first message, with the
 ground-station FSM states (``/gs/fsm/state``) as shaded bands. Angles are Euler
 angles (ZYX: yaw, pitch, roll) in plots only. Truth comes from ``/sim/truth``
-in the bag itself or in ``--truth BAG``. Frames: NED/FRD as the estimator's;
-the sensor messages (FLU/ENU) are converted with ``vaa_common.frames``.
+in the bag itself or in ``--truth BAG``, the reference from the bag itself or,
+when it has none, from the ``--truth`` bag (e.g. the imported flight a ``vaa
+replay`` output was made from). Frames: NED/FRD as the estimator's; the
+sensor messages (FLU/ENU) are converted with ``vaa_common.frames``; the
+reference's body ground velocity is turned into NED by its own attitude.
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 from rosbags.serde import SerdeError
 
-from vaa_common.frames import enu_to_ned, flu_to_frd, q_enu_flu_to_q_ned_frd
+from vaa_common.frames import FrameError, enu_to_ned, flu_to_frd, q_enu_flu_to_q_ned_frd
 from vaa_tools.calibrate import CalibrationError, DragFit, calibrate_drag
 from vaa_tools.evaluate import quat_normalize, quat_to_euler_zyx, quat_to_matrix
 
@@ -53,6 +59,9 @@ VELOCITY = '/uav/velocity/measured'
 STATUS = '/uav/control/status'
 SETPOINT = '/uav/setpoint'
 FSM = '/gs/fsm/state'
+#: The autopilot's own estimate in an imported flight bag (nav_msgs/Odometry).
+REFERENCE = '/reference/odom'
+REFERENCE_LABEL = 'autopilot estimate (reference)'
 
 _NS = 1_000_000_000
 
@@ -67,6 +76,14 @@ def _v(m: Any) -> tuple[float, float, float]:
 
 def _q(m: Any) -> tuple[float, float, float, float]:
     return (m.w, m.x, m.y, m.z)
+
+
+def _q_ned_frd(m: Any) -> tuple[float, ...]:
+    """A REP 103 orientation as q_ned_frd; NaN when it is not a rotation."""
+    try:
+        return tuple(q_enu_flu_to_q_ned_frd(_q(m)).tolist())
+    except FrameError:
+        return (math.nan,) * 4
 
 
 #: topic -> column name -> getter on the rosbags message (NED/FRD values)
@@ -110,6 +127,10 @@ COLUMNS: dict[str, dict[str, Callable[[Any], Any]]] = {
         'velocity': lambda m: _v(m.velocity), 'frame': lambda m: m.frame,
     },
     FSM: {'state': lambda m: m.state, 'name': lambda m: m.name},
+    REFERENCE: {
+        'q': lambda m: _q_ned_frd(m.pose.pose.orientation),
+        'v_frd': lambda m: tuple(flu_to_frd(_v(m.twist.twist.linear)).tolist()),
+    },
 }
 
 
@@ -160,7 +181,8 @@ def load_flight(bag: str | Path, truth_bag: str | Path | None = None,
         truth_bag = Path(truth_bag)
         if not (truth_bag / 'metadata.yaml').is_file():
             raise PlotError(f'{truth_bag}: not a rosbag2 bag directory (no metadata.yaml)')
-        truth_rows, _ = _read(truth_bag, {TRUTH}, None)
+        truth_rows, _ = _read(truth_bag, {TRUTH} if REFERENCE in rows else {TRUTH, REFERENCE},
+                              None)
         rows.update(truth_rows)
     if not rows:
         raise PlotError(f'{bag} has none of the topics vaa plot reads: '
@@ -174,6 +196,8 @@ def load_flight(bag: str | Path, truth_bag: str | Path | None = None,
             cols[name] = np.array([get(m) for _, m in items])
         if 'q' in cols:
             cols['q'] = quat_normalize(cols['q'])
+        if topic == REFERENCE:             # body ground velocity, turned by its own attitude
+            cols['v_ned'] = np.einsum('nij,nj->ni', quat_to_matrix(cols['q']), cols['v_frd'])
         topics[topic] = cols
     return Flight(bag, t0, topics, counts)
 
@@ -295,8 +319,8 @@ def fig7_attitude(flight: Flight) -> Figure:
     eul = np.degrees(quat_to_euler_zyx(est['q']))              # (yaw, pitch, roll)
     fig = Figure(figsize=(10, 8))
     axes = _axes(fig, 3)
-    refs = [(name, flight.topics[topic]) for name, topic in (('mocap', MOCAP), ('truth', TRUTH))
-            if flight.has(topic)]
+    refs = [(name, flight.topics[topic]) for name, topic in (
+        ('mocap', MOCAP), (REFERENCE_LABEL, REFERENCE), ('truth', TRUTH)) if flight.has(topic)]
     title = []
     for ax, k, name in zip(axes, (2, 1, 0), ('roll', 'pitch', 'yaw'), strict=True):
         ax.plot(est['t'], eul[:, k], '-', lw=1, label=f'{name} estimate')
@@ -317,20 +341,33 @@ def fig7_attitude(flight: Flight) -> Figure:
 
 
 def fig8_velocity(flight: Flight) -> Figure:
-    """Paper Fig. 8: the inertial velocity estimate against the mocap velocity [m/s]."""
-    est, meas = flight.topics[EST], flight.topics[VELOCITY]
-    valid = meas['valid'].astype(bool)
+    """Paper Fig. 8: the inertial velocity estimate against the mocap velocity [m/s].
+
+    With ``/reference/odom``, the autopilot's ground velocity too (dashed); the
+    RMS in the title is against the mocap when there is one, else the reference.
+    """
+    est = flight.topics[EST]
+    meas = flight.topics.get(VELOCITY)
+    ref = flight.topics.get(REFERENCE)
     fig = Figure(figsize=(10, 8))
     axes = _axes(fig, 3)
     title = []
     for k, (ax, axis) in enumerate(zip(axes, 'NED', strict=True)):
         ax.plot(est['t'], est['v_ned'][:, k], '-', lw=1, label=f'v_{axis} estimate (200 Hz)')
-        ax.plot(meas['t'][valid], meas['v_ned'][valid, k], '.', ms=2,
-                label=f'v_{axis} mocap (40 Hz)')
-        err = _on(est['t'], meas['t'][valid], est['v_ned'][:, k]) - meas['v_ned'][valid, k]
+        if ref is not None:
+            ax.plot(ref['t'], ref['v_ned'][:, k], '--', lw=1,
+                    label=f'v_{axis} {REFERENCE_LABEL}')
+        if meas is not None:
+            valid = meas['valid'].astype(bool)
+            ax.plot(meas['t'][valid], meas['v_ned'][valid, k], '.', ms=2,
+                    label=f'v_{axis} mocap (40 Hz)')
+            err = _on(est['t'], meas['t'][valid], est['v_ned'][:, k]) - meas['v_ned'][valid, k]
+        else:
+            err = _on(est['t'], ref['t'], est['v_ned'][:, k]) - ref['v_ned'][:, k]
         title.append(f'{axis} {_rms(err):.3f}')
         ax.set_ylabel(f'v_{axis} [m/s]')
-    _finish(fig, flight, axes, 'Fig. 8: inertial velocity; RMS estimate - mocap [m/s]: '
+    against = 'mocap' if meas is not None else REFERENCE_LABEL
+    _finish(fig, flight, axes, f'Fig. 8: inertial velocity; RMS estimate - {against} [m/s]: '
             + ', '.join(title))
     return fig
 
@@ -508,6 +545,7 @@ class FigureSpec:
     name: str
     needs: tuple[str, ...]
     draw: Callable[[Flight], Figure]
+    needs_one_of: tuple[str, ...] = ()      # at least one of these too, if given
 
 
 def _drag_figure(flight: Flight) -> Figure:
@@ -517,7 +555,7 @@ def _drag_figure(flight: Flight) -> Figure:
 FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec('fig6_drag', (IMU, MOCAP), _drag_figure),
     FigureSpec('fig7_attitude', (EST,), fig7_attitude),
-    FigureSpec('fig8_velocity', (EST, VELOCITY), fig8_velocity),
+    FigureSpec('fig8_velocity', (EST,), fig8_velocity, (VELOCITY, REFERENCE)),
     FigureSpec('fig9_tracking', (EST, STATUS), fig9_tracking),
     FigureSpec('wind', (EST,), fig_wind),
     FigureSpec('biases', (EST,), fig_biases),
@@ -537,6 +575,8 @@ def draw_all(flight: Flight, only: set[str] | None = None
         if only is not None and spec.name not in only:
             continue
         missing = [topic for topic in spec.needs if not flight.has(topic)]
+        if spec.needs_one_of and not any(flight.has(topic) for topic in spec.needs_one_of):
+            missing.append(' or '.join(spec.needs_one_of))
         if missing:
             skipped[spec.name] = f'no {" or ".join(missing)} in {flight.bag}'
             continue

@@ -2,7 +2,9 @@
 
 The page holds: the flight's summary (start, duration, messages, the FSM
 states flown with their times), the error table of ``vaa evaluate`` when the
-bag (or ``--truth``) has ``/sim/truth`` and an estimate, the largest true
+bag (or ``--truth``) has ``/sim/truth`` and an estimate (or, without truth,
+against ``/reference/odom``, the autopilot's estimate: a reference, not
+truth, over the whole record after 10 s and its airborne part), the largest true
 tilt, the message rates and losses per topic (as ``ros2 bag info`` lists the
 topics, plus the largest gap and the messages a periodic topic lost), every
 figure of ``vaa plot`` as an inline PNG, and the command line that made it.
@@ -130,6 +132,26 @@ figcaption { font-size: 0.9em; color: #555; } code { background: #f4f4f4; paddin
 '''
 
 
+def _reference_table(bag: Path, ref_bag: Path) -> str:
+    """The ``vaa evaluate --reference`` table (whole record after 10 s, airborne) as HTML."""
+    from vaa_tools import compare, evaluate
+    from vaa_tools.evaluate_cmd import REFERENCE_LABEL, REFERENCE_ROWS, reference_scores
+
+    try:
+        scores = reference_scores(evaluate.load_estimates(bag, plot.EST),
+                                  evaluate.load_reference(ref_bag, plot.REFERENCE), 10.0, None)
+    except evaluate.EvaluationError as exc:
+        scores = str(exc)
+    if isinstance(scores, str):
+        return f'<p class="note">vaa evaluate --reference: {html.escape(scores)}</p>'
+    rows = [[key.replace('_', ' '), _fmt(scores['all'][key], spec),
+             _fmt(scores['airborne'][key], spec), unit]
+            for key, (unit, spec) in REFERENCE_ROWS.items()]
+    return (f'<h2>Estimate {html.escape(REFERENCE_LABEL)} (<code>vaa evaluate --reference'
+            '</code>, after 10 s)</h2><p class="note">' + html.escape(compare.AIRBORNE_RULE)
+            + '.</p>' + _table(['metric', 'all', 'airborne', 'unit'], rows, numeric_from=1))
+
+
 def build_report(bag: str | Path, truth_bag: str | Path | None = None, command: str = '',
                  dpi: int = 90) -> tuple[str, dict[str, str]]:
     """The HTML of the report and the figures skipped (name -> reason)."""
@@ -160,6 +182,9 @@ def build_report(bag: str | Path, truth_bag: str | Path | None = None, command: 
                          '</h2>' + _table(['metric', 'value', 'unit'], rows))
         else:
             parts.append(f'<p class="note">vaa evaluate: {html.escape(values)}</p>')
+    elif flight.has(plot.REFERENCE) and flight.has(plot.EST):
+        ref_source = bag if flight.counts.get(plot.REFERENCE) else truth_source
+        parts.append(_reference_table(bag, ref_source))
     if flight.has(plot.TRUTH):
         truth = flight.topics[plot.TRUTH]
         down = quat_to_matrix(truth['q'])[:, 2, 2]
