@@ -23,6 +23,10 @@ _EPOCHS: tuple[tuple[float, str], ...] = (
 )
 
 
+#: The decimal year taken for a log without a date (the current WMM epoch's first year).
+UNDATED_YEAR = 2025.0
+
+
 class DeclinationError(ValueError):
     """The position or date is not usable (not finite, outside the globe)."""
 
@@ -53,6 +57,19 @@ def declination_rad(lat_deg: float, lon_deg: float, alt_m: float, year: float) -
     result = _model(path).calculate(glat=lat_deg, glon=lon_deg, alt=alt_m / 1000.0,
                                     time=year, allow_date_outside_lifespan=True)
     return math.radians(result.d)
+
+
+def flight_year(utc_start_s: str | float | None) -> float:
+    """The decimal year of a flight from its UTC start [s since the Unix epoch], text or number.
+
+    ``UNDATED_YEAR`` when there is none (a log without GNSS time): the replay and the
+    baselines then agree on one declination.
+    """
+    try:
+        unix = float(utc_start_s) if utc_start_s is not None else math.nan
+    except ValueError:
+        unix = math.nan
+    return decimal_year(unix) if math.isfinite(unix) and unix > 0.0 else UNDATED_YEAR
 
 
 def decimal_year(unix_time_s: float) -> float:

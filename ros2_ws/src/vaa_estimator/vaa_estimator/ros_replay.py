@@ -40,7 +40,7 @@ from vaa_common.ros_cdr import CdrUnpacker, indices
 from vaa_common.ros_raw import ImuDecoder, MagDecoder
 from vaa_estimator import conversions
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
-from vaa_estimator.declination import DeclinationError, decimal_year, declination_rad
+from vaa_estimator.declination import DeclinationError, declination_rad, flight_year
 from vaa_estimator.gps_velocity import GpsFix, GpsVelocity, GpsVelocityParams
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
 from vaa_estimator.params import GPS_PROFILE, EstimatorParameterError, EstimatorParams
@@ -206,6 +206,9 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
                                   'gps': ' (GNSS velocity)',
                                   'none': ' (none: attitude from IMU, magnetometer and drag '
                                           'model only)'}[mode]]
+    if 'mag' not in wanted.values():
+        notes.append('no magnetometer: the heading comes from the GNSS velocity while '
+                     'accelerating only')
     wall0 = time.perf_counter()
     events = _read_events(in_bag, wanted, types)
     if not any(kind == 'imu' for _, _, kind, _ in events):
@@ -264,13 +267,13 @@ def _declination(custom: dict[str, str], events: list[tuple[float, int, str, Any
         configured = math.degrees(EstimatorParams().mag_declination)
         return None, f'no GPS fix: the configured {configured:.2f} deg'
 
-    utc = _float(custom.get(CUSTOM_UTC_START, ''))
-    year = decimal_year(utc) if utc is not None else decimal_year(time.time())
+    dated = _float(custom.get(CUSTOM_UTC_START, '')) is not None
+    year = flight_year(custom.get(CUSTOM_UTC_START))
     try:
         value = declination_rad(fix.lat_deg, fix.lon_deg, fix.alt_m, year)
     except DeclinationError as exc:
         return None, f'not computed ({exc})'
-    when = f'{year:.1f}' if utc is not None else f'{year:.1f} (today: the log has no date)'
+    when = f'{year:.1f}' if dated else f'{year:.1f} (the log has no date)'
     return value, (f'{math.degrees(value):.2f} deg (World Magnetic Model at '
                    f'{fix.lat_deg:.4f}, {fix.lon_deg:.4f}, {when})')
 
@@ -464,7 +467,7 @@ def _velocity_input(t: float, res: Any) -> VelocityInput:
 
 #: The inputs each aiding needs; the rest are optional.
 REQUIRED: dict[str, tuple[str, ...]] = {
-    'mocap': ('imu', 'mag', 'mocap'), 'gps': ('imu', 'mag', 'gps'), 'none': ('imu', 'mag')}
+    'mocap': ('imu', 'mag', 'mocap'), 'gps': ('imu', 'gps'), 'none': ('imu', 'mag')}
 #: The inputs each aiding reads.
 USED: dict[str, tuple[str, ...]] = {
     'mocap': ('imu', 'mag', 'mocap', 'esc'), 'gps': ('imu', 'mag', 'gps', 'gps_fix', 'esc'),

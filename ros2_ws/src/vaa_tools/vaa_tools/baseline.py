@@ -83,12 +83,10 @@ IMU_TOPIC = '/uav/imu'
 MAG_TOPIC = '/uav/mag'
 GPS_FIX_TOPIC = '/uav/gps/fix'
 TRUTH_TOPIC = '/sim/truth'
-#: Import metadata key of the log's declination parameter [rad] (docs: IMPORT_CONTRACT).
+#: Import metadata key of the log's declination parameter [rad] (docs/REAL_FLIGHTS.md).
 DECLINATION_KEY = 'vaa.import.mag_declination_rad'
 #: Import metadata key of the flight's UTC start [s since the Unix epoch], when the log has it.
 UTC_START_KEY = 'vaa.import.utc_start_s'
-#: The WMM date used when the bag has no UTC start (its stamps are boot times, not dates).
-WMM_EPOCH = 2025.0
 
 #: ahrs' defaults, the gains of the original article (Mahony et al. 2008).
 DEFAULT_K_P = 1.0   # [rad/s] proportional gain on the vector-measurement error
@@ -394,6 +392,7 @@ def bag_declination_deg(bag_dir: str | Path) -> tuple[float, str]:
         vaa_tools.evaluate.EvaluationError: If the bag's metadata cannot be read.
     """
     from vaa_bag import BagError, read_metadata
+    from vaa_estimator.declination import flight_year
 
     try:
         info = read_metadata(bag_dir)
@@ -411,7 +410,7 @@ def bag_declination_deg(bag_dir: str | Path) -> tuple[float, str]:
     if GPS_FIX_TOPIC in topics:
         for _, fix in read_messages(bag_dir, GPS_FIX_TOPIC, 'sensor_msgs/msg/NavSatFix'):
             if fix.status.status >= 0 and math.isfinite(fix.latitude + fix.longitude):
-                year = _decimal_year(custom.get(UTC_START_KEY))
+                year = flight_year(custom.get(UTC_START_KEY))
                 alt = fix.altitude if math.isfinite(fix.altitude) else 0.0
                 return wmm_declination_deg(fix.latitude, fix.longitude, alt, year), (
                     f'WMM at the first fix ({fix.latitude:.5f}, {fix.longitude:.5f}), '
@@ -421,40 +420,13 @@ def bag_declination_deg(bag_dir: str | Path) -> tuple[float, str]:
     return 0.0, 'unknown (no declination parameter, no GPS fix): 0 used'
 
 
-def _decimal_year(utc_start: str | None) -> float:
-    """The decimal year of a UTC start [s since the Unix epoch] as text; WMM_EPOCH without one."""
-    import datetime
-
-    try:
-        unix = float(utc_start) if utc_start is not None else math.nan
-    except ValueError:
-        unix = math.nan
-    if not math.isfinite(unix):
-        return WMM_EPOCH
-    t = datetime.datetime.fromtimestamp(unix, datetime.UTC)
-    start = datetime.datetime(t.year, 1, 1, tzinfo=datetime.UTC)
-    end = datetime.datetime(t.year + 1, 1, 1, tzinfo=datetime.UTC)
-    return t.year + (t - start) / (end - start)
-
-
 def wmm_declination_deg(latitude_deg: float, longitude_deg: float, altitude_m: float,
-                        year: float = WMM_EPOCH) -> float:
-    """Declination [deg, east positive] of the World Magnetic Model (pygeomag) on a date.
+                        year: float) -> float:
+    """Declination [deg, east positive] of the World Magnetic Model on a decimal year.
 
-    Args:
-        latitude_deg: WGS84 latitude [deg].
-        longitude_deg: Longitude [deg].
-        altitude_m: Height [m] (the model takes km; metres do not matter).
-        year: Decimal year; the epoch's model covering it is used (outside
-            every epoch, the nearest, extrapolated).
-
-    Returns:
-        The declination [deg].
+    The estimator's own (vaa_estimator.declination), so that the baselines and
+    the replay refer their headings to the same north.
     """
-    from pygeomag import GeoMag
+    from vaa_estimator.declination import declination_rad
 
-    base = min(max(int(year) - int(year) % 5, 2010), 2025)
-    result = GeoMag(base_year=base).calculate(glat=latitude_deg, glon=longitude_deg,
-                                              alt=altitude_m / 1000.0, time=year,
-                                              allow_date_outside_lifespan=True)
-    return float(result.d)
+    return math.degrees(declination_rad(latitude_deg, longitude_deg, altitude_m, year))
