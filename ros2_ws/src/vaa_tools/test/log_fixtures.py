@@ -91,13 +91,19 @@ def px4_ulog(path: Path, *, variant: str = 'v1.13', duration: float = 4.0,
              imu_hz: float = 250.0, mag_hz: float = 50.0, gps_hz: float | None = 5.0,
              imu: bool = True, raw_imu_hz: float | None = None, mocap: bool = False,
              esc: str | None = 'battery', decl_type: int = 0, filler_hz: float = 0.0,
-             gps_velocity_valid: int = 1, truth: Truth = TRUTH) -> Path:
+             gps_velocity_valid: int = 1, second_mag: bool = False,
+             attitude_reset: tuple[float, float] | None = None, truth: Truth = TRUTH) -> Path:
     """Write a ULog of the simulated flight; ``variant`` picks the PX4 field names.
 
     ``'v1.13'``: vehicle_gps_position with lat/lon [1e-7 deg] and alt [mm],
     vehicle_magnetometer, the old vehicle_odometry (local_frame, x, y, z);
     ``'v1.14'``: sensor_gps with latitude_deg etc. and timestamp_sample,
     sensor_mag, the new vehicle_odometry (pose_frame, position).
+    ``second_mag`` (v1.13) logs a second vehicle_magnetometer (device 10, its
+    field turned 90 deg) that estimator_selector_status names as EKF2's, the
+    first one then reading the field turned 30 deg (a disturbed internal compass).
+    ``attitude_reset`` = (t [s after the start], angle [deg]) bumps
+    vehicle_attitude's quat_reset_counter there with a yaw delta_q_reset.
     ``filler_hz`` > 0 adds the bulk of a real log: 12 topics the import does
     not read (48 floats each) at that rate.
     """
@@ -169,6 +175,21 @@ def px4_ulog(path: Path, *, variant: str = 'v1.13', duration: float = 4.0,
         mid = w.subscribe('sensor_mag')
         w.add_many(mid, [(ts + 3000, ts, 9, *m, 35.0) for ts, m in zip(us(tm), mag.tolist(),
                                                                          strict=True)])
+    elif second_mag:
+        def turned(deg):
+            c, s_ = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+            return np.column_stack([c * mag[:, 0] - s_ * mag[:, 1],
+                                    s_ * mag[:, 0] + c * mag[:, 1], mag[:, 2]])
+        mid = w.subscribe('vehicle_magnetometer', 0)
+        w.add_many(mid, [(ts + 3000, ts, 9, *m) for ts, m in zip(us(tm), turned(30.0).tolist(),
+                                                                 strict=True)])
+        mid1 = w.subscribe('vehicle_magnetometer', 1)
+        w.add_many(mid1, [(ts + 3000, ts, 10, *m) for ts, m in zip(us(tm), mag.tolist(),
+                                                                   strict=True)])
+        w.add_format('estimator_selector_status', ['uint64_t timestamp', 'uint32_t mag_device_id',
+                                                   'uint8_t primary_instance'])
+        sel = w.subscribe('estimator_selector_status')
+        w.add_many(sel, [(ts, 10, 0) for ts in us(truth.times(1.0, duration))])
     else:
         mid = w.subscribe('vehicle_magnetometer')
         w.add_many(mid, [(ts + 3000, ts, 9, *m) for ts, m in zip(us(tm), mag.tolist(),
@@ -193,8 +214,15 @@ def px4_ulog(path: Path, *, variant: str = 'v1.13', duration: float = 4.0,
                                                           strict=True)])
     ta = truth.times(100.0, duration)
     aid = w.subscribe('vehicle_attitude')
-    w.add_many(aid, [(ts + 1000, ts, *q, 0.0, 0.0, 0.0, 0.0, 0, *([0] * 7))
-                     for ts, q in zip(us(ta), truth.q_ned_frd(ta).tolist(), strict=True)])
+    reset_rows = []
+    for ts, q in zip(us(ta), truth.q_ned_frd(ta).tolist(), strict=True):
+        if attitude_reset is not None and ts >= (truth.t_start + attitude_reset[0]) * 1e6:
+            half = np.radians(attitude_reset[1]) / 2.0
+            reset_rows.append((ts + 1000, ts, *q, np.cos(half), 0.0, 0.0, np.sin(half), 1,
+                               *([0] * 7)))
+        else:
+            reset_rows.append((ts + 1000, ts, *q, 1.0, 0.0, 0.0, 0.0, 0, *([0] * 7)))
+    w.add_many(aid, reset_rows)
     rid = w.subscribe('vehicle_angular_velocity')
     w.add_many(rid, [(ts + 500, ts, 0.0, 0.0, g) for ts in us(ta)])
     tl = truth.times(50.0, duration)

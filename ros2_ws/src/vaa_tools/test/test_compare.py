@@ -193,6 +193,21 @@ def test_a_synthetic_flight_is_split_into_ground_climb_cruise_and_manoeuvre():
     assert np.count_nonzero(late['all']) == 1000 and not late['ground'].any()
 
 
+def test_the_reference_before_its_own_large_jumps_is_not_scored():
+    import dataclasses
+    t, ref = _synthetic_flight()
+    jump = lambda s: int(T0 + s * 1e9)          # noqa: E731
+    ref = dataclasses.replace(ref, resets=((jump(8.0), 33.0), (jump(17.0), 2.0),
+                                           (jump(37.0), 59.0), (jump(43.0), 43.0)))
+    ok = compare.trusted(ref)
+    # 33 deg at 8 s: [start, 8) out; 2 deg at 17 s: kept; 59 deg at 37 s: back to 17 s out;
+    # 43 deg at 43 s: [37, 43) out; after the last jump the reference is the corrected one
+    assert not ok[t < 8.0].any() and ok[(t >= 8.0) & (t < 17.0)].all()
+    assert not ok[(t >= 17.0) & (t < 43.0)].any() and ok[t >= 43.0].all()
+    masks = compare.scope_masks(ref)
+    assert np.count_nonzero(masks['all']) == np.count_nonzero(ok)
+
+
 def test_airborne_is_half_a_metre_above_the_start_or_faster_than_half_a_metre_per_second():
     p = np.array([[5.0, 5.0, -100.0], [5.0, 5.0, -100.4], [0.0, 0.0, -100.6],
                   [0.0, 0.0, -100.0], [0.0, 0.0, -99.0]])

@@ -207,6 +207,24 @@ def test_the_px4_declination_is_left_out_when_ekf2_took_it_from_the_world_model(
     assert 'vaa.import.mag_declination_rad' not in custom(tmp_path / 'bag')
 
 
+def test_the_magnetometer_ekf2_fused_is_imported_when_two_are_logged(tmp_path):
+    log = px4_ulog(tmp_path / 'two.ulg', second_mag=True)
+    assert run_import('ulog', log, tmp_path / 'bag') == 0
+    msgs = read_bag(tmp_path / 'bag')
+    first = msgs['/uav/mag'][0][1].magnetic_field
+    t0 = stamp(msgs['/uav/mag'][0][1])
+    expected = TRUTH.mag_frd_gauss(np.array([t0]))[0] * 1e-4     # the untouched field, FRD
+    assert np.allclose(vec(first), expected * np.array([1.0, -1.0, -1.0]), atol=1e-9)
+
+
+def test_the_references_own_jumps_go_into_the_metadata(tmp_path):
+    log = px4_ulog(tmp_path / 'reset.ulg', attitude_reset=(2.0, 40.0))
+    assert run_import('ulog', log, tmp_path / 'bag') == 0
+    t, deg = custom(tmp_path / 'bag')['vaa.import.reference_resets'].split(':')
+    assert float(deg) == pytest.approx(40.0, abs=0.1)
+    assert float(t) == pytest.approx(TRUTH.t_start + 2.0, abs=0.02)
+
+
 def test_the_window_keeps_only_the_samples_between_start_and_end(tmp_path):
     log = px4_ulog(tmp_path / 'f.ulg')
     assert run_import('ulog', log, tmp_path / 'bag', '--start', '1', '--end', '2.5') == 0

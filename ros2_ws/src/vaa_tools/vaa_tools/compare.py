@@ -74,6 +74,12 @@ PHASE_RULE = ('ground = not airborne; climb = |v_down| > 0.5 m/s; manoeuvre = no
               '> 30 deg/s; cruise = the rest of the airborne part (' + AIRBORNE_RULE + ')')
 
 #: Keys of one scope's scores, in display order.
+#: A jump of the reference larger than this [deg] discards the reference before it.
+RESET_EXCLUDE_DEG = 5.0
+RESET_RULE = ('the autopilot\'s estimate is not scored against before a jump it made to itself of '
+              'more than 5 deg (EKF2 realigns its yaw in flight and changes its primary '
+              'instance: it says it was that far off), back to its previous jump')
+
 SCORE_KEYS = ('samples', 'tilt_rms_deg', 'max_tilt_deg', 'yaw_rms_deg', 'max_yaw_deg',
               'velocity_world_rms', 'velocity_samples')
 
@@ -179,7 +185,7 @@ def scope_masks(ref: Trajectory, start: float = 0.0, end: float | None = None
         Scope name -> ``(N,)`` bool.
     """
     t = (ref.stamp_ns - ref.stamp_ns[0]) * 1e-9
-    keep = t >= start
+    keep = (t >= start) & trusted(ref)
     if end is not None:
         keep &= t < end
     phase = classify_phases(ref)
@@ -187,6 +193,17 @@ def scope_masks(ref: Trajectory, start: float = 0.0, end: float | None = None
     for name in PHASES:
         masks[name] = keep & (phase == name)
     return masks
+
+
+def trusted(ref: Trajectory) -> np.ndarray:
+    """Which reference samples to score against (:data:`RESET_RULE`), ``(N,)`` bool."""
+    ok = np.ones(len(ref), dtype=bool)
+    previous = np.iinfo(np.int64).min
+    for stamp, size_deg in ref.resets:
+        if size_deg > RESET_EXCLUDE_DEG:
+            ok &= ~((ref.stamp_ns >= previous) & (ref.stamp_ns < stamp))
+        previous = stamp
+    return ok
 
 
 def durations(ref: Trajectory, masks: dict[str, np.ndarray]) -> dict[str, float]:

@@ -29,6 +29,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 #: Inputs our replay reads (the kinds of vaa_estimator.ros_replay), by the import contract.
 OUR_TOPICS = {
     'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose', 'esc': '/uav/esc',
@@ -59,7 +61,7 @@ class CompareError(Exception):
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``vaa compare``."""
-    from vaa_tools.compare import PHASE_RULE
+    from vaa_tools.compare import PHASE_RULE, RESET_RULE
 
     p = sub.add_parser(
         'compare', help="our estimator and the ahrs baselines against the autopilot's "
@@ -78,7 +80,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     'Yaws are compared as they are (ours and the autopilot\'s both refer to '
                     'true north through the declination; the baselines are turned by the '
                     'site\'s declination); the filters without magnetometer have no heading '
-                    'reference and their yaw is not scored ("-").',
+                    'reference and their yaw is not scored ("-"). Not scored: ' + RESET_RULE
+                    + '.',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument('bag', type=Path, metavar='BAG',
                    help='flight bag (vaa import output, or a vaa sim bag)')
@@ -268,6 +271,7 @@ def compare_bag(bag: Path, params: Path | None, start: float, end: float | None,
         'interval': {'start_s': start, 'end_s': end},
         'declination_deg': declination, 'declination_source': source,
         'phase_rule': compare.PHASE_RULE, 'durations_s': compare.durations(ref, masks),
+        'excluded': _excluded(ref),
         'estimators': rows,
     }
 
@@ -278,6 +282,19 @@ def _cell(row: dict[str, Any], scope: str, key: str, fmt: str) -> str:
         return '-'
     value = row['scores'][scope][key]
     return fmt.format(value) if isinstance(value, float) and math.isfinite(value) else '-'
+
+
+def _excluded(ref: Any) -> str:
+    """What :func:`vaa_tools.compare.trusted` leaves out of the scores, in one line."""
+    from vaa_tools import compare
+
+    big = [(t, d) for t, d in ref.resets if d > compare.RESET_EXCLUDE_DEG]
+    if not big:
+        return 'nothing (the reference made no jump of more than 5 deg to itself)'
+    t0 = ref.stamp_ns[0]
+    jumps = ', '.join(f'{d:.0f} deg at {(t - t0) * 1e-9:.1f} s' for t, d in big)
+    left = np.count_nonzero(~compare.trusted(ref)) / max(len(ref), 1)
+    return f'{100 * left:.0f} % of the reference, before its jumps of {jumps}'
 
 
 def _header_lines(flight: dict[str, Any]) -> list[tuple[str, str]]:
@@ -291,6 +308,7 @@ def _header_lines(flight: dict[str, Any]) -> list[tuple[str, str]]:
               f'{d["cruise"]:.1f} + manoeuvre {d["manoeuvre"]:.1f}; ground {d["ground"]:.1f} s')
     lines = [('against', flight['against']), ('interval', interval), ('phases', phases),
              ('rule', flight['phase_rule']),
+             ('not scored', flight['excluded']),
              ('declination', f'{flight["declination_deg"]:+.2f} deg for the baselines '
                              f'({flight["declination_source"]})')]
     for row in flight['estimators']:

@@ -277,6 +277,10 @@ class Trajectory:
         is_truth: Whether this is the simulator's truth (else a reference, not truth).
         dropped: Messages left out because a value was not finite or the
             quaternion not a rotation.
+        resets: ``(stamp [ns], size [deg])`` of each jump the autopilot made to
+            its own estimate (``vaa.import.reference_resets``; EKF2's in-flight
+            yaw alignments, changes of primary instance): the reference was
+            about that far off before it.
     """
 
     stamp_ns: np.ndarray
@@ -285,6 +289,7 @@ class Trajectory:
     q_ned_frd: np.ndarray
     is_truth: bool = False
     dropped: int = 0
+    resets: tuple[tuple[int, float], ...] = ()
 
     def __len__(self) -> int:
         """Number of samples."""
@@ -470,7 +475,34 @@ def load_reference(bag_dir: str | Path, topic: str = REFERENCE_TOPIC) -> Traject
     q = quat_normalize(a[:, 3:7])
     v_ned = np.einsum('nij,nj->ni', quat_to_matrix(q), a[:, 7:10])
     return Trajectory(np.array(stamps, dtype=np.int64), a[:, 0:3], v_ned, q,
-                      is_truth=False, dropped=len(rows) - len(values))
+                      is_truth=False, dropped=len(rows) - len(values),
+                      resets=reference_resets(bag_dir))
+
+
+#: metadata.yaml custom_data key of the reference's own jumps (``vaa import``).
+RESETS_KEY = 'vaa.import.reference_resets'
+
+
+def reference_resets(bag_dir: str | Path) -> tuple[tuple[int, float], ...]:
+    """``(stamp [ns], size [deg])`` of the reference's own jumps, from the import metadata.
+
+    The value is ``t:deg;t:deg`` with ``t`` the boot time [s] of the header stamps;
+    a bag without it (or another bag) has none.
+    """
+    from vaa_bag import BagError, read_metadata
+
+    try:
+        text = (read_metadata(bag_dir).get('custom_data') or {}).get(RESETS_KEY, '')
+    except BagError:
+        return ()
+    out = []
+    for item in str(text).split(';'):
+        try:
+            t, deg = item.split(':')
+            out.append((int(round(float(t) * 1e9)), float(deg)))
+        except ValueError:
+            continue
+    return tuple(out)
 
 
 # --------------------------------------------------------------------------- alignment

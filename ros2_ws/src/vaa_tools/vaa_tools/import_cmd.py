@@ -85,6 +85,9 @@ def custom_data(log: FlightLog, source: str, start: float | None, end: float | N
         lo = 0.0 if start is None else start
         hi = duration if end is None else min(end, duration)
         data['vaa.import.window'] = f'{lo:g},{hi:g}'
+    if log.reference_resets:
+        data['vaa.import.reference_resets'] = ';'.join(
+            f'{t:.3f}:{deg:.1f}' for t, deg in log.reference_resets)
     return data
 
 

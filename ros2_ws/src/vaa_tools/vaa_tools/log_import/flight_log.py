@@ -157,6 +157,10 @@ class FlightLog:
     ``mag_declination_rad`` [rad, east positive] the declination it used,
     each ``None`` when the log does not say; ``utc_offset_s`` [s] UTC (Unix
     time) minus boot time, from the GNSS time, ``None`` without it.
+    ``reference_resets`` are the instants [s, boot time] where the autopilot's
+    estimate jumped by itself (EKF2's yaw alignments in flight and changes of
+    its primary instance) with the size of each jump [deg]: the reference was
+    off by about that much before it (docs/REAL_FLIGHTS.md).
     ``notes`` are warnings for the user (one line each).
     """
 
@@ -172,6 +176,7 @@ class FlightLog:
     gps_delay_s: float | None = None
     mag_declination_rad: float | None = None
     utc_offset_s: float | None = None
+    reference_resets: tuple[tuple[float, float], ...] = ()
     notes: tuple[str, ...] = ()
 
     def streams(self) -> dict[str, Series]:

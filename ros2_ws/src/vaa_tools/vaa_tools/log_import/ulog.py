@@ -68,7 +68,7 @@ HEADER_SIZE = 16
 TOPICS = ('sensor_combined', 'sensor_accel', 'sensor_gyro', 'vehicle_magnetometer', 'sensor_mag',
           'vehicle_gps_position', 'sensor_gps', 'esc_status', 'battery_status',
           'vehicle_attitude', 'vehicle_local_position', 'vehicle_angular_velocity',
-          'vehicle_mocap_odometry', 'vehicle_visual_odometry')
+          'vehicle_mocap_odometry', 'vehicle_visual_odometry', 'estimator_selector_status')
 #: ``accelerometer_timestamp_relative`` of sensor_combined when the accelerometer had no sample.
 RELATIVE_TIMESTAMP_INVALID = 2147483647
 #: sensor_accel/sensor_gyro replace sensor_combined when this much faster.
@@ -236,6 +236,7 @@ def flight_log_of(ulog: Any, size: int = 0, chatter: str = '') -> FlightLog:
         gps=gps, esc=esc, mocap=mocap, reference=reference,
         gps_delay_s=float(delay) / 1000.0 if delay is not None else None,
         mag_declination_rad=_declination(params), utc_offset_s=_utc_offset(ulog),
+        reference_resets=_reference_resets(ulog) if reference is not None else (),
         notes=tuple(notes))
 
 
@@ -363,10 +364,30 @@ def _finite(series: Any, names: tuple[str, ...]) -> Any:
 
 # --- magnetometer, GNSS, ESC -----------------------------------------------------------------
 
+def _selected_mag_instance(ulog: Any) -> int:
+    """The vehicle_magnetometer instance EKF2's primary instance used (its device id), else 0.
+
+    A vehicle with an internal and an external compass logs both; the internal one,
+    beside the power cables, can be 20 deg off (measured on PX4 v1.14 logs), and
+    EKF2 names the one it fuses in ``estimator_selector_status.mag_device_id``.
+    """
+    selector = _topic(ulog, 'estimator_selector_status')
+    if selector is None or not selector.has('mag_device_id'):
+        return 0
+    wanted = int(selector.data['mag_device_id'][-1])
+    for data in ulog.data_list:
+        if (data.name == 'vehicle_magnetometer' and 'device_id' in data.data
+                and len(data.data['device_id']) and int(data.data['device_id'][-1]) == wanted):
+            return int(data.multi_id)
+    return 0
+
+
 def _mag(ulog: Any, notes: list[str]) -> Mag | None:
-    vehicle = _topic(ulog, 'vehicle_magnetometer')
+    instance = _selected_mag_instance(ulog)
+    vehicle = _topic(ulog, 'vehicle_magnetometer', instance)
     if vehicle is not None:
-        field_g, t, source = vehicle.vector('magnetometer_ga'), vehicle.stamps(), vehicle.name
+        field_g, t = vehicle.vector('magnetometer_ga'), vehicle.stamps()
+        source = vehicle.name if instance == 0 else f'{vehicle.name}[{instance}] (EKF2\'s)'
     else:
         sensor = _topic(ulog, 'sensor_mag')
         combined = _topic(ulog, 'sensor_combined')
@@ -497,6 +518,22 @@ def _reference(ulog: Any, notes: list[str]) -> Reference | None:
         omega = np.zeros((len(t), 3))
     return Reference(t_s=t, source='vehicle_attitude+vehicle_local_position', q_ned_frd=q,
                      position_ned=pos_at, v_ned=vel_at, omega_frd=np.nan_to_num(omega))
+
+
+def _reference_resets(ulog: Any) -> tuple[tuple[float, float], ...]:
+    """(boot time [s], size [deg]) of each jump of vehicle_attitude (``quat_reset_counter``)."""
+    att = _topic(ulog, 'vehicle_attitude')
+    if att is None or not att.has('quat_reset_counter', 'delta_q_reset[0]'):
+        return ()
+    t = att.stamps()
+    counter = att.data['quat_reset_counter'].astype(np.int64)
+    dq = att.vector('delta_q_reset', size=4)
+    changed = np.nonzero(np.diff(counter) != 0)[0] + 1
+    out = []
+    for i in changed:
+        w = min(1.0, abs(float(dq[i, 0])))
+        out.append((float(t[i]), math.degrees(2.0 * math.acos(w))))
+    return tuple(out)
 
 
 #: Frame codes of vehicle_odometry meaning NED: (field, value).
