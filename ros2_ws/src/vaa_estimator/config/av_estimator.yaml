@@ -61,6 +61,8 @@ av_estimator:
     mag_current_coefficients: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     mag_timeout: 0.1  # s, magnetometer staleness; range [0.001, 10]
     mag_norm_tolerance: 0.3  # -, magnetometer norm gate; range [0.01, 10]
+    mag_dip_tolerance: 0.26  # rad, magnetometer dip (inclination) gate; range [0, 3.14159]
+    mag_field_ned: [0.0, 0.0, 0.0]
     esc_timeout: 0.5  # s, ESC current staleness; range [0.01, 10]
     # node parameter (not a filter gain):
     telemetry_rate: 20.0  # Hz, /uav/estimator/telemetry, the state the radio carries to the ground; range [0, 200], 0 = none

@@ -368,6 +368,11 @@ class AvEstimator:
         self._fine_pending = False
         self.fine_alignments += 1
 
+    def _declination(self) -> float:
+        """[rad] east of north: the heading of mag_field_ned when set, else mag_declination."""
+        f = self.p.mag_field_ned
+        return math.atan2(f[1], f[0]) if any(f) else self.p.mag_declination
+
     def _compensate(self, t: float, m: Vec) -> Vec:
         """Remove hard iron and the motor-current field K i_esc (T, FRD)."""
         h = self.p.mag_hard_iron
@@ -413,7 +418,7 @@ class AvEstimator:
         if mag is not None and (self._vel is None or self._vel.q_ned_frd is None):
             level = so3.from_yaw_and_down(0.0, down_body)
             mw = so3.mul_vec(level, mag)
-            yaw = _wrap(p.mag_declination - math.atan2(mw[1], mw[0]))
+            yaw = _wrap(self._declination() - math.atan2(mw[1], mw[0]))
         r = so3.from_yaw_and_down(yaw, down_body)
         mocap_q = self._vel.q_ned_frd if self._vel is not None else None
         self._heading_from_mocap = mocap_q is not None
@@ -423,7 +428,8 @@ class AvEstimator:
             self._biases_from_window(r if mocap_q is not None else None)
         self.r1 = self.r2 = r
         if mag is not None:
-            self.mag_ref = so3.mul_vec(r, mag)
+            self.mag_ref = (p.mag_field_ned if any(p.mag_field_ned)    # the site's model field
+                            else so3.mul_vec(r, mag))
         if self._vel is not None and self._vel.velocity_ned is not None:
             self.v2 = tuple(self._vel.velocity_ned)
             self.v1 = so3.mul_t_vec(r, self.v2)
@@ -1101,6 +1107,10 @@ class AvEstimator:
         if t - self._mag[0] > 0.011:    # a slow magnetometer: R1 at its stamp (the history)
             r1 = self._past(self._mag[0])[1]
         mw = so3.mul_vec(r1, m)
+        dip_m = math.atan2(mw[2], math.sqrt(mw[0] ** 2 + mw[1] ** 2))
+        dip_ref = math.atan2(ref[2], math.sqrt(ref[0] ** 2 + ref[1] ** 2))
+        if abs(dip_m - dip_ref) > p.mag_dip_tolerance:
+            return 0.0            # the field's dip is not the earth's: a disturbed magnetometer
         err = _wrap(math.atan2(ref[1], ref[0]) - math.atan2(mw[1], mw[0]))
         self._mag_innov = err
         self._yaw_bias_rate = -p.k_mag_bias * err if abs(err) < 0.05 else 0.0

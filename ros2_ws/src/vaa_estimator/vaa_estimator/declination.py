@@ -48,15 +48,32 @@ def declination_rad(lat_deg: float, lon_deg: float, alt_m: float, year: float) -
                                f'{year}')
     if not (-90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 360.0):
         raise DeclinationError(f'latitude {lat_deg} / longitude {lon_deg} outside the globe')
+    result = _model(_epoch_file(year)).calculate(
+        glat=lat_deg, glon=lon_deg, alt=alt_m / 1000.0, time=_clamped(year),
+        allow_date_outside_lifespan=True)
+    return math.radians(result.d)
+
+
+def _epoch_file(year: float) -> str:
     path = _EPOCHS[0][1]
     for start, name in _EPOCHS:
         if year >= start:
             path = name
-    first, last = _EPOCHS[0][0], _EPOCHS[-1][0] + 5.0
-    year = min(max(year, first), last - 1e-6)
-    result = _model(path).calculate(glat=lat_deg, glon=lon_deg, alt=alt_m / 1000.0,
-                                    time=year, allow_date_outside_lifespan=True)
-    return math.radians(result.d)
+    return path
+
+
+def _clamped(year: float) -> float:
+    return min(max(year, _EPOCHS[0][0]), _EPOCHS[-1][0] + 5.0 - 1e-6)
+
+
+def field_ned_tesla(lat_deg: float, lon_deg: float, alt_m: float, year: float
+                    ) -> tuple[float, float, float]:
+    """The earth's magnetic field [T, north, east, down] of the WMM at a position and year."""
+    declination_rad(lat_deg, lon_deg, alt_m, year)            # the same checks
+    result = _model(_epoch_file(year)).calculate(
+        glat=lat_deg, glon=lon_deg, alt=alt_m / 1000.0, time=_clamped(year),
+        allow_date_outside_lifespan=True)
+    return (result.x * 1e-9, result.y * 1e-9, result.z * 1e-9)
 
 
 def flight_year(utc_start_s: str | float | None) -> float:

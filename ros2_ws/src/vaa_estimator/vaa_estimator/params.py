@@ -96,6 +96,10 @@ class EstimatorParams:
     mag_current_coefficients: tuple[float, ...] = (0.0,) * 12     # [T/A] 3x4 row-major
     mag_timeout: float = 0.1            # [s] mag sample older than this is not used
     mag_norm_tolerance: float = 0.3     # [-] reject if | |m| / |m_ref| - 1 | exceeds this
+    mag_dip_tolerance: float = 0.26     # [rad] reject if the dip of R m is this far from m_ref's
+    mag_field_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)   # [T] the earth's field at the
+    #                                     site (World Magnetic Model); zeros = the field seen at
+    #                                     start-up (a magnetometer near steel on the ground)
     esc_timeout: float = 0.5            # [s] ESC currents older than this count as zero
 
     def validate(self) -> EstimatorParams:
@@ -108,10 +112,11 @@ class EstimatorParams:
                         and low <= value <= high):
                     raise EstimatorParameterError(
                         f'{f.name} = {value!r} is not in [{low}, {high}] ({RANGES[f.name][2]})')
-        if len(self.mag_hard_iron) != 3 or len(self.mag_current_coefficients) != 12:
-            raise EstimatorParameterError(
-                'mag_hard_iron needs 3 values and mag_current_coefficients 12 (3 x 4)')
-        if not all(math.isfinite(v) for v in (*self.mag_hard_iron,
+        if (len(self.mag_hard_iron) != 3 or len(self.mag_current_coefficients) != 12
+                or len(self.mag_field_ned) != 3):
+            raise EstimatorParameterError('mag_hard_iron and mag_field_ned need 3 values and '
+                                          'mag_current_coefficients 12 (3 x 4)')
+        if not all(math.isfinite(v) for v in (*self.mag_hard_iron, *self.mag_field_ned,
                                                *self.mag_current_coefficients)):
             raise EstimatorParameterError('magnetometer calibration values must be finite')
         return self
@@ -174,6 +179,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'mag_declination': (-math.pi, math.pi, 'rad, magnetic declination (east positive)'),
     'mag_timeout': (0.001, 10.0, 's, magnetometer staleness'),
     'mag_norm_tolerance': (0.01, 10.0, '-, magnetometer norm gate'),
+    'mag_dip_tolerance': (0.0, math.pi, 'rad, magnetometer dip (inclination) gate'),
     'esc_timeout': (0.01, 10.0, 's, ESC current staleness'),
 }
 
@@ -189,9 +195,11 @@ GPS_PROFILE: dict[str, float] = {
     'k2_bw': 0.0,               # [s^2/m^2] no gyro bias from D2r: GNSS innovations of 0.1-1 m/s
     #                             made it a tilt oscillator (real logs: tilt 5 -> 1.5 deg RMS);
     #                             the still window on the ground gives the bias
-    'k2_r_yaw': 0.5,            # [s^2/m^2] heading from GNSS velocity while accelerating: a
+    'k2_r_yaw': 0.25,           # [s^2/m^2] heading from GNSS velocity while accelerating: a
     #                             30 deg heading error in an aggressive simulated flight without
-    #                             magnetometer converges in 5 s (0: it diverges to 96 deg)
+    #                             magnetometer is below 1 deg after 5 s (0: it diverges to 96 deg)
+    'k_mag': 0.05,              # [1/s] a slow magnetometer pull: in the fast yaw turns of the
+    #                             real logs (3 rad/s, 36 A) the gyro alone follows EKF2 better
     'k2_ba': 0.2,               # [1/s^2] accelerometer bias: EKF2 finds 0.2-0.4 m/s^2 on real
     'accel_excitation': 0.0,    # [m/s^2] logs (1-2 deg of tilt); the heading changes of a flight
     #                             make it observable, so it integrates whenever aided

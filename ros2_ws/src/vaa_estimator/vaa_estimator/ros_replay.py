@@ -40,7 +40,12 @@ from vaa_common.ros_cdr import CdrUnpacker, indices
 from vaa_common.ros_raw import ImuDecoder, MagDecoder
 from vaa_estimator import conversions
 from vaa_estimator.av_estimator import AvEstimator, VelocityInput
-from vaa_estimator.declination import DeclinationError, declination_rad, flight_year
+from vaa_estimator.declination import (
+    DeclinationError,
+    declination_rad,
+    field_ned_tesla,
+    flight_year,
+)
 from vaa_estimator.gps_velocity import GpsFix, GpsVelocity, GpsVelocityParams
 from vaa_estimator.mocap_velocity import MocapVelocity, MocapVelocityParams
 from vaa_estimator.params import GPS_PROFILE, EstimatorParameterError, EstimatorParams
@@ -228,10 +233,12 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
         except ValueError as exc:
             raise ReplayError(f'bad GPS delay: {exc}') from None
         notes.append(f'GPS latency: {delay * 1000:.0f} ms')
-        if 'mag_declination' not in est_values:
-            decl, source = _declination(custom, events)
+        if 'mag_declination' not in est_values and 'mag_field_ned' not in est_values:
+            decl, field, source = _declination(custom, events)
             if decl is not None:
                 values['mag_declination'] = decl
+            if field is not None:
+                values['mag_field_ned'] = field
             notes.append(f'declination: {source}')
     params = _estimator_params(values)
     loop = _ReplayLoop(AvEstimator(params), MocapVelocity(mocap_params), perturb, gps_core)
@@ -257,25 +264,33 @@ def _float(text: str) -> float | None:
 
 
 def _declination(custom: dict[str, str], events: list[tuple[float, int, str, Any]]
-                 ) -> tuple[float | None, str]:
-    """(declination [rad] or None, its origin): the log's, else the WMM's at the first fix."""
+                 ) -> tuple[float | None, tuple[float, float, float] | None, str]:
+    """(declination [rad], earth field [T, NED], their origin), None where unknown.
+
+    The log's declination parameter when it has one; else the World Magnetic Model
+    at the first fix on the flight's date, with its whole field (the estimator then
+    refers the heading to it and refuses magnetometer samples whose dip or strength
+    is not the earth's).
+    """
     if CUSTOM_DECLINATION in custom and _float(custom[CUSTOM_DECLINATION]) is not None:
         value = float(custom[CUSTOM_DECLINATION])
-        return value, f'{math.degrees(value):.2f} deg (the log\'s parameter)'
+        return value, None, f'{math.degrees(value):.2f} deg (the log\'s parameter)'
     fix = next((s for _, _, kind, s in events if kind == 'gps_fix' and s.valid), None)
     if fix is None:
         configured = math.degrees(EstimatorParams().mag_declination)
-        return None, f'no GPS fix: the configured {configured:.2f} deg'
-
+        return None, None, f'no GPS fix: the configured {configured:.2f} deg'
     dated = _float(custom.get(CUSTOM_UTC_START, '')) is not None
     year = flight_year(custom.get(CUSTOM_UTC_START))
     try:
         value = declination_rad(fix.lat_deg, fix.lon_deg, fix.alt_m, year)
+        field = field_ned_tesla(fix.lat_deg, fix.lon_deg, fix.alt_m, year)
     except DeclinationError as exc:
-        return None, f'not computed ({exc})'
+        return None, None, f'not computed ({exc})'
     when = f'{year:.1f}' if dated else f'{year:.1f} (the log has no date)'
-    return value, (f'{math.degrees(value):.2f} deg (World Magnetic Model at '
-                   f'{fix.lat_deg:.4f}, {fix.lon_deg:.4f}, {when})')
+    dip = math.degrees(math.atan2(field[2], math.hypot(field[0], field[1])))
+    return value, field, (f'{math.degrees(value):.2f} deg, dip {dip:.1f} deg, '
+                          f'{math.sqrt(sum(c * c for c in field)) * 1e6:.1f} uT (World '
+                          f'Magnetic Model at {fix.lat_deg:.4f}, {fix.lon_deg:.4f}, {when})')
 
 
 def _check_bags(in_bag: str | Path, out_bag: str | Path) -> tuple[Path, Path]:
