@@ -39,10 +39,9 @@ import dataclasses
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 from rosbags.serde import SerdeError
@@ -50,6 +49,9 @@ from rosbags.serde import SerdeError
 from vaa_common.frames import FrameError, enu_to_ned, flu_to_frd, q_enu_flu_to_q_ned_frd
 from vaa_tools.calibrate import CalibrationError, DragFit, calibrate_drag
 from vaa_tools.evaluate import quat_normalize, quat_to_euler_zyx, quat_to_matrix
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 EST = '/uav/estimator/state'
 TRUTH = '/sim/truth'
@@ -283,7 +285,7 @@ def _utc(t: float) -> str:
 # ------------------------------------------------------------------ the figures
 def fig6_drag(flight: Flight, fit: DragFit) -> Figure:
     """Paper Fig. 6: the drag regression, and measured vs drag-computed body velocity."""
-    fig = Figure(figsize=(10, 7))
+    fig = _figure(figsize=(10, 7))
     gs = fig.add_gridspec(2, 2)
     scatter = [fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[0, 1])]
     series = [fig.add_subplot(gs[1, :])]
@@ -317,7 +319,7 @@ def fig7_attitude(flight: Flight) -> Figure:
     """Paper Fig. 7: roll, pitch, yaw of the estimate against mocap and truth [deg]."""
     est = flight.topics[EST]
     eul = np.degrees(quat_to_euler_zyx(est['q']))              # (yaw, pitch, roll)
-    fig = Figure(figsize=(10, 8))
+    fig = _figure(figsize=(10, 8))
     axes = _axes(fig, 3)
     refs = [(name, flight.topics[topic]) for name, topic in (
         ('mocap', MOCAP), (REFERENCE_LABEL, REFERENCE), ('truth', TRUTH)) if flight.has(topic)]
@@ -349,7 +351,7 @@ def fig8_velocity(flight: Flight) -> Figure:
     est = flight.topics[EST]
     meas = flight.topics.get(VELOCITY)
     ref = flight.topics.get(REFERENCE)
-    fig = Figure(figsize=(10, 8))
+    fig = _figure(figsize=(10, 8))
     axes = _axes(fig, 3)
     title = []
     for k, (ax, axis) in enumerate(zip(axes, 'NED', strict=True)):
@@ -386,7 +388,7 @@ def fig9_tracking(flight: Flight) -> Figure:
     """Paper Fig. 9: desired against estimated velocity and yaw."""
     est = flight.topics[EST]
     t_d, v_d = desired_velocity_ned(flight)
-    fig = Figure(figsize=(10, 9))
+    fig = _figure(figsize=(10, 9))
     axes = _axes(fig, 4)
     title = []
     for k, (ax, axis) in enumerate(zip(axes[:3], 'NED', strict=True)):
@@ -409,7 +411,7 @@ def fig9_tracking(flight: Flight) -> Figure:
 def fig_wind(flight: Flight) -> Figure:
     """Wind estimate against truth, horizontal [m/s], with where it is observable."""
     est = flight.topics[EST]
-    fig = Figure(figsize=(10, 6))
+    fig = _figure(figsize=(10, 6))
     axes = _axes(fig, 3)
     truth = flight.topics.get(TRUTH)
     title = ''
@@ -435,7 +437,7 @@ def fig_biases(flight: Flight) -> Figure:
     """Gyroscope and accelerometer bias estimates (Filter 1) against truth, FRD."""
     est = flight.topics[EST]
     truth = flight.topics.get(TRUTH)
-    fig = Figure(figsize=(10, 7))
+    fig = _figure(figsize=(10, 7))
     axes = _axes(fig, 2)
     title = []
     for ax, key, unit, scale in ((axes[0], 'gyro_bias', 'deg/s', 180.0 / math.pi),
@@ -459,7 +461,7 @@ def fig_biases(flight: Flight) -> Figure:
 def fig_health(flight: Flight) -> Figure:
     """Innovations, filter disagreement and the status and observability flags."""
     est = flight.topics[EST]
-    fig = Figure(figsize=(10, 9))
+    fig = _figure(figsize=(10, 9))
     axes = _axes(fig, 4)
     axes[0].plot(est['t'], est['innov_body'], lw=1, label='|~V1| body (drag model)')
     axes[0].plot(est['t'], est['innov_world'], lw=1, label='|~v2| world (mocap)')
@@ -485,7 +487,7 @@ def fig_health(flight: Flight) -> Figure:
 def fig_drag_coefficient(flight: Flight) -> Figure:
     """The drag coefficient c the estimator uses, its online standard deviation, truth."""
     est = flight.topics[EST]
-    fig = Figure(figsize=(10, 5))
+    fig = _figure(figsize=(10, 5))
     axes = _axes(fig, 2)
     axes[0].plot(est['t'], est['c'], lw=1, label='c estimate')
     std = est['c_std']
@@ -507,7 +509,7 @@ def fig_drag_coefficient(flight: Flight) -> Figure:
 def fig_saturation(flight: Flight) -> Figure:
     """The controller's commanded thrust and tilt, and its saturation flags."""
     st = flight.topics[STATUS]
-    fig = Figure(figsize=(10, 7))
+    fig = _figure(figsize=(10, 7))
     axes = _axes(fig, 3)
     axes[0].plot(st['t'], st['thrust'], lw=1, label='thrust T_d')
     axes[0].set_ylabel('thrust [N]')
@@ -526,7 +528,7 @@ def fig_saturation(flight: Flight) -> Figure:
 def fig_imu(flight: Flight) -> Figure:
     """The raw gyroscope and accelerometer samples (FRD)."""
     imu = flight.topics[IMU]
-    fig = Figure(figsize=(10, 6))
+    fig = _figure(figsize=(10, 6))
     axes = _axes(fig, 2)
     for k, axis in enumerate('xyz'):
         axes[0].plot(imu['t'], np.degrees(imu['gyro'][:, k]), lw=0.6, label=f'omega_{axis}')
@@ -550,6 +552,13 @@ class FigureSpec:
 
 def _drag_figure(flight: Flight) -> Figure:
     return fig6_drag(flight, calibrate_drag(flight.bag))
+
+
+def _figure(**kwargs: Any) -> Figure:
+    """A new matplotlib Figure (imported here: ``vaa --help`` must not wait for matplotlib)."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kwargs)
 
 
 FIGURES: tuple[FigureSpec, ...] = (
