@@ -154,7 +154,8 @@ def _bag_metadata(bag: Path) -> tuple[dict[str, str], dict[str, str]]:
         meta = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
         info = meta['rosbag2_bagfile_information']
         types = {t['topic_metadata']['name']: t['topic_metadata']['type']
-                 for t in info['topics_with_message_count']}
+                 for t in info['topics_with_message_count']
+                 if t.get('message_count', 1)}      # a topic without messages is not there
         custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
         return types, custom
     except FileNotFoundError:
