@@ -42,6 +42,20 @@ def test_the_drag_fit_of_noisy_readings_has_an_interval_that_holds_the_truth():
     assert hits >= 34                               # about 95 % of 40 (binomial: >= 34)
 
 
+def test_the_drag_fit_in_wind_recovers_c_and_the_wind_from_legs_in_several_headings():
+    t = np.linspace(0.0, 60.0, 600)
+    yaw = 0.2 * t                                            # the heading turns 12 rad
+    c, w = 0.04, np.array([2.0, -1.0])                       # [s/m], wind north, east [m/s]
+    v = np.column_stack([1.5 * np.cos(0.5 * t), 1.0 * np.sin(0.3 * t)])     # ground, NE
+    r_t = np.stack([np.column_stack([np.cos(yaw), np.sin(yaw)]),            # R^T rows x, y
+                    np.column_stack([-np.sin(yaw), np.cos(yaw)])], axis=1)
+    v_body = np.einsum('nij,nj->ni', r_t, v)
+    ratio = c * np.einsum('nij,nj->ni', r_t, v - w) + np.array([0.01, -0.02])
+    fit, wind = calibrate.fit_drag_in_wind(v_body, r_t, ratio, lags=10)
+    assert fit.c == pytest.approx(c, abs=1e-10) and wind == pytest.approx(tuple(w), abs=1e-8)
+    assert fit.intercept == pytest.approx((0.01, -0.02), abs=1e-10)
+
+
 def test_vaa_calibrate_drag_on_the_shuttle_recovers_the_simulated_c(shuttle, tmp_path, capsys):
     out = tmp_path / 'drag.yaml'
     assert cli.main(['calibrate', 'drag', str(shuttle), '-o', str(out)]) == 0

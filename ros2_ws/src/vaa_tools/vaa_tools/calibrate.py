@@ -39,6 +39,7 @@ from vaa_tools.evaluate import EvaluationError, quat_slerp, quat_to_matrix, read
 
 IMU_TOPIC = '/uav/imu'
 MOCAP_TOPIC = '/uav/mocap/pose'
+GPS_TOPIC = '/uav/gps/velocity'
 MAG_TOPIC = '/uav/mag'
 ESC_TOPIC = '/uav/esc'
 THRUST_ACCEL_MIN = 4.0        # [m/s^2] in flight: -a_z above this
@@ -67,6 +68,7 @@ class DragFit:
     v_body: np.ndarray            # (N, 2) [m/s] the regressors, for plots
     ratio: np.ndarray             # (N, 2) [-] a_xy / a_z
     t: np.ndarray | None = None   # (N,) [s since the Unix epoch] the means' times
+    wind_ne: tuple[float, float] | None = None   # [m/s] fitted with c (GNSS), else None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,6 +124,40 @@ def fit_drag(v_body: np.ndarray, ratio: np.ndarray, lags: int) -> DragFit:
                    r2, float(np.sqrt(np.mean(resid ** 2))), n, v_body, ratio)
 
 
+def fit_drag_in_wind(v_body: np.ndarray, r_t: np.ndarray, ratio: np.ndarray, lags: int
+                     ) -> tuple[DragFit, tuple[float, float]]:
+    """Fit c, the wind and the intercepts to ``ratio = c R^T (v - W) + b`` (outdoors, GNSS).
+
+    ``v_body`` (N, 2) is the ground velocity in body axes ``R^T v`` (x, y), ``r_t``
+    (N, 2, 2) the x, y rows and north, east columns of ``R^T``, ``ratio`` (N, 2). The
+    wind W (north, east, constant over the flight) enters as ``c W``: the fit is linear in
+    (c, c W_n, c W_e, b_x, b_y), and turns of the heading separate the wind from the
+    intercepts. Returns the fit and the wind [m/s].
+    """
+    n = len(v_body)
+    if n < 20:
+        raise CalibrationError(f'only {n} samples in flight; fly for longer')
+    x = np.zeros((2 * n, 5))
+    for axis in range(2):
+        rows = slice(axis * n, (axis + 1) * n)
+        x[rows, 0] = v_body[:, axis]
+        x[rows, 1] = -r_t[:, axis, 0]
+        x[rows, 2] = -r_t[:, axis, 1]
+        x[rows, 3 + axis] = 1.0
+    y = np.concatenate([ratio[:, 0], ratio[:, 1]])
+    theta, *_ = np.linalg.lstsq(x, y, rcond=None)
+    resid = y - x @ theta
+    cov = _newey_west_cov_axes(x, resid, lags, 2)
+    std = float(math.sqrt(max(cov[0, 0], 0.0)))
+    c = float(theta[0])
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0.0 else math.nan
+    wind = (float(theta[1] / c), float(theta[2] / c)) if c != 0.0 else (math.nan, math.nan)
+    fit = DragFit(c, std, (c - 1.96 * std, c + 1.96 * std), (float(theta[3]), float(theta[4])),
+                  r2, float(np.sqrt(np.mean(resid ** 2))), n, v_body, ratio)
+    return fit, wind
+
+
 def _poses(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t [s], position NED (N, 3), q_ned_frd (N, 4)) of the mocap poses."""
     rows = read_messages(bag, MOCAP_TOPIC, 'geometry_msgs/msg/PoseStamped')
@@ -141,11 +177,29 @@ def _need(bag: Path, topic: str, what: str) -> list:
         raise CalibrationError(f'{exc}; {what}') from None
 
 
+def _has(bag: Path, topic: str) -> bool:
+    from vaa_bag import BagError, read_metadata
+    try:
+        info = read_metadata(bag)
+    except BagError as exc:
+        raise CalibrationError(str(exc)) from None
+    return any(t['topic_metadata']['name'] == topic and t.get('message_count', 1)
+               for t in info.get('topics_with_message_count', []))
+
+
 def calibrate_drag(bag: str | Path) -> DragFit:
-    """The drag fit of a bag with /uav/imu and /uav/mocap/pose (fly in still air)."""
+    """The drag fit of a bag: motion capture (still air), else GNSS (the wind fitted too).
+
+    With /uav/mocap/pose: the mocap body velocity (this module's docstring). Without
+    it, with /uav/gps/velocity (an imported PX4 or ArduPilot log, an outdoor flight):
+    :func:`calibrate_drag_gnss`.
+    """
     bag = Path(bag)
+    if not _has(bag, MOCAP_TOPIC) and _has(bag, GPS_TOPIC):
+        return calibrate_drag_gnss(bag)[0]
     imu = _need(bag, IMU_TOPIC, 'the drag fit needs the accelerometer (sensor_msgs/Imu)')
-    _need(bag, MOCAP_TOPIC, 'the drag fit needs the motion-capture pose for the velocity')
+    _need(bag, MOCAP_TOPIC, 'the drag fit needs the motion-capture pose (or the GNSS '
+                            'velocity, /uav/gps/velocity) for the velocity')
     t_p, p, q = _poses(bag)
     if len(t_p) < 10:
         raise CalibrationError(f'{bag}: only {len(t_p)} mocap poses')
@@ -182,6 +236,78 @@ def calibrate_drag(bag: str | Path) -> DragFit:
         vb[:, k] = np.where(pcount > 0, sums / np.maximum(pcount, 1), vb[:, k])
     fit = fit_drag(vb[keep], ratio[keep], int(round(DRAG_NW_LAG / BIN)))
     return dataclasses.replace(fit, t=mean_t[keep])
+
+
+def calibrate_drag_gnss(bag: str | Path) -> tuple[DragFit, tuple[float, float]]:
+    """The drag fit of an outdoor flight: (fit, wind north/east [m/s]).
+
+    The estimator is replayed on the bag with GNSS aiding (vaa_estimator.ros_replay):
+    its ground velocity v2 (the GNSS velocity, delay-compensated and smoothed at the IMU
+    rate) and attitude R give the body ground velocity ``R^T v``; the specific force and
+    it are averaged over 0.1 s bins in flight (``-a_z > 4 m/s^2`` and 1 m above the lowest
+    GNSS height, or moving faster than 1 m/s); :func:`fit_drag_in_wind` fits c with a
+    constant wind. Fly turns and legs in several headings: in a steady hover c and the
+    wind cannot be told apart (docs/ESTIMATOR.md).
+    """
+    import tempfile
+
+    from vaa_estimator.ros_replay import ReplayError, replay
+    from vaa_tools.evaluate import load_estimates
+
+    bag = Path(bag)
+    imu = _need(bag, IMU_TOPIC, 'the drag fit needs the accelerometer (sensor_msgs/Imu)')
+    with tempfile.TemporaryDirectory(prefix='vaa_calibrate_') as tmp:
+        try:
+            replay(bag, Path(tmp) / 'est', {}, aiding='gps')
+        except ReplayError as exc:
+            raise CalibrationError(f'the GNSS replay failed: {exc}') from None
+        est = load_estimates(Path(tmp) / 'est')
+    ok = est.initialized & est.inertial_aiding & np.all(np.isfinite(est.q_ned_frd), axis=1)
+    t_e, q, v = est.t[ok], est.q_ned_frd[ok], est.velocity_world_ned[ok]
+    if len(t_e) < 200:
+        raise CalibrationError(f'{bag}: the estimator was aided by GNSS for {len(t_e)} samples '
+                               'only')
+    t_i = np.array([s for s, _ in imu]) * 1e-9
+    a = np.array([flu_to_frd((m.linear_acceleration.x, m.linear_acceleration.y,
+                              m.linear_acceleration.z)) for _, m in imu])
+    idx = np.clip(np.searchsorted(t_e, t_i), 0, len(t_e) - 1)
+    near = np.abs(t_e[idx] - t_i) < 0.01
+    r = quat_to_matrix(q[idx])
+    v_i = v[idx]
+    v_b = np.einsum('nji,nj->ni', r, v_i)
+    height = np.zeros(len(t_i))
+    try:
+        fixes = read_messages(bag, '/uav/gps/fix', 'sensor_msgs/msg/NavSatFix')
+        t_f = np.array([s for s, _ in fixes]) * 1e-9
+        alt = np.array([m.altitude for _, m in fixes])
+        good = np.isfinite(alt)
+        if good.sum() > 2:
+            height = np.interp(t_i, t_f[good], alt[good] - np.min(alt[good]))
+    except EvaluationError:
+        pass
+    moving = np.linalg.norm(v_i[:, :2], axis=1) > 1.0
+    flying = near & (-a[:, 2] > THRUST_ACCEL_MIN) & ((height > 1.0) | moving)
+    if flying.sum() < 1000:
+        raise CalibrationError(f'{bag}: the vehicle is in flight for {flying.sum() / 200:.1f} s '
+                               'only (1 m up or faster than 1 m/s, -a_z > 4 m/s^2); the drag '
+                               'fit needs at least 5 s of flight')
+    t_i, a, v_b, r = t_i[flying], a[flying], v_b[flying], r[flying]
+    bins = np.floor((t_i - t_i[0]) / BIN).astype(int)
+    counts = np.bincount(bins)
+    keep = counts >= 0.5 * counts.max()
+    per_bin = np.maximum(counts, 1)
+
+    def mean(values: np.ndarray) -> np.ndarray:
+        return np.bincount(bins, values) / per_bin
+
+    ratio = np.column_stack([mean(a[:, 0] / a[:, 2]), mean(a[:, 1] / a[:, 2])])
+    vb = np.column_stack([mean(v_b[:, 0]), mean(v_b[:, 1])])
+    r_t = np.stack([np.column_stack([mean(r[:, 0, 0]), mean(r[:, 1, 0])]),      # R^T x row
+                    np.column_stack([mean(r[:, 0, 1]), mean(r[:, 1, 1])])], axis=1)
+    fit, wind = fit_drag_in_wind(vb[keep], r_t[keep], ratio[keep],
+                                 int(round(DRAG_NW_LAG / BIN)))
+    return dataclasses.replace(fit, t=(np.bincount(bins, t_i) / per_bin)[keep],
+                               wind_ne=wind), wind
 
 
 def fit_mag(m: np.ndarray, currents: np.ndarray, r: np.ndarray | None, lags: int) -> MagFit:

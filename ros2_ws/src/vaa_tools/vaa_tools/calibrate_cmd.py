@@ -24,7 +24,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     'motion capture (/uav/mocap/pose: positions differentiated, rotated by its '
                     'attitude), in flight (-a_z > 4 m/s^2), on 0.1 s means: c [s/m] with its '
                     '95 %% confidence interval (Newey-West), R^2 and the residual. Fly in still '
-                    'air, back and forth (vaa sim --scenario shuttle_x does).',
+                    'air, back and forth (vaa sim --scenario shuttle_x does). Without motion '
+                    'capture, on a bag with /uav/gps/velocity (vaa import of a PX4 or ArduPilot '
+                    'log): the estimator is replayed with GNSS aiding, its ground velocity and '
+                    'attitude give the body velocity, and a constant wind is fitted with c; fly '
+                    'legs in several headings.',
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     d.add_argument('bag', type=Path, metavar='BAG')
     d.add_argument('-o', '--output', type=Path, default=None,
@@ -72,6 +76,9 @@ def run_drag(args: argparse.Namespace) -> int:
           f'(std {fit.c_std:.5f}), R^2 {fit.r2:.3f}, residual RMS {fit.residual_rms:.4f}, '
           f'{fit.samples} samples of 0.1 s; intercepts {fit.intercept[0]:+.4f}, '
           f'{fit.intercept[1]:+.4f}')
+    if fit.wind_ne is not None:
+        print(f'velocity: GNSS (no motion capture), through the estimator; wind fitted with c: '
+              f'{fit.wind_ne[0]:+.2f} m/s north, {fit.wind_ne[1]:+.2f} m/s east')
     return _write('drag', args.output, calibrate.drag_yaml(fit))
 
 
