@@ -92,7 +92,8 @@ def px4_ulog(path: Path, *, variant: str = 'v1.13', duration: float = 4.0,
              imu: bool = True, raw_imu_hz: float | None = None, mocap: bool = False,
              esc: str | None = 'battery', decl_type: int = 0, filler_hz: float = 0.0,
              gps_velocity_valid: int = 1, second_mag: bool = False,
-             attitude_reset: tuple[float, float] | None = None, truth: Truth = TRUTH) -> Path:
+             attitude_reset: tuple[float, float] | None = None, clipped: int = 0,
+             truth: Truth = TRUTH) -> Path:
     """Write a ULog of the simulated flight; ``variant`` picks the PX4 field names.
 
     ``'v1.13'``: vehicle_gps_position with lat/lon [1e-7 deg] and alt [mm],
@@ -162,8 +163,9 @@ def px4_ulog(path: Path, *, variant: str = 'v1.13', duration: float = 4.0,
         t = truth.times(imu_hz, duration)
         sid = w.subscribe('sensor_combined')
         rel = 500 if variant == 'v1.14' else 0
-        w.add_many(sid, [(ts, 0.0, 0.0, g, 4000, rel, 0.0, 0.0, -G, 4000, 0, 0, 0, 0)
-                         for ts in us(t)])
+        w.add_many(sid, [(ts, 0.0, 0.0, g, 4000, rel, 0.0, 0.0, -G, 4000,
+                          4 if k < clipped else 0, 0, 0, 0)       # bit 2: z clipped
+                         for k, ts in enumerate(us(t))])
     if raw_imu_hz:
         t = truth.times(raw_imu_hz, duration)
         gid, aid = w.subscribe('sensor_gyro'), w.subscribe('sensor_accel')

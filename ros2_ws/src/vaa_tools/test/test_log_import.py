@@ -217,6 +217,13 @@ def test_the_magnetometer_ekf2_fused_is_imported_when_two_are_logged(tmp_path):
     assert np.allclose(vec(first), expected * np.array([1.0, -1.0, -1.0]), atol=1e-9)
 
 
+def test_accelerometer_samples_px4_flagged_as_clipped_are_reported(tmp_path, capsys):
+    log = px4_ulog(tmp_path / 'clip.ulg', clipped=7)
+    assert run_import('ulog', log, tmp_path / 'bag') == 0
+    err = capsys.readouterr().err
+    assert 'IMU clipping: PX4 flagged 7 accelerometer samples' in err and 'z 7' in err
+
+
 def test_the_references_own_jumps_go_into_the_metadata(tmp_path):
     log = px4_ulog(tmp_path / 'reset.ulg', attitude_reset=(2.0, 40.0))
     assert run_import('ulog', log, tmp_path / 'bag') == 0

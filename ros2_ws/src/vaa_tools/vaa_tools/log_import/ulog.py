@@ -337,8 +337,29 @@ def _combined_imu(topic: _Topic, notes: list[str]) -> Imu:
         t_accel = t + rel * 1e-6
         if np.any(rel != 0.0) and len(t) > 1 and np.all(np.diff(t_accel) > 0.0):
             accel = interp_columns(t, t_accel, accel)   # the accelerometer at the gyro's times
+    _clipping(topic, notes)
     imu = Imu(t_s=t, source='sensor_combined', gyro_frd=gyro, accel_frd=accel)
     return _finite(imu, ('gyro_frd', 'accel_frd')).ordered()
+
+
+def _clipping(topic: _Topic, notes: list[str]) -> None:
+    """Say how many IMU samples PX4 flagged as clipped (``accelerometer_clipping`` bits).
+
+    A clipped sample reads the sensor's range instead of the motion (a hard landing,
+    a crash, loose mounting): the estimate around it is not to be trusted.
+    """
+    for field, what in (('accelerometer_clipping', 'accelerometer'),
+                        ('gyro_clipping', 'gyro')):
+        bits = topic.first(field)
+        if bits is None:
+            continue
+        bits = bits.astype(np.int64)
+        clipped = int(np.count_nonzero(bits))
+        if clipped:
+            axes = ', '.join(f'{axis} {int(np.count_nonzero(bits & (1 << i)))}'
+                             for i, axis in enumerate('xyz'))
+            notes.append(f'IMU clipping: PX4 flagged {clipped} {what} samples at the range '
+                         f'({axes}); the estimate near them is not to be trusted')
 
 
 def _raw_imu(gyro: _Topic, accel: _Topic, combined_rate: float, notes: list[str]) -> Imu:
