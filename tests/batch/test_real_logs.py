@@ -124,3 +124,14 @@ def test_a_truncated_real_ulog_imports_what_it_holds_or_says_why_in_one_line(tmp
         else:
             errors = [line for line in err.splitlines() if line.startswith('vaa import: error')]
             assert code == 1 and len(errors) == 1
+
+
+def test_vaa_bench_logs_prints_a_row_per_log_and_how_many_meet_the_figures(capsys):
+    assert cli.main(['bench', 'logs', str(LOGS)]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.startswith('px4_')]
+    assert len(rows) == 3
+    assert any(r.startswith('px4_cubeorange') and 'not scored' in r for r in rows)  # ground
+    scored = [r for r in rows if 'not scored' not in r]
+    assert len(scored) == 2 and all('tilt' in r.lower() for r in scored)
+    assert 'scored logs meet every figure' in out.splitlines()[-1]

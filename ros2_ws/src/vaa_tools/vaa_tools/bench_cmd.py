@@ -6,6 +6,7 @@ vaa bench foreign     estimator accuracy on vehicles it was not tuned for (vaa_t
 vaa bench controller  velocity-step and figure-eight tracking vs a PID baseline
 vaa bench bag         recorder throughput and loss, play timing error
 vaa bench graph       the live simulation graph: CPU per process, latency, real-time factor
+vaa bench logs        the estimator on real PX4/ArduPilot logs vs the autopilot and ahrs
 """
 
 from __future__ import annotations
@@ -65,10 +66,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     f.add_argument('--params', type=Path, default=None, help='estimator parameter YAML')
     f.add_argument('--jobs', type=int, default=2, help='cases run in parallel')
     f.set_defaults(func=bench_foreign)
-    from vaa_tools import bag_bench, controller_bench, graph_bench
+    from vaa_tools import bag_bench, controller_bench, graph_bench, logs_bench
     controller_bench.add_parser(targets)
     bag_bench.add_parser(targets)
     graph_bench.add_parser(targets)
+    logs_bench.add_parser(targets)
 
 
 def bench_sim(args: argparse.Namespace) -> int:
