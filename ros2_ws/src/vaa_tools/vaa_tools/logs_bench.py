@@ -103,10 +103,11 @@ def ekf2_spread(log: Path, start: float) -> tuple[float, float] | None:
     """(min, max) over EKF2's other instances of their tilt RMS [deg] against its primary.
 
     PX4 runs several EKF2 instances (one per IMU and magnetometer pair) and logs each as
-    ``estimator_attitude``; ``vehicle_attitude`` is the primary's. How far the autopilot's
-    own instances are from the reference, over its airborne part (0.5 m above the start
-    height) after ``start`` s, is how well the reference itself is known: a filter closer
-    to it than that is at the reference's noise floor. None for a log without instances.
+    ``estimator_attitude``; ``vehicle_attitude`` is the primary's (the instances that were
+    ever primary, ``estimator_selector_status.primary_instance``, are left out). How far
+    the autopilot's own instances are from the reference, over its airborne part (0.5 m
+    above the start height) after ``start`` s, is how well the reference itself is known:
+    a filter closer to it than that is at the reference's noise floor. None without instances.
     """
     import numpy as np
     from pyulog import ULog
@@ -115,7 +116,7 @@ def ekf2_spread(log: Path, start: float) -> tuple[float, float] | None:
 
     try:
         ulog = ULog(str(log), ['vehicle_attitude', 'estimator_attitude',
-                               'vehicle_local_position'])
+                               'vehicle_local_position', 'estimator_selector_status'])
     except Exception:                     # noqa: BLE001 (pyulog raises anything)
         return None
     by_name: dict[str, list[Any]] = {}
@@ -129,8 +130,13 @@ def ekf2_spread(log: Path, start: float) -> tuple[float, float] | None:
     t_p = primary['timestamp']
     q_p = np.stack([primary[f'q[{i}]'] for i in range(4)], axis=1)
     z0 = float(np.median(local['z'][:10]))
+    primaries = set()                       # instances that were the primary at some time
+    for sel in by_name.get('estimator_selector_status', []):
+        primaries |= {int(i) for i in np.unique(sel.data['primary_instance'])}
     spreads = []
     for inst in by_name['estimator_attitude']:
+        if inst.multi_id in primaries:
+            continue
         e = inst.data
         q_e = np.stack([e[f'q[{i}]'] for i in range(4)], axis=1)
         idx = np.clip(np.searchsorted(t_p, e['timestamp']), 0, len(t_p) - 1)
@@ -139,9 +145,7 @@ def ekf2_spread(log: Path, start: float) -> tuple[float, float] | None:
         use = same & (z < z0 - 0.5) & ((e['timestamp'] - t_p[0]) * 1e-6 >= start)
         if use.sum() >= 5:
             d = attitude_errors(q_p[idx[use]], q_e[use], heading_free_tilt=True)[0]
-            rms = float(np.sqrt(np.mean(d ** 2)))
-            if rms > 1e-3:                 # the primary's own copy
-                spreads.append(rms)
+            spreads.append(float(np.sqrt(np.mean(d ** 2))))
     return (min(spreads), max(spreads)) if spreads else None
 
 
