@@ -10,7 +10,9 @@ the ratio, the import and replay times, and whether each of issue 25's figures i
 (tilt <= 1 deg and <= 0.5 x the best attitude-only filter, yaw <= 3 deg, velocity
 <= 0.3 m/s). It prints numbers; it never fails on them (exit 1 only when no log could
 be scored). The EKF2 spread column is how far PX4's other EKF2 instances are from its
-primary (:func:`ekf2_spread`): the reference's own uncertainty.
+primary (:func:`ekf2_spread`): the reference's own uncertainty; the mag column how far
+the logged magnetometer's heading is from the reference's yaw (RMS, deg,
+:func:`mag_heading_vs_reference`).
 """
 
 from __future__ import annotations
@@ -82,6 +84,7 @@ def score_log(log: Path, start: float, params: Path | None) -> dict[str, Any]:
             row['error'] = ' '.join(str(exc).split())
             return row
         row['compare_s'] = time.perf_counter() - t0
+        row['mag'] = mag_heading_vs_reference(bag, start)
     rows = {r['key']: r for r in flight['estimators']}
     ours = rows['ours']
     if ours['error'] or not ours['scores']:
@@ -149,6 +152,45 @@ def ekf2_spread(log: Path, start: float) -> tuple[float, float] | None:
     return (min(spreads), max(spreads)) if spreads else None
 
 
+def mag_heading_vs_reference(bag: Path, start: float) -> float | None:
+    """RMS [deg] of the logged magnetometer's heading minus the reference's yaw, airborne.
+
+    The heading is the one the magnetometer gives with the reference's own tilt and
+    the site's declination (:func:`vaa_tools.baseline.bag_declination_deg`), at every
+    magnetometer sample within 60 ms of a reference sample that is scored (airborne,
+    trusted, after ``start`` s). A large value says the autopilot's yaw does not follow
+    this magnetometer (it learns the magnetometer's biases, or fuses samples the log
+    does not hold): no filter that trusts the magnetometer can then match its yaw.
+    """
+    import numpy as np
+
+    from vaa_common.frames import flu_to_frd
+    from vaa_tools import baseline, compare, evaluate
+
+    try:
+        ref = evaluate.load_reference(bag)
+        rows = evaluate.read_messages(bag, '/uav/mag', 'sensor_msgs/msg/MagneticField')
+        declination = math.radians(baseline.bag_declination_deg(bag)[0])
+    except evaluate.EvaluationError:
+        return None
+    if not rows:
+        return None
+    t_m = np.array([stamp for stamp, _ in rows], dtype=np.int64)
+    m = np.array([flu_to_frd((msg.magnetic_field.x, msg.magnetic_field.y,
+                              msg.magnetic_field.z)) for _, msg in rows])
+    idx = np.clip(np.searchsorted(ref.stamp_ns, t_m), 0, len(ref) - 1)
+    use = (np.abs(ref.stamp_ns[idx] - t_m) < 60_000_000) & compare.scope_masks(
+        ref, start)['airborne'][idx]
+    if np.count_nonzero(use) < 3:
+        return None
+    m_ned = np.einsum('nij,nj->ni', evaluate.quat_to_matrix(ref.q_ned_frd[idx[use]]), m[use])
+    w, x, y, z = ref.q_ned_frd[idx[use]].T
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    heading = yaw + declination - np.arctan2(m_ned[:, 1], m_ned[:, 0])
+    err = (heading - yaw + math.pi) % (2.0 * math.pi) - math.pi
+    return float(math.degrees(math.sqrt(float(np.mean(err ** 2)))))
+
+
 def _checks(row: dict[str, Any]) -> str:
     tilt, best = row['tilt'], row['best_tilt']
     marks = [('tilt', tilt <= TILT_MAX_DEG),
@@ -166,8 +208,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'vaa bench logs: {len(logs)} logs; airborne part after {args.start:g} s; against the '
           'autopilot\'s own estimate (a reference, NOT truth)')
     print(f'{"log":44s} {"air s":>6s} {"tilt":>6s} {"yaw":>6s} {"v m/s":>6s} {"bestAO":>7s} '
-          f'{"ratio":>6s} {"EKF2 spread":>11s} {"import":>7s} {"cmp":>6s}  checks (CAPS! = not '
-          'met)')
+          f'{"ratio":>6s} {"EKF2 spread":>11s} {"mag":>5s} {"import":>7s} {"cmp":>6s}  checks '
+          '(CAPS! = not met)')
     scored = met = 0
     for log in logs:
         row = score_log(log, args.start, args.params)
@@ -178,11 +220,13 @@ def run(args: argparse.Namespace) -> int:
         checks = _checks(row)
         met += '!' not in checks
         ratio = row['tilt'] / row['best_tilt'] if row['best_tilt'] else math.nan
+        mag = '-' if row['mag'] is None else f'{row["mag"]:.1f}'
         spread = ('-' if row['spread'] is None
                   else f'{row["spread"][0]:.2f}-{row["spread"][1]:.2f}')
         print(f'{row["log"][:44]:44s} {row["airborne_s"]:6.1f} {row["tilt"]:6.2f} '
               f'{row["yaw"]:6.2f} {row["velocity"]:6.3f} {row["best_tilt"]:7.2f} {ratio:6.2f} '
-              f'{spread:>11s} {row["import_s"]:6.2f}s {row["compare_s"]:5.1f}s  {checks}')
+              f'{spread:>11s} {mag:>5s} {row["import_s"]:6.2f}s {row["compare_s"]:5.1f}s  '
+              f'{checks}')
     print(f'{met} of {scored} scored logs meet every figure (tilt <= {TILT_MAX_DEG:g} deg and '
           f'<= {TILT_RATIO_MAX:g} x the best ahrs filter, yaw <= {YAW_MAX_DEG:g} deg, '
           f'velocity <= {VELOCITY_MAX_M_S:g} m/s)')
