@@ -117,6 +117,26 @@ def _attitude(f_ned):
     return (x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
 
 
+def test_a_gnss_velocity_of_poor_reported_accuracy_moves_the_estimate_less():
+    gps = GpsVelocity()
+    assert gps.update(1.0, (0.0, 0.0, 0.0), 0.2).measurement.weight == 1.0
+    assert gps.update(1.2, (0.0, 0.0, 0.0), 0.9).measurement.weight == pytest.approx(1 / 9)
+    moved = []
+    for weight in (1.0, 1.0 / 9.0):
+        est = AvEstimator(EstimatorParams(**GPS_PROFILE))
+        t = _still_start(est)
+        est.velocity(VelocityInput(t, (0.0, 0.0, 0.0)))          # aided, at rest
+        for _ in range(20):
+            est.imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, -GRAVITY))
+            t += DT
+        est.velocity(VelocityInput(t, (0.5, 0.0, 0.0), weight=weight))
+        for _ in range(int(0.5 / DT)):
+            out = est.imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, -GRAVITY))
+            t += DT
+        moved.append(out.velocity_world_ned[0])
+    assert moved[1] == pytest.approx(moved[0] / 9.0, rel=0.2)
+
+
 def _circle_flight(est: AvEstimator, t0: float, seconds: float, heading_error_deg: float,
                    gnss_rate: float = 5.0) -> float:
     """A vehicle at yaw 0 flying a 6 m circle at 4 m/s; returns the final heading error [deg].

@@ -103,6 +103,7 @@ class VelocityInput:
     q_ned_frd: tuple[float, float, float, float] | None = None   # mocap attitude (eq. 21)
     position_ned: Vec | None = None            # [m] mocap/GPS position (ground detection)
     t_pose: float | None = None                # [s] stamp of position and attitude (default t)
+    weight: float = 1.0                        # [0-1] of the innovation: a noisier source less
 
 
 @dataclasses.dataclass(slots=True)
@@ -579,14 +580,16 @@ class AvEstimator:
                 self._tilt_cache = None
             past = self._past_values(meas)       # after a restart: still the v2 before it
             past_v2, past_corr, corr = past[0], past[3], self._corr
-            if restart:     # v2 jumps to the measurement: a correction of past_v2 - vm
+            w = meas.weight                      # the source's confidence (GNSS accuracy)
+            if restart:     # v2 jumps to the measurement: its innovation is spent
                 self.v2 = (vm[0], vm[1], vm[2])
-                corr = self._corr = (corr[0] + past_v2[0] - vm[0], corr[1] + past_v2[1] - vm[1],
-                                     corr[2] + past_v2[2] - vm[2])
+                corr = self._corr = (corr[0] + w * (past_v2[0] - vm[0]),
+                                     corr[1] + w * (past_v2[1] - vm[1]),
+                                     corr[2] + w * (past_v2[2] - vm[2]))
             # the error at the stamp, less the corrections applied since (propagated)
-            e = (past_v2[0] - vm[0] - (corr[0] - past_corr[0]),
-                 past_v2[1] - vm[1] - (corr[1] - past_corr[1]),
-                 past_v2[2] - vm[2] - (corr[2] - past_corr[2]))
+            e = (w * (past_v2[0] - vm[0]) - (corr[0] - past_corr[0]),
+                 w * (past_v2[1] - vm[1]) - (corr[1] - past_corr[1]),
+                 w * (past_v2[2] - vm[2]) - (corr[2] - past_corr[2]))
             norm = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
             if norm > p.velocity_gate:
                 if self._gate_since is None:

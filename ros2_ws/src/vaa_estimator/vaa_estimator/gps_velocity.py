@@ -14,6 +14,10 @@ velocity is measured by the receiver itself (Doppler) and arrives late:
   ``max_speed_accuracy``, the last fix says there is no fix, or it implies an
   acceleration above ``max_accel`` from the previous accepted sample (a
   multipath jump); its stamp must also advance.
+- **Noise.** The receiver's own speed accuracy (PX4 ``s_variance_m_s``, ArduPilot
+  ``GPA.SAcc``) weighs the innovation: full up to ``nominal_accuracy`` (EKF2's default
+  GPS velocity noise, 0.3 m/s), ``(nominal / sigma)^2`` beyond, as a Kalman gain
+  falls with the measurement's variance.
 - **Position.** The latest fix, as north/east/down metres from the first
   fix (flat earth: a flight is kilometres at most), goes with the velocity
   (the estimator moves it on for its position output and uses its height
@@ -39,12 +43,14 @@ class GpsVelocityParams:
     max_speed_accuracy: float = 1.0  # [m/s] samples reporting a worse 1-sigma accuracy refused
     max_accel: float = 40.0          # [m/s^2] implied acceleration beyond this = outlier
     fix_timeout: float = 1.0         # [s] a fix older than this is not attached
+    nominal_accuracy: float = 0.3    # [m/s] a reported speed accuracy up to this has full
+    #                                  weight; worse ones (sigma) weigh (nominal / sigma)^2
 
     def validate(self) -> GpsVelocityParams:
         """Raise ValueError when a value is outside its range; return self."""
         checks = {'delay_s': (0.0, 2.0), 'max_speed': (0.1, 500.0),
                   'max_speed_accuracy': (0.01, 100.0), 'max_accel': (1.0, 1000.0),
-                  'fix_timeout': (0.01, 100.0)}
+                  'fix_timeout': (0.01, 100.0), 'nominal_accuracy': (0.01, 10.0)}
         for name, (low, high) in checks.items():
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value)
@@ -118,10 +124,13 @@ class GpsVelocity:
         fix = self.fix
         if fix is not None and abs(t - fix.t) <= self.p.fix_timeout:
             position = self.position_ned(fix)
+        weight = 1.0
+        if math.isfinite(speed_accuracy) and speed_accuracy > self.p.nominal_accuracy:
+            weight = (self.p.nominal_accuracy / speed_accuracy) ** 2
         return GpsResult(True, '', VelocityInput(
             t=t_meas, velocity_ned=(float(v_ned[0]), float(v_ned[1]), float(v_ned[2])),
             q_ned_frd=None, position_ned=position,
-            t_pose=None if position is None else fix.t - self.p.delay_s))
+            t_pose=None if position is None else fix.t - self.p.delay_s, weight=weight))
 
     def _check(self, t: float, v: tuple[float, float, float], acc: float) -> str:
         p = self.p
