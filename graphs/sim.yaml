@@ -39,6 +39,7 @@ topics:
   - /uav/estimator/odom
   - /uav/estimator/state
   - /uav/estimator/telemetry
+  - /uav/gps/fix
   - /uav/gps/velocity
   - /uav/imu
   - /uav/mag

@@ -28,7 +28,8 @@ anything needs building.
 
   --scenario NAME   simulator scenario (wind, vehicle, faults; `--list-scenarios`);
                     default hover. Its `mission` is for batch runs (`vaa sim`):
-                    live, the ground-station FSM flies.
+                    live, the ground-station FSM flies. A scenario without Vicon
+                    (`outdoor`: GPS only) also gets graphs/gps_params.yaml
   --headless        no prompt: the FSM reads --script FILE, by default
                     flights/NAME.txt (flights/hover.txt if there is none), and the
                     graph ends when the FSM quits after landing
@@ -162,19 +163,36 @@ fi
 # the scenario reaches the sim node as a parameter; a user's --params file is merged over it
 python - "$scenario" "$params" "$tmp/start.yaml" "$realtime" "$phone" "$phone_host" \
     "$phone_port" "$tmp/phone_token" "$phone_cert" "$phone_key" "$foxglove_port" \
-    "$record" <<'PY'
+    "$record" "$ROOT/ros2_ws/src/vaa_estimator/config/av_estimator_gps.yaml" \
+    "$ROOT/graphs/gps_params.yaml" <<'PY'
 import os, sys, yaml
+from vaa_sim import scenario as scenarios
 scenario, user, out, realtime = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4] == '1'
 phone, host, port, token_file, cert, key = sys.argv[5:11]
 merged = {'sim': {'ros__parameters': {'scenario': scenario}},
           'foxglove_bridge': {'ros__parameters': {'port': int(sys.argv[11])}}}
+
+def merge(sections):
+    for node, section in sections.items():
+        merged.setdefault(node, {}).setdefault('ros__parameters', {}).update(
+            (section or {}).get('ros__parameters', {}))
+
+mocap = scenarios.load(scenario).sim.mocap
+if mocap.ground_position == 'gps':   # no Vicon: GPS aiding, the GPS position at the ground
+    for overlay in sys.argv[13:15]:  # the estimator's GNSS profile, then the graph's own
+        with open(overlay, encoding='utf-8') as f:
+            merge(yaml.safe_load(f))
+    merged['mc_quat_pos_control']['ros__parameters']['gps_origin'] = list(mocap.gps_home)
+    print(f'start.sh: scenario {scenario} has no Vicon: GPS velocity and position aiding '
+          f'({sys.argv[13]}, {sys.argv[14]})', file=sys.stderr)
 if phone == '1':
     merged['phone_bridge'] = {'ros__parameters': {
         'host': host, 'port': int(port), 'token_file': token_file,
         'tls_cert': os.path.abspath(cert) if cert else '',
         'tls_key': os.path.abspath(key) if key else ''}}
 if sys.argv[12]:   # --record: the take-off waits until the recorder hears the FSM and vehicle
-    merged['ground_station_fsm'] = {'ros__parameters': {'wait_for_recorder': 'rosbag2_recorder'}}
+    merged.setdefault('ground_station_fsm', {'ros__parameters': {}})['ros__parameters'][
+        'wait_for_recorder'] = 'rosbag2_recorder'
 if realtime:   # free-running: the wall clock for every node, no /clock, no lockstep
     merged['sim']['ros__parameters'].update(lockstep=False, publish_clock=False)
     merged['/**'] = {'ros__parameters': {'use_sim_time': False}}
@@ -183,9 +201,7 @@ if user:
         extra = yaml.safe_load(f) or {}
     if not isinstance(extra, dict):
         sys.exit(f'start.sh: --params {user}: expected node_name: {{ros__parameters: ...}}')
-    for node, section in extra.items():
-        merged.setdefault(node, {}).setdefault('ros__parameters', {}).update(
-            (section or {}).get('ros__parameters', {}))
+    merge(extra)
 with open(out, 'w', encoding='utf-8') as f:
     yaml.safe_dump(merged, f)
 PY

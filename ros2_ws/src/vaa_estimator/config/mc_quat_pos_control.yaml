@@ -11,5 +11,8 @@ mc_quat_pos_control:
     max_gap: 0.25               # [s] longer since the last accepted sample restarts differencing, 0.01 to 10
     min_dt: 0.005               # [s] closer (or equal, backwards) stamps are rejected, 0.0 to 1.0, < max_gap
     position_noise_std: 0.0005  # [m] mocap position noise per axis (sets velocity_std), 0.0 to 1.0; the simulated Vicon: 0.5 mm
-    use_gps: false              # [-] also publish /uav/gps/velocity as SOURCE_GPS, true or false
+    use_mocap: true             # [-] subscribe /uav/mocap/pose (false: no Vicon, outdoors), true or false
+    use_gps: false              # [-] also publish /uav/gps/velocity, with /uav/gps/fix's position, as SOURCE_GPS, true or false
     gps_velocity_std: 0.05      # [m/s] GPS velocity noise per axis (published velocity_std), 0.0 to 10
+    gps_delay: 0.0              # [s] GPS latency not in its stamps (0: they are measurement times, as the simulator's), 0.0 to 2.0
+    gps_origin: [.nan, .nan, .nan]  # [deg, deg, m] local NED origin: latitude, longitude, WGS84 height; NaN: the first fix

@@ -27,10 +27,12 @@ from vaa_sim.mission import Setpoint
 from vaa_sim.params import ImuParams, MagParams
 from vaa_sim.relay import LinkFigures
 from vaa_sim.rotation import rotation_matrix
-from vaa_sim.sensors import ImuSample, MocapSample
+from vaa_sim.sensors import GpsSample, ImuSample, MocapSample
 from vaa_sim.simulation import EscSample, RcSample, TruthSample
 
 BODY_FRAME = 'base_link'
+#: sensor_msgs/NavSatStatus STATUS_FIX, SERVICE_GPS; NavSatFix COVARIANCE_TYPE_DIAGONAL_KNOWN
+NAVSAT_STATUS_FIX, NAVSAT_SERVICE_GPS, NAVSAT_COVARIANCE_DIAGONAL_KNOWN = 0, 1, 2
 WORLD_FRAME = 'map'
 NED_FRAME = 'ned'
 
@@ -67,6 +69,7 @@ class SimEncoder:
                                {'header.frame_id': WORLD_FRAME, 'child_frame_id': BODY_FRAME})
         self._link = CdrPacker('vaa_msgs/msg/LinkStatus', none)
         self._twist = CdrPacker('geometry_msgs/msg/TwistStamped', world)
+        self._fix = CdrPacker('sensor_msgs/msg/NavSatFix', body)
         self._fsm: dict[str, CdrPacker] = {}          # one per state name (a string field)
         self._imu_cov = (_diag(imu.gyro_noise_density ** 2 * imu.rate),
                          _diag(imu.accel_noise_density ** 2 * imu.rate))
@@ -97,6 +100,22 @@ class SimEncoder:
     def gps_velocity(self, v_ned, t: float) -> bytes:
         """geometry_msgs/TwistStamped: GNSS velocity in map ENU (angular left zero)."""
         return self._twist.pack((*stamp(t), *ned_to_enu(v_ned), 0.0, 0.0, 0.0))
+
+    def gps_fix(self, sample: GpsSample, t: float) -> bytes:
+        """sensor_msgs/NavSatFix: a GPS fix, its accuracy as a diagonal ENU covariance [m^2]."""
+        h, v = sample.horizontal_std ** 2, sample.vertical_std ** 2
+        return self._fix.pack((*stamp(t), NAVSAT_STATUS_FIX, NAVSAT_SERVICE_GPS,
+                               float(sample.latitude), float(sample.longitude),
+                               float(sample.altitude), h, 0.0, 0.0, 0.0, h, 0.0, 0.0, 0.0, v,
+                               NAVSAT_COVARIANCE_DIAGONAL_KNOWN))
+
+    def gps_pose(self, sample: GpsSample, t: float) -> bytes:
+        """geometry_msgs/PoseStamped (map ENU) of a GPS position: no orientation (all zero).
+
+        A GPS measures no attitude; the zero quaternion is not a rotation, so a reader that
+        takes a heading from the pose (the ground-station FSM) finds none.
+        """
+        return self._pose.pack((*stamp(t), *ned_to_enu(sample.position_ned), 0.0, 0.0, 0.0, 0.0))
 
     def rc(self, sample: RcSample, t: float) -> bytes:
         """vaa_msgs/RcInput."""

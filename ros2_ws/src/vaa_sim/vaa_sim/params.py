@@ -116,6 +116,11 @@ class ImuParams:
     White noise is discretised as ``sigma = density * sqrt(rate)``; biases
     are a constant turn-on value drawn once (standard deviation below, the
     residual after the autopilot's boot calibration) plus a random walk.
+    Rotor vibration (off by default): each rotor shakes the frame at its own
+    rotation frequency (about 104 Hz at hover for the Iris), with an amplitude
+    that grows with its speed squared, plus broadband noise scaled the same way;
+    the 200 Hz samples report its mean over the sample period, as they do for
+    the rigid body, so it aliases as a real IMU's decimation does.
     """
 
     rate: float = 200.0                         # [Hz] 200 .. 1000
@@ -127,6 +132,11 @@ class ImuParams:
     accel_bias_random_walk: float = 6.0e-4      # [m/s^2/sqrt(s)]
     gyro_range: float = math.radians(2000.0)    # [rad/s] full scale
     accel_range: float = 16.0 * GRAVITY         # [m/s^2] full scale
+    #: [m/s^2] FRD, amplitude of the vibration each rotor adds at the hover rotor speed (a
+    #: sinusoid at its rotation frequency, growing with the speed squared; 0 = none)
+    vibration_accel_amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    vibration_accel_noise_std: float = 0.0      # [m/s^2] broadband vibration per axis at hover
+    vibration_gyro_noise_std: float = 0.0       # [rad/s] broadband vibration per axis at hover
 
     def validate(self) -> ImuParams:
         """Raise ParameterError if a value is out of its range; return self."""
@@ -134,7 +144,18 @@ class ImuParams:
         for name in ('gyro_noise_density', 'accel_noise_density', 'gyro_turn_on_bias_std',
                      'accel_turn_on_bias_std', 'gyro_bias_random_walk', 'accel_bias_random_walk'):
             _check(0.0 <= getattr(self, name) < 1.0, f'{name} not in [0, 1)')
+        _check(all(0.0 <= a <= 100.0 for a in self.vibration_accel_amplitude)
+               and 0.0 <= self.vibration_accel_noise_std <= 100.0,
+               'vibration_accel_amplitude / _noise_std not in [0, 100] m/s^2')
+        _check(0.0 <= self.vibration_gyro_noise_std <= 10.0,
+               'vibration_gyro_noise_std not in [0, 10] rad/s')
         return self
+
+    @property
+    def vibrates(self) -> bool:
+        """Whether any rotor vibration is modelled."""
+        return (any(a > 0.0 for a in self.vibration_accel_amplitude)
+                or self.vibration_accel_noise_std > 0.0 or self.vibration_gyro_noise_std > 0.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,10 +191,22 @@ class MagParams:
 
 @dataclasses.dataclass(frozen=True)
 class MocapParams:
-    """Motion capture ("Vicon") pose in map ENU, and optional GPS velocity.
+    """Motion capture ("Vicon") pose in map ENU, an optional GPS receiver, ESC and RC rates.
 
     Dropouts start with probability ``dropout_rate / rate`` per sample and
     last an exponential time with mean ``dropout_mean_duration``.
+
+    The GPS (a u-blox M8/M9 class receiver, off by default) measures velocity
+    and position at ``gps_rate``; each sample is stamped with its measurement
+    time and delivered ``gps_latency`` later. Its position error is a
+    first-order Gauss-Markov process per axis (stationary standard deviation
+    ``gps_position_error_std``, correlation time
+    ``gps_position_error_time_constant``): the slowly wandering error of a
+    receiver without corrections. ``gps_home`` is the fix reported for the
+    simulation's NED origin at the start, the local origin an autopilot takes
+    from its first fix, so a flight sees the error's drift since then.
+    ``ground_position: gps`` replaces the Vicon: /gs/mocap/pose then carries
+    the GPS position at the GPS rate, with no orientation (docs/SIMULATOR.md).
     """
 
     rate: float = 100.0                    # [Hz]
@@ -184,7 +217,16 @@ class MocapParams:
     dropout_mean_duration: float = 0.05    # [s]
     gps_enabled: bool = False
     gps_rate: float = 10.0                 # [Hz]
-    gps_velocity_noise_std: float = 0.05   # [m/s] per axis
+    gps_velocity_noise_std: float = 0.05   # [m/s] per horizontal axis (north, east)
+    gps_vertical_velocity_noise_std: float = 0.05   # [m/s] down
+    gps_latency: float = 0.0               # [s] stamp = measurement time; delivered this late
+    gps_position_error_std: float = 0.0    # [m] per horizontal axis (stationary)
+    gps_vertical_position_error_std: float = 0.0    # [m] (stationary)
+    gps_position_error_time_constant: float = 300.0  # [s] correlation time of the error
+    #: [deg, deg, m] latitude, longitude, WGS84 height of the NED origin's first fix
+    #: (default: the paper's site, Canberra, where the magnetometer's field is from)
+    gps_home: tuple[float, float, float] = (-35.2777, 149.1185, 580.0)
+    ground_position: str = 'vicon'         # what /gs/mocap/pose carries: 'vicon' or 'gps'
     esc_rate: float = 20.0                 # [Hz] ESC telemetry
     rc_rate: float = 50.0                  # [Hz] RC receiver
 
@@ -196,6 +238,23 @@ class MocapParams:
                'dropout_rate must be >= 0 and dropout_mean_duration > 0')
         _check(0.1 <= self.gps_rate <= 100.0 and 1.0 <= self.esc_rate <= 1000.0
                and 1.0 <= self.rc_rate <= 1000.0, 'gps/esc/rc rate out of range')
+        _check(0.0 <= self.gps_latency <= 1.0, 'gps_latency not in [0, 1] s')
+        _check(all(0.0 <= s <= 10.0 for s in (self.gps_velocity_noise_std,
+                                              self.gps_vertical_velocity_noise_std)),
+               'gps velocity noise not in [0, 10] m/s')
+        _check(all(0.0 <= s <= 100.0 for s in (self.gps_position_error_std,
+                                               self.gps_vertical_position_error_std)),
+               'gps position error not in [0, 100] m')
+        _check(1.0 <= self.gps_position_error_time_constant <= 1e5,
+               'gps_position_error_time_constant not in [1, 1e5] s')
+        lat, lon, alt = self.gps_home
+        _check(-89.0 <= lat <= 89.0 and -180.0 <= lon <= 180.0 and -500.0 <= alt <= 9000.0,
+               f'gps_home {self.gps_home} not in [-89, 89] deg, [-180, 180] deg, '
+               '[-500, 9000] m')
+        _check(self.ground_position in ('vicon', 'gps'),
+               f"ground_position {self.ground_position!r} is not 'vicon' or 'gps'")
+        _check(self.ground_position == 'vicon' or self.gps_enabled,
+               'ground_position gps needs gps_enabled: true')
         return self
 
 

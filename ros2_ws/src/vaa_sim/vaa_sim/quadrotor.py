@@ -226,7 +226,8 @@ class Quadrotor:
             if acc2 >= 0.0:            # the ground carries the weight: stay at rest
                 self._rest_on_ground()
                 return
-            self.landed = False        # thrust exceeds weight: lift off
+            self.landed = False        # thrust exceeds weight: lift off, from rest (a
+            self.w = [0.0, 0.0, 0.0]   # touchdown step left its snap rate there for the IMU)
         self.f = [f0, f1, f2]
         self.a = [acc0, acc1, acc2]
         self._integrate_translation(dt, acc0, acc1, acc2)

@@ -52,6 +52,7 @@ TOPICS: dict[str, tuple[str, object]] = {
 }
 #: Recorded only when the scenario enables the GPS (``sim.mocap.gps_enabled``).
 GPS_TOPIC = ('/uav/gps/velocity', 'geometry_msgs/msg/TwistStamped', SENSOR)
+GPS_FIX_TOPIC = ('/uav/gps/fix', 'sensor_msgs/msg/NavSatFix', SENSOR)
 
 
 @dataclasses.dataclass
@@ -80,6 +81,7 @@ class _Recorder:
         topics = dict(TOPICS)
         if gps:
             topics[GPS_TOPIC[0]] = GPS_TOPIC[1:]
+            topics[GPS_FIX_TOPIC[0]] = GPS_FIX_TOPIC[1:]
         topics.update(stack_topics or {})
         self.counts = dict.fromkeys(topics, 0)
         if bag is not None:
@@ -114,6 +116,7 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
                         recorded() if recorded is not None else None)
         phase, next_phase = None, 0.0
         enc = SimEncoder(scenario.sim.imu, scenario.sim.mag)
+        gps_pose = scenario.sim.mocap.ground_position == 'gps'
         steps = int(round(duration * scenario.sim.physics_rate))
         setpoint_period = 1.0 / SETPOINT_RATE
         next_setpoint = 0.0
@@ -171,7 +174,11 @@ def run_batch(scenario: Scenario, duration: float, seed: int, out_dir: str | Pat
             if out.rc is not None:
                 rec.write('/uav/rc', enc.rc(out.rc, epoch + t), t)
             if out.gps is not None:
-                rec.write(GPS_TOPIC[0], enc.gps_velocity(out.gps[1], epoch + out.gps[0]), t)
+                rec.write(GPS_FIX_TOPIC[0], enc.gps_fix(out.gps, epoch + out.gps.t), t)
+                rec.write(GPS_TOPIC[0], enc.gps_velocity(out.gps.velocity_ned,
+                                                         epoch + out.gps.t), t)
+                if gps_pose:                       # outdoors: no Vicon, the GPS position
+                    rec.write('/gs/mocap/pose', enc.gps_pose(out.gps, epoch + out.gps.t), t)
             if t + 1e-9 >= next_status:
                 next_status += 1.0
                 rec.write('/gs/link/status', link_status(enc, link, t, epoch), t)

@@ -15,7 +15,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, MagneticField
+from sensor_msgs.msg import Imu, MagneticField, NavSatFix
 
 from vaa_common.qos import CONTROL, SENSOR
 from vaa_common.ros_local import CachedCount
@@ -30,7 +30,7 @@ OUTPUTS = (
     ('/uav/esc', EscStatus, SENSOR), ('/uav/rc', RcInput, SENSOR),
     ('/gs/mocap/pose', PoseStamped, SENSOR), ('/sim/truth', SimTruth, CONTROL),
     ('/sim/truth/low_rate', SimTruth, CONTROL), ('/sim/truth/odom', Odometry, CONTROL),
-    ('/uav/gps/velocity', TwistStamped, SENSOR))
+    ('/uav/gps/velocity', TwistStamped, SENSOR), ('/uav/gps/fix', NavSatFix, SENSOR))
 #: the evaluation streams, sent only while heard
 TRUTH_TOPICS = ('/sim/truth', '/sim/truth/low_rate', '/sim/truth/odom')
 
@@ -47,6 +47,8 @@ class SimOutputs:
         self.clock_pub = node.create_publisher(Clock, '/clock', 10) if publish_clock else None
         self.status_pub = node.create_publisher(SimStatus, '/sim/status', CONTROL)
         self.heard = {topic: CachedCount(self.pubs[topic]) for topic in TRUTH_TOPICS}
+        #: /gs/mocap/pose carries the GPS position instead of the Vicon (``ground_position``)
+        self.gps_pose = core.scenario.sim.mocap.ground_position == 'gps'
 
     def publish(self, out: StepOutput) -> int | None:
         """Send the step's samples, each stamped at its own time; the IMU stamp [ns] or None."""
@@ -68,11 +70,19 @@ class SimOutputs:
         if out.rc is not None:
             pubs['/uav/rc'].publish(enc.rc(out.rc, t))
         if out.gps is not None:
-            pubs['/uav/gps/velocity'].publish(enc.gps_velocity(out.gps[1],
-                                                               core.epoch + out.gps[0]))
+            self._gps(out)
         for sample in out.mocap:
             pubs['/gs/mocap/pose'].publish(enc.mocap(sample, core.epoch + sample.t))
         return stamp_ns
+
+    def _gps(self, out: StepOutput) -> None:
+        """A GPS solution, stamped with its measurement time: fix, velocity, maybe the pose."""
+        enc, pubs, sample = self.encoder, self.pubs, out.gps
+        t = self.core.epoch + sample.t
+        pubs['/uav/gps/fix'].publish(enc.gps_fix(sample, t))
+        pubs['/uav/gps/velocity'].publish(enc.gps_velocity(sample.velocity_ned, t))
+        if self.gps_pose:
+            pubs['/gs/mocap/pose'].publish(enc.gps_pose(sample, t))
 
     def _truth(self, out: StepOutput, t: float) -> None:
         """The referee's truth sample, and the truth streams that somebody hears."""

@@ -1,4 +1,4 @@
-"""Sensor models: IMU, magnetometer, ESC telemetry, motion capture, GPS velocity.
+"""Sensor models: IMU (and rotor vibration), magnetometer, ESC telemetry, motion capture, GPS.
 
 All in NED/FRD and SI units; conversion to ROS (FLU/ENU) happens in
 ``conversions.py``. Each model is seeded through an injected Generator and
@@ -149,15 +149,144 @@ class Mocap:
         return MocapSample(t, t + p.latency, pos, q / np.linalg.norm(q))
 
 
-class GpsVelocity:
-    """GNSS velocity in NED with white noise (optional sensor)."""
+#: WGS84 semi-major axis [m] and first eccentricity squared [-]
+WGS84_A = 6378137.0
+WGS84_E2 = 6.69437999014e-3
 
-    def __init__(self, params: MocapParams, rng: np.random.Generator):
-        """Prepare the model."""
-        self.params = params
+
+def local_to_geodetic(home: tuple[float, float, float], position_ned) -> tuple[float, float,
+                                                                                float]:
+    """(latitude [deg], longitude [deg], WGS84 height [m]) of a point ``position_ned`` [m] of home.
+
+    ``home`` is (latitude [deg], longitude [deg], height [m]) of the NED origin. The local
+    tangent plane with the WGS84 radii of curvature at home (meridian M, prime vertical N):
+    exact to a millimetre over the hundreds of metres of a flight (the plane leaves the
+    ellipsoid by d^2 / 2R, 8 mm at 320 m).
+    """
+    lat0, lon0, h0 = home
+    phi = math.radians(lat0)
+    w = 1.0 - WGS84_E2 * math.sin(phi) ** 2
+    m = WGS84_A * (1.0 - WGS84_E2) / w ** 1.5
+    n = WGS84_A / math.sqrt(w)
+    north, east, down = (float(c) for c in position_ned)
+    return (lat0 + math.degrees(north / m),
+            lon0 + math.degrees(east / (n * math.cos(phi))),
+            h0 - down)
+
+
+class Vibration:
+    """Rotor vibration on the IMU: a sinusoid per rotor at its rotation frequency, plus broadband.
+
+    Rotor i at speed ``w_i`` [rad/s] adds ``A_k s_i sin(theta_i + psi_ik)`` on accelerometer
+    axis k (FRD), ``s_i = (w_i / w_hover)^2`` (an imbalance force grows with the speed
+    squared), ``theta_i`` the rotor's angle, ``psi_ik`` a phase drawn once. An IMU sample is
+    the mean over its period T, as the rigid body's is (``Quadrotor.imu_average``), so
+    :meth:`sample` returns the exact boxcar mean of each sinusoid,
+    ``A_k s_i (cos(theta - wT + psi) - cos(theta + psi)) / (wT)``: at hover (104 Hz for the
+    Iris, T = 5 ms) 0.61 of the amplitude, aliased to 96 Hz. The broadband part is white
+    per sample, its standard deviation scaled by the mean of ``s_i``: no vibration with the
+    motors stopped.
+    """
+
+    def __init__(self, params: ImuParams, hover_rotor_speed: float, rng: np.random.Generator):
+        """Draw the rotor angles and phases; ``hover_rotor_speed`` [rad/s] scales the amplitude."""
+        self.params = params.validate()
+        self._period = 1.0 / params.rate
+        self._inv_hover2 = 1.0 / hover_rotor_speed ** 2
+        self._theta = [float(a) for a in rng.uniform(0.0, 2.0 * math.pi, 4)]
+        self._psi = [[float(a) for a in row] for row in rng.uniform(0.0, 2.0 * math.pi, (4, 3))]
+        self._amp = tuple(float(a) for a in params.vibration_accel_amplitude)
         self._noise = NormalStream(rng)
 
-    def sample(self, velocity_ned) -> Array:
-        """Noisy velocity [m/s NED]."""
-        return (np.asarray(velocity_ned)
-                + self.params.gps_velocity_noise_std * np.array(self._noise.vec3()))
+    def sample(self, rotor_speed) -> tuple[list[float], list[float]]:
+        """(accelerometer [m/s^2], gyro [rad/s]) vibration, FRD, over the IMU period just ended."""
+        period = self._period
+        accel = [0.0, 0.0, 0.0]
+        scale_sum = 0.0
+        for i, w in enumerate(rotor_speed):
+            w = max(float(w), 0.0)
+            s = w * w * self._inv_hover2
+            scale_sum += s
+            theta = self._theta[i]
+            wt = w * period
+            self._theta[i] = (theta + wt) % (2.0 * math.pi)
+            if s == 0.0:
+                continue
+            for k in range(3):
+                a = self._amp[k]
+                if a == 0.0:
+                    continue
+                psi = self._psi[i][k] + theta + wt       # the angle at the end of the period
+                mean = (math.sin(psi) if wt < 1e-9
+                        else (math.cos(psi - wt) - math.cos(psi)) / wt)
+                accel[k] += a * s * mean
+        scale = 0.25 * scale_sum
+        p = self.params
+        if p.vibration_accel_noise_std > 0.0:
+            n = self._noise.vec3()
+            accel = [a + p.vibration_accel_noise_std * scale * n_k for a, n_k in zip(accel, n,
+                                                                                     strict=True)]
+        gyro = [0.0, 0.0, 0.0]
+        if p.vibration_gyro_noise_std > 0.0:
+            gyro = [p.vibration_gyro_noise_std * scale * n_k for n_k in self._noise.vec3()]
+        return accel, gyro
+
+
+@dataclasses.dataclass(frozen=True)
+class GpsSample:
+    """One GNSS solution (NED), measured at ``t`` and delivered at ``t_delivery``."""
+
+    t: float                    # [s] measurement time (the message stamps)
+    t_delivery: float           # [s] when the receiver outputs it
+    velocity_ned: Array         # [m/s]
+    position_ned: Array         # [m] of the local origin (home), with the position error
+    latitude: float             # [deg]
+    longitude: float            # [deg]
+    altitude: float             # [m] WGS84 height
+    horizontal_std: float       # [m] the receiver's 1-sigma position accuracy per axis
+    vertical_std: float         # [m]
+
+
+class Gps:
+    """GNSS receiver: velocity with white noise, position with a Gauss-Markov error, latency.
+
+    The velocity noise is drawn from ``velocity_rng`` exactly as the velocity-only model it
+    replaces did (same numbers for the same seed); the position error has its own stream.
+    Per axis, ``e_k+1 = phi e_k + sigma sqrt(1 - phi^2) n`` with ``phi = exp(-1 / (rate
+    tau))``, started from its stationary distribution; fix k reports ``p + e_k - e_0``
+    about ``gps_home``: the first fix of the origin is home.
+    """
+
+    def __init__(self, params: MocapParams, velocity_rng: np.random.Generator,
+                 error_rng: np.random.Generator):
+        """Draw the error's starting value."""
+        self.params = params.validate()
+        self._noise = NormalStream(velocity_rng)
+        self._error_noise = NormalStream(error_rng)
+        h, v = params.gps_position_error_std, params.gps_vertical_position_error_std
+        self._sigma = (h, h, v)
+        self._v_sigma = (params.gps_velocity_noise_std, params.gps_velocity_noise_std,
+                         params.gps_vertical_velocity_noise_std)
+        self._phi = math.exp(-1.0 / (params.gps_rate * params.gps_position_error_time_constant))
+        self._drive = math.sqrt(1.0 - self._phi ** 2)
+        n = self._error_noise.vec3()
+        self._e0 = [s * n_k for s, n_k in zip(self._sigma, n, strict=True)]
+        self._e = list(self._e0)
+
+    @property
+    def position_error(self) -> Array:
+        """The reported position minus the true one now [m, NED] (``e_k - e_0``)."""
+        return np.array([e - e0 for e, e0 in zip(self._e, self._e0, strict=True)])
+
+    def sample(self, t: float, position_ned, velocity_ned) -> GpsSample:
+        """The solution measured at ``t`` of the true position [m] and velocity [m/s], NED."""
+        p = self.params
+        v = np.asarray(velocity_ned, dtype=float) + np.array(self._v_sigma) * np.array(
+            self._noise.vec3())
+        pos = np.asarray(position_ned, dtype=float) + self.position_error
+        n = self._error_noise.vec3()                 # the error moves on to the next fix
+        self._e = [self._phi * e + self._drive * s * n_k
+                   for e, s, n_k in zip(self._e, self._sigma, n, strict=True)]
+        lat, lon, alt = local_to_geodetic(p.gps_home, pos)
+        return GpsSample(t, t + p.gps_latency, v, pos, lat, lon, alt,
+                         p.gps_position_error_std, p.gps_vertical_position_error_std)

@@ -15,8 +15,11 @@ Publishes: /uav/imu, /uav/mag, /uav/esc, /uav/rc, /gs/mocap/pose,
 ground station's display; the three truth streams only while they have a
 subscriber, since encoding and sending them unheard costs CPU), /sim/status
 (vaa_msgs/SimStatus, 2 Hz of simulated time), /uav/gps/velocity
-(geometry_msgs/TwistStamped, map ENU, when the scenario enables the GPS) and
-/clock when ``publish_clock`` is true.
+(geometry_msgs/TwistStamped, map ENU) and /uav/gps/fix (sensor_msgs/NavSatFix)
+when the scenario enables the GPS, stamped with the measurement time and sent
+``gps_latency`` later (with ``ground_position: gps`` /gs/mocap/pose is then the
+GPS position, no orientation, instead of the Vicon), and /clock when
+``publish_clock`` is true.
 Subscribes: /uav/actuators (vaa_msgs/ActuatorCommand, newtons), /sim/rc/set
 (vaa_msgs/RcInput: the virtual transmitter's sticks and mode switch),
 /uav/setpoint (the referee's tracking).

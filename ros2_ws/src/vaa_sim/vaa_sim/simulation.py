@@ -20,12 +20,14 @@ from vaa_sim.params import SimParams
 from vaa_sim.quadrotor import Quadrotor, RigidBodyState
 from vaa_sim.rotation import Array
 from vaa_sim.sensors import (
-    GpsVelocity,
+    Gps,
+    GpsSample,
     Imu,
     ImuSample,
     Magnetometer,
     Mocap,
     MocapSample,
+    Vibration,
     esc_currents,
 )
 from vaa_sim.wind import Wind
@@ -76,7 +78,7 @@ class StepOutput:
     mag: tuple[float, Array] | None = None            # (t, field [T] FRD)
     esc: EscSample | None = None
     mocap: tuple[MocapSample, ...] = ()               # delivered now
-    gps: tuple[float, Array] | None = None            # (t, v [m/s] NED)
+    gps: GpsSample | None = None                      # delivered now (stamped at its .t)
     truth: TruthSample | None = None
     rc: RcSample | None = None
 
@@ -110,8 +112,9 @@ class Simulation:
         self.t = 0.0
         self.steps = 0
         self.faults = faults or FaultSchedule()
-        # Independent child generators: adding a sensor does not change the others' noise.
-        seeds = rng.spawn(6)
+        # Independent child generators: adding a sensor does not change the others' noise
+        # (spawning more children leaves the first ones as they were).
+        seeds = rng.spawn(7)
         self.vehicle = Quadrotor(params.vehicle, params.initial_position_ned, params.initial_yaw,
                                  params.initial_velocity_ned)
         self.wind = Wind(params.wind, seeds[0], self.dt)
@@ -119,13 +122,20 @@ class Simulation:
         self.imu = Imu(params.imu, seeds[1])
         self.mag = Magnetometer(params.mag, seeds[2])
         self.mocap = Mocap(params.mocap, seeds[3])
-        self.gps = GpsVelocity(params.mocap, seeds[4])
+        self.gps = Gps(params.mocap, seeds[4], seeds[6])
+        hover_speed = math.sqrt(params.vehicle.hover_thrust / 4.0
+                                / params.vehicle.thrust_coefficient)
+        self.vibration = (Vibration(params.imu, hover_speed, seeds[5]) if params.imu.vibrates
+                          else None)
+        self._vicon = params.mocap.ground_position == 'vicon'
+        self._gps_on = params.mocap.gps_enabled
         self._sched = {
             'imu': _Schedule(params.imu.rate), 'mag': _Schedule(params.mag.rate),
             'esc': _Schedule(params.mocap.esc_rate), 'mocap': _Schedule(params.mocap.rate),
             'gps': _Schedule(params.mocap.gps_rate), 'rc': _Schedule(params.mocap.rc_rate),
         }
         self._in_flight: deque[MocapSample] = deque()
+        self._gps_in_flight: deque[GpsSample] = deque()
         self._has_weak_motor = bool(self.faults.windows('weak_motor'))
         self._next_event = 0.0                  # [s] earliest sensor event still to come
         self.armed = False
@@ -169,7 +179,12 @@ class Simulation:
         if quiet:
             return out                          # fast path: no sensor due this step
         if sched['imu'].due(t):
-            sample = self.imu.sample(t, *vehicle.imu_average())
+            force, rate = vehicle.imu_average()
+            if self.vibration is not None:
+                shake_f, shake_w = self.vibration.sample(vehicle.rotor_speed())
+                force = [f + d for f, d in zip(force, shake_f, strict=True)]
+                rate = [w + d for w, d in zip(rate, shake_w, strict=True)]
+            sample = self.imu.sample(t, force, rate)
             for fault in self.faults.active('imu_spike', t):
                 sample = ImuSample(t, sample.accel_frd + np.array(fault.accel),
                                    sample.gyro_frd + np.array(fault.gyro))
@@ -187,7 +202,7 @@ class Simulation:
             for fault in self.faults.active('mag_disturbance', t):
                 disturbance = np.array(fault.field) + (0 if disturbance is None else disturbance)
             out.mag = (t, self.mag.sample(vehicle.rotation_matrix(), currents, disturbance))
-        if sched['mocap'].due(t) and not self.faults.active('mocap_dropout', t):
+        if self._vicon and sched['mocap'].due(t) and not self.faults.active('mocap_dropout', t):
             sample = self.mocap.sample(t, vehicle.p, vehicle.q)
             if sample is not None:
                 self._in_flight.append(sample)
@@ -196,15 +211,23 @@ class Simulation:
             while self._in_flight and self._in_flight[0].t_delivery <= t + 1e-9:
                 delivered.append(self._in_flight.popleft())
             out.mocap = tuple(delivered)
-        if self.params.mocap.gps_enabled and sched['gps'].due(t):
-            out.gps = (t, self.gps.sample(vehicle.v))
+        if self._gps_on:
+            self._gps_step(t)
+            if self._gps_in_flight and self._gps_in_flight[0].t_delivery <= t + 1e-9:
+                out.gps = self._gps_in_flight.popleft()      # one per step: at most one is due
         if sched['rc'].due(t):
             out.rc = RcSample(t, self.rc_channels, self.rc_valid)
         self._next_event = min(
             [s.next for name, s in sched.items()
-             if name != 'gps' or self.params.mocap.gps_enabled]
-            + ([self._in_flight[0].t_delivery] if self._in_flight else []))
+             if (name != 'gps' or self._gps_on) and (name != 'mocap' or self._vicon)]
+            + ([self._in_flight[0].t_delivery] if self._in_flight else [])
+            + ([self._gps_in_flight[0].t_delivery] if self._gps_in_flight else []))
         return out
+
+    def _gps_step(self, t: float) -> None:
+        """Measure a GPS solution when one is due; it is delivered after the latency."""
+        if self._sched['gps'].due(t):
+            self._gps_in_flight.append(self.gps.sample(t, self.vehicle.p, self.vehicle.v))
 
     def truth(self, wind=None) -> TruthSample:
         """Ground truth now."""
