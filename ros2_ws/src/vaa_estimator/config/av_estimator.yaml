@@ -37,6 +37,7 @@ av_estimator:
     drag_adapt_range: 3.0  # -, bound factor of the adapted c; range [1, 100]
     drag_adapt_min_samples: 1000  # -, samples before the first fit of c; range [1, 1e+07]
     thrust_accel_min: 4.0  # m/s^2, minimum -a_z for the drag inversion; range [0, 20]
+    drag_accel_time: 0.0  # s, low-pass of the drag inversion specific force (0 = none); range [0, 10]
     flight_current_min: 4.0  # A, total ESC current below which it is landed; range [0, 1000]
     ground_margin: 0.05  # m, height band of ground detection; range [0, 5]
     k1_vc_ground: 5.0  # 1/s, V1 coupling on the ground; range [0, 100]

@@ -4,10 +4,11 @@
 av_estimator:
   ros__parameters:
     aiding_timeout: 1.5  # s, velocity aiding staleness; range [0.01, 10]
-    still_velocity: 0.3  # m/s, stillness threshold on the mocap/GPS speed; range [0, 10]
+    still_velocity: 0.5  # m/s, stillness threshold on the mocap/GPS speed; range [0, 10]
     mag_timeout: 0.6  # s, magnetometer staleness; range [0.001, 10]
     k2_bw: 0.0  # Filter 2 gyro-bias gain; range [0, 10]
     k2_r_yaw: 0.25  # Filter 2 heading-from-velocity gain (vertical part of D2r); range [0, 100]
+    drag_accel_time: 0.05  # s, low-pass of the drag inversion specific force (0 = none); range [0, 10]
     k_mag: 0.05  # 1/s, magnetometer yaw gain; range [0, 100]
     k2_ba: 0.2  # Filter 2 accelerometer-bias gain; range [0, 10]
     accel_excitation: 0.0  # m/s^2, acceleration for accel-bias observability; range [0, 50]

@@ -207,6 +207,7 @@ class AvEstimator:
         self._past_cache: tuple[Vec, float, Mat, Vec] | None = None
         self._corr: Vec = _ZERO              # [m/s] sum of the velocity corrections k2v ~v2 dt
         self._f_lp: Vec = (0.0, 0.0, -GRAVITY)   # [m/s^2] low-passed R2 (a - b2a), NED
+        self._a_drag_lp: Vec = (0.0, 0.0, -GRAVITY)   # [m/s^2] low-passed a - b1a, FRD (eq. 4)
         self._mocap_yaw: float | None = None
         self._mocap_r: Mat | None = None     # the mocap attitude of the last measurement
         self._tilt_cache: tuple[Vec, Vec] | None = None   # its tilt and bias rates (world)
@@ -504,8 +505,15 @@ class AvEstimator:
         w1_frd = (gyro[0] - b1w[0], gyro[1] - b1w[1], gyro[2] - b1w[2])      # Omega - b1w
         a1_frd = (accel[0] - b1a[0], accel[1] - b1a[1], accel[2] - b1a[2])   # a - b1a
         self.on_ground = self._detect_ground(t)
+        if p.drag_accel_time > 0.0:       # the drag model's specific force, low-passed
+            k_d, lp = min(1.0, dt / p.drag_accel_time), self._a_drag_lp   # (rotor vibration)
+            self._a_drag_lp = a_drag = (lp[0] + k_d * (a1_frd[0] - lp[0]),
+                                        lp[1] + k_d * (a1_frd[1] - lp[1]),
+                                        lp[2] + k_d * (a1_frd[2] - lp[2]))
+        else:
+            a_drag = a1_frd
         v_drag = (None if self.on_ground           # the ground, not the rotors, holds it up
-                  else body_velocity_from_drag(a1_frd, self.drag.value, p.thrust_accel_min))
+                  else body_velocity_from_drag(a_drag, self.drag.value, p.thrust_accel_min))
         e1_frd = self._body_velocity_error(v_drag, v_err, r1, v1, v2, wind)
         dv1 = self._body_velocity_rate(w1_frd, a1_frd, e1_frd, v_err, r1, v1, v2, wind)
         mocap_fresh = self._mocap_fresh(t)

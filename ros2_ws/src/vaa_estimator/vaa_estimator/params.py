@@ -69,6 +69,8 @@ class EstimatorParams:
     drag_adapt_range: float = 3.0       # [-] adapted c stays within [c0 / k, c0 k]
     drag_adapt_min_samples: int = 1000  # [-] samples (5 s at 200 Hz) before the first fit
     thrust_accel_min: float = 4.0       # [m/s^2] drag inversion only when -a_z exceeds this
+    drag_accel_time: float = 0.0        # [s] low-pass of the specific force of the drag
+    #                                     inversion (eq. 4): rotor vibration of several m/s^2
     flight_current_min: float = 4.0     # [A] total ESC current below this = on the ground
     ground_margin: float = 0.05         # [m] within this of the start height and still = ground
     k1_vc_ground: float = 5.0           # [1/s] on the ground V1 follows R1^T (v2 - W)
@@ -157,6 +159,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'drag_coefficient_std': (0.0, 2.0, 's/m, uncertainty of the configured c'),
     'drag_confidence': (0.0, 1.0, '-, relative std of c below which c and wind are known'),
     'thrust_accel_min': (0.0, 20.0, 'm/s^2, minimum -a_z for the drag inversion'),
+    'drag_accel_time': (0.0, 10.0, 's, low-pass of the drag inversion specific force (0 = none)'),
     'flight_current_min': (0.0, 1000.0, 'A, total ESC current below which it is landed'),
     'ground_margin': (0.0, 5.0, 'm, height band of ground detection'),
     'k1_vc_ground': (0.0, 100.0, '1/s, V1 coupling on the ground'),
@@ -190,7 +193,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
 #: samples, and its speed noise on the ground (0.05-0.1 m/s) is above the mocap's.
 GPS_PROFILE: dict[str, float] = {
     'aiding_timeout': 1.5,      # [s] two samples at 2 Hz (PX4's default log rate) + latency
-    'still_velocity': 0.3,      # [m/s] a parked receiver's speed noise
+    'still_velocity': 0.5,      # [m/s] a parked receiver's speed noise (0.08 m/s horizontal,
+    #                             0.15 vertical: 0.3 broke every still window of the outdoor
+    #                             scenario, the gyro bias was never measured: 19 deg of yaw)
     'mag_timeout': 0.6,         # [s] magnetometers of real logs run at 2-50 Hz
     'k2_bw': 0.0,               # [s^2/m^2] no gyro bias from D2r: GNSS innovations of 0.1-1 m/s
     #                             made it a tilt oscillator (real logs: tilt 5 -> 1.5 deg RMS);
@@ -198,6 +203,10 @@ GPS_PROFILE: dict[str, float] = {
     'k2_r_yaw': 0.25,           # [s^2/m^2] heading from GNSS velocity while accelerating: a
     #                             30 deg heading error in an aggressive simulated flight without
     #                             magnetometer is below 1 deg after 5 s (0: it diverges to 96 deg)
+    'drag_accel_time': 0.05,    # [s] the drag model's specific force low-passed: rotor
+    #                             vibration (outdoor scenario) made V1 0.93 m/s RMS, 0.60 with it
+    #                             (0.34 without vibration); on the quiet simulated IMU of the mocap
+    #                             figure-eight it costs 0.03 m/s of wind, so it is not the default
     'k_mag': 0.05,              # [1/s] a slow magnetometer pull: in the fast yaw turns of the
     #                             real logs (3 rad/s, 36 A) the gyro alone follows EKF2 better
     'k2_ba': 0.2,               # [1/s^2] accelerometer bias: EKF2 finds 0.2-0.4 m/s^2 on real
