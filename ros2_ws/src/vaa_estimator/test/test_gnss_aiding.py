@@ -137,6 +137,19 @@ def test_a_gnss_velocity_of_poor_reported_accuracy_moves_the_estimate_less():
     assert moved[1] == pytest.approx(moved[0] / 9.0, rel=0.2)
 
 
+def test_a_live_gnss_measurement_weighs_by_its_velocity_std_as_the_replay_does():
+    from vaa_estimator.conversions import velocity_input
+    from vaa_msgs.msg import VelocityMeasurement
+
+    msg = VelocityMeasurement()
+    msg.source, msg.world_valid, msg.velocity_std = VelocityMeasurement.SOURCE_GPS, True, 0.6
+    assert velocity_input(msg).weight == pytest.approx(0.25)
+    msg.velocity_std = 0.08
+    assert velocity_input(msg).weight == 1.0
+    msg.source, msg.velocity_std = VelocityMeasurement.SOURCE_MOCAP, 0.6
+    assert velocity_input(msg).weight == 1.0
+
+
 def _circle_flight(est: AvEstimator, t0: float, seconds: float, heading_error_deg: float,
                    gnss_rate: float = 5.0) -> float:
     """A vehicle at yaw 0 flying a 6 m circle at 4 m/s; returns the final heading error [deg].

@@ -35,6 +35,7 @@ from vaa_common.frames import (
 )
 from vaa_common.ros_cdr import CdrPacker, CdrUnpacker, indices, stamp_parts
 from vaa_estimator.av_estimator import EstimatorOutput, VelocityInput
+from vaa_estimator.gps_velocity import GpsVelocityParams
 from vaa_estimator.mocap_velocity import VelocityOutput
 from vaa_msgs.msg import VelocityMeasurement
 
@@ -145,17 +146,25 @@ class EscDecoder:
 
 
 def velocity_input(msg: VelocityMeasurement) -> VelocityInput:
-    """A VelocityMeasurement as core input; the velocity dated ``velocity_delay`` earlier."""
+    """A VelocityMeasurement as core input; the velocity dated ``velocity_delay`` earlier.
+
+    A GNSS velocity whose ``velocity_std`` is above ``GpsVelocityParams.nominal_accuracy``
+    weighs ``(nominal / std)^2``, as ``vaa replay`` weighs the receiver's own accuracy.
+    """
     t = stamp_to_seconds(msg.header.stamp)
     v = msg.velocity_world
     q = msg.attitude
     p = msg.position_world
+    weight = 1.0
+    nominal = GpsVelocityParams().nominal_accuracy
+    if msg.source == VelocityMeasurement.SOURCE_GPS and msg.velocity_std > nominal:
+        weight = (nominal / msg.velocity_std) ** 2
     return VelocityInput(
         t=t - msg.velocity_delay,
         velocity_ned=(v.x, v.y, v.z) if msg.world_valid else None,
         q_ned_frd=(q.w, q.x, q.y, q.z) if msg.attitude_valid else None,
         position_ned=(p.x, p.y, p.z) if msg.position_valid else None,
-        t_pose=t)
+        t_pose=t, weight=weight)
 
 
 _COVARIANCE = (0.0,) * 36     # Odometry covariances: not estimated (all zero = unknown)
