@@ -149,8 +149,8 @@ class GroundStationFsmNode(Node):
 
     def _on_sigint(self, signum, frame) -> None:
         """First SIGINT: land if airborne, then quit (see step); landed or a second: at once."""
-        if self.station.on_sigint():
-            raise KeyboardInterrupt
+        if self.station.on_sigint():   # not KeyboardInterrupt: raised in rclpy's C++ it crashed
+            self.context.try_shutdown()  # ("Unable to convert call argument"), exit 1
 
     def state_callback(self) -> None:
         """The 1 Hz repeat of /gs/fsm/state."""
