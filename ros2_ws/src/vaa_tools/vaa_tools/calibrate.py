@@ -112,6 +112,17 @@ def fit_drag(v_body: np.ndarray, ratio: np.ndarray, lags: int) -> DragFit:
     x[:n, 0], x[n:, 0] = v_body[:, 0], v_body[:, 1]
     x[:n, 1] = 1.0
     x[n:, 2] = 1.0
+    theta, fit = _solve_drag(x, ratio, lags, (1, 2), v_body)
+    return fit
+
+
+def _solve_drag(x: np.ndarray, ratio: np.ndarray, lags: int, intercepts: tuple[int, int],
+                v_body: np.ndarray) -> tuple[np.ndarray, DragFit]:
+    """Least squares of ``ratio`` (both axes stacked) on the columns ``x``, c in column 0.
+
+    Returns the solution and the DragFit: c, its Newey-West std and 95 % interval, the
+    intercepts (columns ``intercepts``), R^2 and the residual RMS.
+    """
     y = np.concatenate([ratio[:, 0], ratio[:, 1]])
     theta, *_ = np.linalg.lstsq(x, y, rcond=None)
     resid = y - x @ theta
@@ -120,8 +131,9 @@ def fit_drag(v_body: np.ndarray, ratio: np.ndarray, lags: int) -> DragFit:
     c = float(theta[0])
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0.0 else math.nan
-    return DragFit(c, std, (c - 1.96 * std, c + 1.96 * std), (float(theta[1]), float(theta[2])),
-                   r2, float(np.sqrt(np.mean(resid ** 2))), n, v_body, ratio)
+    return theta, DragFit(c, std, (c - 1.96 * std, c + 1.96 * std),
+                          (float(theta[intercepts[0]]), float(theta[intercepts[1]])), r2,
+                          float(np.sqrt(np.mean(resid ** 2))), len(v_body), v_body, ratio)
 
 
 def fit_drag_in_wind(v_body: np.ndarray, r_t: np.ndarray, ratio: np.ndarray, lags: int
@@ -144,17 +156,9 @@ def fit_drag_in_wind(v_body: np.ndarray, r_t: np.ndarray, ratio: np.ndarray, lag
         x[rows, 1] = -r_t[:, axis, 0]
         x[rows, 2] = -r_t[:, axis, 1]
         x[rows, 3 + axis] = 1.0
-    y = np.concatenate([ratio[:, 0], ratio[:, 1]])
-    theta, *_ = np.linalg.lstsq(x, y, rcond=None)
-    resid = y - x @ theta
-    cov = _newey_west_cov_axes(x, resid, lags, 2)
-    std = float(math.sqrt(max(cov[0, 0], 0.0)))
-    c = float(theta[0])
-    ss_tot = float(np.sum((y - y.mean()) ** 2))
-    r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0.0 else math.nan
+    theta, fit = _solve_drag(x, ratio, lags, (3, 4), v_body)
+    c = fit.c
     wind = (float(theta[1] / c), float(theta[2] / c)) if c != 0.0 else (math.nan, math.nan)
-    fit = DragFit(c, std, (c - 1.96 * std, c + 1.96 * std), (float(theta[3]), float(theta[4])),
-                  r2, float(np.sqrt(np.mean(resid ** 2))), n, v_body, ratio)
     return fit, wind
 
 
