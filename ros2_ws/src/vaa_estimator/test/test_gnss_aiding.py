@@ -151,12 +151,15 @@ def test_a_live_gnss_measurement_weighs_by_its_velocity_std_as_the_replay_does()
 
 
 def _circle_flight(est: AvEstimator, t0: float, seconds: float, heading_error_deg: float,
-                   gnss_rate: float = 5.0) -> float:
-    """A vehicle at yaw 0 flying a 6 m circle at 4 m/s; returns the final heading error [deg].
+                   gnss_rate: float = 5.0, mag_rate: float = 0.0, jitter_s: float = 0.0,
+                   rng=None, yawing: bool = False) -> tuple[float, float]:
+    """A vehicle at yaw 0 flying a 6 m circle at 4 m/s: (final heading, tilt RMS of the last 10 s).
 
     The IMU is made from the kinematics (the specific force R^T (a - g e3), the body rate
-    from R(t)); the estimate starts with the heading off by ``heading_error_deg``, and
-    the magnetometer is off (``k_mag = 0``): only the GNSS velocity can correct it.
+    from R(t)); the estimate starts with the heading off by ``heading_error_deg``. With
+    ``mag_rate`` > 0 a magnetometer reads ``R^T FIELD`` that often; with ``jitter_s``
+    the IMU intervals are ``DT`` +- up to that much (``rng``), as in PX4 logs. ``yawing``:
+    the nose follows the velocity (0.67 rad/s of yaw) instead of pointing north.
     """
     radius, speed = 6.0, 4.0
     w = speed / radius
@@ -165,30 +168,54 @@ def _circle_flight(est: AvEstimator, t0: float, seconds: float, heading_error_de
         c, s = math.cos(w * t), math.sin(w * t)
         v = (-speed * s, speed * c, 0.0)
         f = (-speed * w * c, -speed * w * s, -GRAVITY)         # a - g e3, NED
-        return v, f, _attitude(f)
+        if not yawing:
+            return v, f, _attitude(f)
+        turn = so3.exp_rotation((0.0, 0.0, w * t + math.pi / 2))    # nose along v
+        return v, f, so3.matmul(turn, _attitude(so3.mul_t_vec(turn, f)))
 
     v, f, r = state(0.0)
     est.reset_attitude(so3.to_quaternion(so3.matmul(
         so3.exp_rotation((0.0, 0.0, math.radians(heading_error_deg))), r)))
-    t, next_gps, r_prev = 0.0, 0.0, r
+    t, next_gps, next_mag, r_prev, tilts = 0.0, 0.0, 0.0, r, []
     while t < seconds:
-        t += DT
+        dt = DT + (rng.uniform(-jitter_s, jitter_s) if jitter_s else 0.0)
+        t += dt
         v, f, r = state(t)
         d = so3.matmul(tuple(r_prev[i] for i in (0, 3, 6, 1, 4, 7, 2, 5, 8)), r)  # R^T R'
-        omega = ((d[7] - d[5]) / (2 * DT), (d[2] - d[6]) / (2 * DT), (d[3] - d[1]) / (2 * DT))
+        omega = ((d[7] - d[5]) / (2 * dt), (d[2] - d[6]) / (2 * dt), (d[3] - d[1]) / (2 * dt))
         r_prev = r
         if t >= next_gps:
             est.velocity(VelocityInput(t0 + t, v))
             next_gps += 1.0 / gnss_rate
+        if mag_rate and t >= next_mag:
+            est.mag(t0 + t, so3.mul_t_vec(r, FIELD))
+            next_mag += 1.0 / mag_rate
         out = est.imu(t0 + t, omega, so3.mul_t_vec(r, f))
+        if t > seconds - 10.0:
+            z_est = so3.third_row(so3.from_quaternion(out.q_ned_frd))
+            z_true = so3.third_row(r)
+            dot = sum(a * b for a, b in zip(z_est, z_true, strict=True))
+            tilts.append(math.degrees(math.acos(max(-1.0, min(1.0, dot)))))
     err = so3.yaw_of(so3.from_quaternion(out.q_ned_frd)) - so3.yaw_of(r)
-    return abs(math.degrees((err + math.pi) % (2 * math.pi) - math.pi))
+    heading = abs(math.degrees((err + math.pi) % (2 * math.pi) - math.pi))
+    return heading, math.sqrt(sum(x * x for x in tilts) / len(tilts))
 
 
 def test_gnss_velocity_corrects_a_heading_error_while_the_vehicle_accelerates():
     params = {**GPS_PROFILE, 'k_mag': 0.0}
     with_yaw = AvEstimator(EstimatorParams(**params))
     without = AvEstimator(EstimatorParams(**{**params, 'k2_r_yaw': 0.0}))
-    errors = [_circle_flight(est, _still_start(est), 30.0, 30.0) for est in (with_yaw, without)]
+    errors = [_circle_flight(est, _still_start(est), 30.0, 30.0)[0]
+              for est in (with_yaw, without)]
     assert errors[0] < 3.0
     assert errors[1] > 15.0      # the paper's tilt-only D2r cannot see the heading
+
+
+def test_jittered_imu_intervals_and_a_2_hz_magnetometer_keep_the_attitude_within_a_degree():
+    import random
+
+    est = AvEstimator(EstimatorParams(**{**GPS_PROFILE, 'mag_field_ned': FIELD}))
+    heading, tilt = _circle_flight(est, _still_start(est), 40.0, 10.0, mag_rate=2.0,
+                                   jitter_s=0.001, rng=random.Random(4),   # 4-6 ms, 2 Hz
+                                   yawing=True)
+    assert heading < 1.0 and tilt < 0.5
