@@ -21,7 +21,6 @@ scored.
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import math
 import sys
@@ -32,10 +31,6 @@ from typing import Any
 import numpy as np
 
 #: Inputs our replay reads (the kinds of vaa_estimator.ros_replay), by the import contract.
-OUR_TOPICS = {
-    'imu': '/uav/imu', 'mag': '/uav/mag', 'mocap': '/uav/mocap/pose', 'esc': '/uav/esc',
-    'gps': '/uav/gps/velocity', 'gps_fix': '/uav/gps/fix',
-}
 
 #: (key, row label, baseline name or None for ours, without magnetometer).
 ESTIMATORS: tuple[tuple[str, str, str | None, bool], ...] = (
@@ -138,32 +133,20 @@ def run(args: argparse.Namespace) -> int:
 
 def run_ours(bag: Path, out_bag: Path, params: Path | None, progress: Any = None
              ) -> tuple[Any, list[str]]:
-    """Replay our estimator on ``bag`` into ``out_bag``: the one call of ``ros_replay.replay``.
-
-    The replay is being extended (GPS aiding): the call is made against the
-    function as it is at run time. Every input kind of :data:`OUR_TOPICS` that
-    the replay knows (its ``EXPECTED``) is passed, and ``aiding='auto'`` when
-    it accepts that keyword.
+    """Replay our estimator on ``bag`` into ``out_bag`` (aiding auto, the default topics).
 
     Returns:
         ``(ReplayResult, notes)``, the notes the replay's own lines (aiding,
-        declination), empty when it gives none.
+        GPS latency, declination).
 
     Raises:
         vaa_estimator.ros_replay.ReplayError: If the bag cannot be replayed.
     """
     from vaa_estimator import ros_replay
 
-    known = getattr(ros_replay, 'EXPECTED', None)
-    topics = {k: v for k, v in OUR_TOPICS.items() if known is None or k in known}
-    accepted = inspect.signature(ros_replay.replay).parameters
-    kwargs: dict[str, Any] = {}
-    if 'aiding' in accepted:
-        kwargs['aiding'] = 'auto'
-    if 'progress' in accepted and progress is not None:
-        kwargs['progress'] = progress
-    result = ros_replay.replay(bag, out_bag, topics, params, **kwargs)
-    return result, [str(n) for n in (getattr(result, 'notes', None) or [])]
+    result = ros_replay.replay(bag, out_bag, dict(ros_replay.DEFAULT_TOPICS), params,
+                               progress=progress, aiding='auto')
+    return result, [str(n) for n in result.notes]
 
 
 def _topics(bag: Path) -> set[str]:
