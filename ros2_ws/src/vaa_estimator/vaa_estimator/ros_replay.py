@@ -74,6 +74,8 @@ OUTPUTS = {
 CUSTOM_GPS_DELAY = 'vaa.import.gps_delay_s'
 CUSTOM_DECLINATION = 'vaa.import.mag_declination_rad'
 CUSTOM_UTC_START = 'vaa.import.utc_start_s'
+#: The simulator's truth topic: a bag of vaa sim (its GNSS stamps are measurement times).
+SIM_TRUTH = '/sim/truth'
 
 
 class ReplayError(Exception):
@@ -197,7 +199,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
     bag (:class:`_ReplayLoop`), and sum up where the time went.
 
     ``gps_delay`` [s] overrides the receiver latency (default: the log's
-    EKF2_GPS_DELAY / GPS_DELAY_MS as ``vaa import`` stored it, else 0.11 s).
+    EKF2_GPS_DELAY / GPS_DELAY_MS as ``vaa import`` stored it; 0 for a ``vaa sim`` bag,
+    whose receiver stamps the instant it measured; else 0.11 s, PX4's default).
     ``perturb(t, core)``, if given, is called before every IMU step (tests use it to
     start the filters from a bad attitude mid-flight).
     """
@@ -228,6 +231,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
         delay = gps_delay
         if delay is None and CUSTOM_GPS_DELAY in custom:
             delay = _float(custom[CUSTOM_GPS_DELAY])
+        if delay is None and SIM_TRUTH in types:
+            delay = 0.0              # vaa sim stamps its receiver's samples at their instant
         delay = GpsVelocityParams().delay_s if delay is None else delay
         try:
             gps_core = GpsVelocity(GpsVelocityParams(delay_s=delay))
