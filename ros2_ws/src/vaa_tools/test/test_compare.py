@@ -20,10 +20,10 @@ import pytest  # noqa: E402
 import transforms3d.euler as te  # noqa: E402
 import transforms3d.quaternions as t3q  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 
 from vaa_bag import BagWriter, iter_messages  # noqa: E402
-from vaa_msgs.msg import EstimatorState, SimTruth  # noqa: E402
+from vaa_msgs.msg import EstimatorState  # noqa: E402
 from vaa_tools import baseline, cli, compare, compare_cmd, evaluate, plot, report  # noqa: E402
 
 M_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -49,23 +49,6 @@ def _set(field, values):
 
 
 # --------------------------------------------------------------------------- bags
-@pytest.fixture(scope='module')
-def sim_bag(tmp_path_factory):
-    from vaa_sim import ros_batch, scenario
-
-    out = tmp_path_factory.mktemp('cmp') / 'sim'
-    ros_batch.run_batch(scenario.load('hover'), 12.0, 1, out)
-    return out
-
-
-@pytest.fixture(scope='module')
-def truth_msgs(sim_bag):
-    """(stamp ns, SimTruth) decoded with rclpy."""
-    msgs = [deserialize_message(m.data, SimTruth) for m in iter_messages(sim_bag)
-            if m.topic == '/sim/truth']
-    return [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m) for m in msgs]
-
-
 @pytest.fixture(scope='module')
 def flight_bag(tmp_path_factory, sim_bag):
     """The sim bag as an import would write it: no /sim/truth, the truth as /reference/odom."""

@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import MagneticField
 
 from vaa_bag import BagWriter, iter_messages
-from vaa_msgs.msg import EstimatorState, SimTruth
+from vaa_msgs.msg import EstimatorState
 from vaa_tools import baseline, cli, evaluate
 
 G = 9.80665
@@ -43,23 +43,6 @@ def _v(field):
 
 def _axangle(axis, deg):
     return t3q.axangle2quat(axis, math.radians(deg))
-
-
-@pytest.fixture(scope='module')
-def sim_bag(tmp_path_factory):
-    from vaa_sim import ros_batch, scenario
-
-    out = tmp_path_factory.mktemp('eval') / 'sim'
-    ros_batch.run_batch(scenario.load('hover'), 12.0, 1, out)
-    return out
-
-
-@pytest.fixture(scope='module')
-def truth_msgs(sim_bag):
-    """(stamp ns, SimTruth) read with vaa_bag and rclpy, not with vaa_tools."""
-    msgs = [deserialize_message(m.data, SimTruth) for m in iter_messages(sim_bag)
-            if m.topic == '/sim/truth']
-    return [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m) for m in msgs]
 
 
 @pytest.fixture(scope='module')
