@@ -57,6 +57,9 @@ def test_the_fix_becomes_a_local_ned_position_from_the_first_fix():
     assert north == pytest.approx(11.13, abs=0.02)             # 1e-4 deg of latitude
     assert east == pytest.approx(11.13 * math.cos(math.radians(48.0)), abs=0.02)
     assert down == pytest.approx(2.0)
+    later = gps.update(1.2, (1.0, 0.0, 0.0))         # 0.2 s after the fix, 1 m/s north
+    assert later.measurement.position_ned[0] == pytest.approx(north + 0.2, abs=1e-9)
+    assert later.measurement.t_pose == later.measurement.t
 
 
 # ------------------------------------------------------------------ declination

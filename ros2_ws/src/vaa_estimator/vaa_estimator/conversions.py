@@ -226,17 +226,16 @@ class VelocityEncoder:
             float(q[1]), float(q[2]), float(q[3]), float(q[0]), True,
             float(out.velocity_std), float(out.delay), int(out.rejected)))
 
-    def gps(self, t_stamp: float, meas, velocity_std: float, delay: float,
-            rejected: int) -> bytes:
-        """A GNSS VelocityInput (``gps_velocity``), stamped with the receiver's message time.
+    def gps(self, meas, velocity_std: float, rejected: int) -> bytes:
+        """A GNSS VelocityInput (``gps_velocity``), stamped with its instant (``meas.t``).
 
-        ``velocity_delay`` carries the receiver latency, so that a reader gets the
-        instant the velocity describes as ``header.stamp - velocity_delay``.
+        As mc_quat_pos_control publishes it: the receiver latency already taken off the
+        stamp, ``velocity_delay`` 0, the fix's position at the same instant when known.
         """
         pos = meas.position_ned
         return self._packer.pack((
-            *stamp_parts(t_stamp), VelocityMeasurement.SOURCE_GPS,
+            *stamp_parts(meas.t), VelocityMeasurement.SOURCE_GPS,
             *(float(v) for v in meas.velocity_ned), True, 0.0, 0.0, 0.0, False,
             *((float(v) for v in pos) if pos is not None else (0.0, 0.0, 0.0)), pos is not None,
             0.0, 0.0, 0.0, 1.0, False,
-            float(velocity_std), float(delay), int(rejected)))
+            float(velocity_std), 0.0, int(rejected)))

@@ -19,9 +19,9 @@ velocity is measured by the receiver itself (Doppler) and arrives late:
   GPS velocity noise, 0.3 m/s), ``(nominal / sigma)^2`` beyond, as a Kalman gain
   falls with the measurement's variance.
 - **Position.** The latest fix, as north/east/down metres from the first
-  fix (flat earth: a flight is kilometres at most), goes with the velocity
-  (the estimator moves it on for its position output and uses its height
-  for ground detection).
+  fix (flat earth: a flight is kilometres at most), moved on to the velocity's
+  instant by the velocity, goes with it (the estimator moves it on for its
+  position output and uses its height for ground detection).
 """
 
 from __future__ import annotations
@@ -75,8 +75,13 @@ class GpsResult:
     """What :meth:`GpsVelocity.update` made of one velocity sample."""
 
     accepted: bool
-    reason: str                       # why refused ('' if accepted)
+    reason: str                       # why refused, one line ('' if accepted)
     measurement: VelocityInput | None
+    kind: str = ''                    # the refusal's kind: one of REFUSALS ('' if accepted)
+
+
+#: The kinds of refusal (``GpsResult.kind``), for counting them.
+REFUSALS = ('not finite', 'accuracy', 'speed', 'no fix', 'stamp', 'jump')
 
 
 class GpsVelocity:
@@ -113,44 +118,49 @@ class GpsVelocity:
     def update(self, t: float, v_ned: tuple[float, float, float],
                speed_accuracy: float = 0.0) -> GpsResult:
         """One velocity sample stamped ``t`` [s] (NED m/s; accuracy 1-sigma m/s, 0 = unknown)."""
-        reason = self._check(t, v_ned, speed_accuracy)
-        if reason:
+        kind, reason = self._check(t, v_ned, speed_accuracy)
+        if kind:
             self.rejected += 1
-            return GpsResult(False, reason, None)
+            return GpsResult(False, reason, None, kind)
         self._last = (t, v_ned)
         self.accepted += 1
-        t_meas = t - self.p.delay_s
+        v = (float(v_ned[0]), float(v_ned[1]), float(v_ned[2]))
         position = None
         fix = self.fix
         if fix is not None and abs(t - fix.t) <= self.p.fix_timeout:
-            position = self.position_ned(fix)
+            fixed = self.position_ned(fix)
+            if fixed is not None:     # moved on to the velocity's instant by the velocity
+                dt = t - fix.t
+                position = (fixed[0] + v[0] * dt, fixed[1] + v[1] * dt, fixed[2] + v[2] * dt)
         weight = 1.0
         if math.isfinite(speed_accuracy) and speed_accuracy > self.p.nominal_accuracy:
             weight = (self.p.nominal_accuracy / speed_accuracy) ** 2
+        t_meas = t - self.p.delay_s
         return GpsResult(True, '', VelocityInput(
-            t=t_meas, velocity_ned=(float(v_ned[0]), float(v_ned[1]), float(v_ned[2])),
-            q_ned_frd=None, position_ned=position,
-            t_pose=None if position is None else fix.t - self.p.delay_s, weight=weight))
+            t=t_meas, velocity_ned=v, q_ned_frd=None, position_ned=position,
+            t_pose=t_meas, weight=weight))
 
-    def _check(self, t: float, v: tuple[float, float, float], acc: float) -> str:
+    def _check(self, t: float, v: tuple[float, float, float], acc: float) -> tuple[str, str]:
+        """(kind, reason) of a refusal (:data:`REFUSALS`), ('', '') to accept."""
         p = self.p
         if not (math.isfinite(t) and len(v) == 3 and all(math.isfinite(c) for c in v)):
-            return 'not finite'
+            return 'not finite', 'not finite'
         if math.isfinite(acc) and acc > p.max_speed_accuracy:
-            return f'speed accuracy {acc:.2f} m/s worse than {p.max_speed_accuracy:g}'
+            return 'accuracy', (f'speed accuracy {acc:.2f} m/s worse than '
+                                f'{p.max_speed_accuracy:g}')
         speed = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
         if speed > p.max_speed:
-            return f'speed {speed:.1f} m/s above {p.max_speed:g}'
+            return 'speed', f'speed {speed:.1f} m/s above {p.max_speed:g}'
         if self.fix is not None and not self.fix.valid and abs(t - self.fix.t) <= p.fix_timeout:
-            return 'no fix'
+            return 'no fix', 'no fix'
         if self._last is not None:
             dt = t - self._last[0]
             if dt <= 0.0:
-                return 'stamp does not advance'
+                return 'stamp', 'stamp does not advance'
             last = self._last[1]
             jump = math.sqrt(sum((v[i] - last[i]) ** 2 for i in range(3)))
             if jump > p.max_accel * max(dt, 0.05) and dt < 1.0 and self._jumps < 2:
                 self._jumps += 1        # the third in a row is believed: the motion is real
-                return f'jump of {jump:.1f} m/s in {dt:.2f} s'
+                return 'jump', f'jump of {jump:.1f} m/s in {dt:.2f} s'
         self._jumps = 0
-        return ''
+        return '', ''

@@ -15,7 +15,7 @@ the first after a gap carry position and attitude but ``world_valid`` False.
 GPS velocities are :mod:`vaa_estimator.gps_velocity` (finite, ``max_speed``
 and jump checks); the latest fix no older than a second goes with them as
 metres north, east, down of ``gps_origin`` (the first fix when it is NaN),
-moved on to the velocity's stamp by the velocity. Rejected samples are
+moved on to the velocity's instant by the core. Rejected samples are
 counted in ``rejected_samples`` (per source) and logged at most once a second;
 parameters are read once at start (read-only).
 """
@@ -153,10 +153,8 @@ class McQuatPosControlNode(Node):
             sec, nanosec = stamp_parts(meas.t)
             stamp = Time(sec=sec, nanosec=nanosec)
         out = gps_measurement(v_ned, stamp, self.gps_std, self.gps.rejected)
-        if meas.position_ned is not None:
-            dt = meas.t - meas.t_pose           # a fix older than the velocity: moved on by it
-            out.position_world = np_to_vector3([p + v * dt for p, v in zip(
-                meas.position_ned, meas.velocity_ned, strict=True)])
+        if meas.position_ned is not None:      # the fix, at the velocity's instant (the core)
+            out.position_world = np_to_vector3(meas.position_ned)
             out.position_valid = True
         self.pub.publish(out)
 

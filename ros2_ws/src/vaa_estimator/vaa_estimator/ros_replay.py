@@ -138,16 +138,18 @@ def _estimator_params(values: dict[str, Any]) -> EstimatorParams:
         raise ReplayError(f'bad parameter: {exc}') from None
 
 
+def _mocap_params(values: dict[str, Any]) -> MocapVelocityParams:
+    names = {f.name for f in dataclasses.fields(MocapVelocityParams)}
+    try:
+        return MocapVelocityParams(**{k: v for k, v in values.items() if k in names})
+    except (ValueError, TypeError) as exc:
+        raise ReplayError(f'bad parameter: {exc}') from None
+
+
 def load_params(path: str | Path | None) -> tuple[EstimatorParams, MocapVelocityParams]:
     """Read a ROS parameter file (``av_estimator:`` / ``mc_quat_pos_control:`` / ``/**:``)."""
     est, moc = _param_sections(path)
-    params = _estimator_params(est)
-    try:
-        moc_names = {f.name for f in dataclasses.fields(MocapVelocityParams)}
-        mocap = MocapVelocityParams(**{k: v for k, v in moc.items() if k in moc_names})
-    except (ValueError, TypeError) as exc:
-        raise ReplayError(f'bad parameter: {exc}') from None
-    return params, mocap
+    return _estimator_params(est), _mocap_params(moc)
 
 
 def _bag_metadata(bag: Path) -> tuple[dict[str, str], dict[str, str]]:
@@ -210,7 +212,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, topics: dict[str, str],
     mode = choose_aiding(aiding, types, topics)
     wanted = _wanted(types, in_bag, topics, mode)
     est_values, moc_values = _param_sections(params_file)
-    _, mocap_params = load_params(params_file)
+    mocap_params = _mocap_params(moc_values)
+    _estimator_params(est_values)          # the file's own values checked before reading
     notes = [f'aiding: {mode}' + {'mocap': ' (motion capture pose)',
                                   'gps': ' (GNSS velocity)',
                                   'none': ' (none: attitude from IMU, magnetometer and drag '
@@ -407,12 +410,10 @@ class _ReplayLoop:
         res = self.gps.update(t, v_ned, accuracy)
         self.mocap_time += time.perf_counter() - c0
         if not res.accepted:
-            key = res.reason.split(' ')[0] if res.reason[:1].isalpha() else res.reason
-            self.gps_rejected[key] = self.gps_rejected.get(key, 0) + 1
+            self.gps_rejected[res.kind] = self.gps_rejected.get(res.kind, 0) + 1
             return
         bag.write('/uav/velocity/measured',
-                  self.vel_enc.gps(t, res.measurement, accuracy, self.gps.p.delay_s,
-                                   self.gps.rejected), ns)
+                  self.vel_enc.gps(res.measurement, accuracy, self.gps.rejected), ns)
         self.counts['/uav/velocity/measured'] += 1
         c0 = time.perf_counter()
         self.core.velocity(res.measurement)

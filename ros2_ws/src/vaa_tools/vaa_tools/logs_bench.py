@@ -183,11 +183,11 @@ def mag_heading_vs_reference(bag: Path, start: float) -> float | None:
         ref, start)['airborne'][idx]
     if np.count_nonzero(use) < 3:
         return None
+    # the field in the reference's world frame points at the declination when the
+    # magnetometer and the reference's heading agree: the angle left is their difference
     m_ned = np.einsum('nij,nj->ni', evaluate.quat_to_matrix(ref.q_ned_frd[idx[use]]), m[use])
-    w, x, y, z = ref.q_ned_frd[idx[use]].T
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    heading = yaw + declination - np.arctan2(m_ned[:, 1], m_ned[:, 0])
-    err = (heading - yaw + math.pi) % (2.0 * math.pi) - math.pi
+    err = declination - np.arctan2(m_ned[:, 1], m_ned[:, 0])
+    err = (err + math.pi) % (2.0 * math.pi) - math.pi
     return float(math.degrees(math.sqrt(float(np.mean(err ** 2)))))
 
 
