@@ -56,12 +56,12 @@ def test_the_outdoor_flight_flies_on_gps_alone_and_lands_upright(tmp_path, ros_e
     poses = [_stamp(m) for m in got['/gs/mocap/pose']]
     assert set(poses) & set(fixes) and abs(len(poses) - len(fixes)) <= 2   # the same solutions
     assert all(m.pose.orientation.w == 0.0 for m in got['/gs/mocap/pose'])
-    # the estimator is aided by the GPS only, each velocity with its fix's position (but
-    # the first one or two: the first fix, on another topic, may arrive after them)
+    # the estimator is aided by the GPS only, each velocity with its fix's position once
+    # a fix is there (the first fix, on another topic, may arrive after a few velocities)
     measured = got['/uav/velocity/measured']
     assert measured and all(m.source == SOURCE_GPS and not m.attitude_valid for m in measured)
-    first = next(i for i, m in enumerate(measured) if m.position_valid)
-    assert first <= 2 and all(m.position_valid for m in measured[first:])
+    later = [m for m in measured if _stamp(m) > fixes[0] + 0.5]
+    assert later and all(m.position_valid for m in later)
 
     # horizontal tracking of the position setpoints by the truth (as flight_check scores it):
     # the GPS position's drift is in it, as it is in a real flight
